@@ -23,6 +23,7 @@
 
 from __future__ import annotations
 
+import functools
 from math import comb
 
 import numpy as np
@@ -45,7 +46,13 @@ B1_MUS = (-2, -1, 0, 1)  # τ exponents of σ² that the B1 ratio chooses betwee
 # Above this filter factor the finite-F second difference of s_w loses digits to cancellation;
 # the F → ∞ limit (s_w with α+2, equal up to a constant factor that cancels in the EDF ratio) is used.
 LARGE_F = 1000
-_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(256)
+
+
+@functools.cache
+def _gauss_legendre() -> tuple[np.ndarray, np.ndarray]:
+    """256-point Gauss-Legendre nodes and weights, made on first use: the eigenvalue problem behind
+    them took 0.6 s of every start-up on a busy machine, and most runs never need them."""
+    return np.polynomial.legendre.leggauss(256)
 
 
 def _sw(t: np.ndarray, alpha: int) -> np.ndarray:
@@ -134,10 +141,11 @@ def _sum_integral(j_max: int, m_terms: int, s: float, f: float, alpha: int, d: i
     t_end = j_max / s
     edges = np.unique(np.concatenate([np.arange(0.0, np.floor(t_end) + 1.0), [t_end]]))
     integral = 0.0
+    nodes, weights = _gauss_legendre()
     for a, b in zip(edges[:-1], edges[1:], strict=True):
-        t = 0.5 * (b - a) * _GL_NODES + 0.5 * (b + a)
+        t = 0.5 * (b - a) * nodes + 0.5 * (b + a)
         h = (1.0 - t * s / m_terms) * _sz(t, f, alpha, d, limit) ** 2
-        integral += 0.5 * (b - a) * float(np.dot(_GL_WEIGHTS, h))
+        integral += 0.5 * (b - a) * float(np.dot(weights, h))
     ends = _sz(np.array([0.0, t_end]), f, alpha, d, limit and alpha <= 0) ** 2
     ends *= np.array([1.0, 1.0 - j_max / m_terms])
     return s * integral - 0.5 * (ends[0] + ends[1])
@@ -240,11 +248,13 @@ def edf_greenhall(alpha: int, m: int, n_phase: int, *, modified: bool, overlappi
     return _edf_tabulated(alpha, m, f, s, m_terms, j_max, d, modified)
 
 
-def lag1_alpha(x: np.ndarray, m: int, max_points: int = 1 << 20, d_max: int = 2) -> int | None:
+def lag1_alpha(x: np.ndarray, m: int, max_points: int = 1 << 18, d_max: int = 2) -> int | None:
     """Noise exponent α at averaging factor m from the lag-1 autocorrelation (Riley & Greenhall 2004).
 
     ``x`` is phase in sample units; the τ-averaged rate is its m-lag first difference, decimated by m.
-    At most ``max_points`` averages are used (plenty for an estimate, and no full-length temporary).
+    At most ``max_points`` averages are used: the lag-1 correlation of 262,144 of them is known to ±0.002,
+    against steps of 0.25 between noise types, and a day at 100 Hz has 8.6 M (each call was a
+    strided pass over 1 M samples).
     Returns None when fewer than ``MIN_LAG1_AVERAGES`` averages exist: the estimate is unreliable there.
     """
     n_avg = (len(x) - 1) // m

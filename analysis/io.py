@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import fnmatch
 import re
+import threading
+from collections import OrderedDict
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -98,27 +100,67 @@ def read_stream(sources: Iterable[str | Path], channel: str | None = None) -> ob
     return st
 
 
+#: the pieces of the channels read last, by their files' names, sizes and modification times: a run's
+#: Allan, PSD and ORD steps read the same six channels in turn, and reading a simulated day's channel
+#: costs as much as its PSD. Bounded so that a long record does not pin memory: 1.5 GiB holds the six
+#: channels of 2.7 days at 100 Hz; older entries go first.
+CACHE_BYTES = 3 << 29
+_cache: OrderedDict[tuple, list[Piece]] = OrderedDict()
+_cache_lock = threading.Lock()  # channels may be analysed on two threads
+
+
+def _cache_key(sources: Sequence[str | Path], channel: str) -> tuple | None:
+    try:
+        files = [f for f in _expand_sources(sources) if _sds_channel(f) in (None, channel)]
+        return (channel, *((str(f.resolve()), st.st_size, st.st_mtime_ns) for f in files for st in [f.stat()]))
+    except (AnalysisInputError, OSError):
+        return None  # read_stream names the problem
+
+
 def read_channel(sources: Sequence[str | Path], channel: str) -> list[Piece]:
     """All samples of ``channel`` as contiguous pieces in time order (gaps split pieces).
 
-    Overlapping duplicates are merged away; data are float64 counts.
+    Overlapping duplicates are merged away; data are float64 counts, read-only (they may be shared
+    with the next caller that reads the same files unchanged).
     """
+    key = _cache_key(sources, channel)
+    with _cache_lock:
+        if key is not None and key in _cache:
+            _cache.move_to_end(key)
+            return list(_cache[key])
+    pieces = _read_channel(sources, channel)
+    for p in pieces:
+        p.data.flags.writeable = False
+    size = sum(p.data.nbytes for p in pieces)
+    if key is not None and size <= CACHE_BYTES:
+        with _cache_lock:
+            _cache[key] = pieces
+            while sum(q.data.nbytes for v in _cache.values() for q in v) > CACHE_BYTES:
+                _cache.popitem(last=False)
+    return list(pieces)
+
+
+def _read_channel(sources: Sequence[str | Path], channel: str) -> list[Piece]:
     st = read_stream(sources, channel)
     st = st.select(channel=channel)
     if len(st) == 0:
         raise AnalysisInputError(f"channel {channel} not found in {', '.join(map(str, sources))}")
-    st.merge(method=1)  # overlaps with identical data collapse; gaps become masked
-    st = st.split()  # masked gaps -> separate traces
     st.sort(keys=["starttime"])
-    pieces = [
-        Piece(
-            channel=channel,
-            start=float(tr.stats.starttime.timestamp),
-            sampling_rate=float(tr.stats.sampling_rate),
-            data=np.asarray(tr.data, dtype=np.float64),
-        )
-        for tr in st
-    ]
+    if _back_to_back(st):
+        pieces = [_joined(st, channel)]
+    else:
+        st.merge(method=1)  # overlaps with identical data collapse; gaps become masked
+        st = st.split()  # masked gaps -> separate traces
+        st.sort(keys=["starttime"])
+        pieces = [
+            Piece(
+                channel=channel,
+                start=float(tr.stats.starttime.timestamp),
+                sampling_rate=float(tr.stats.sampling_rate),
+                data=np.asarray(tr.data, dtype=np.float64),
+            )
+            for tr in st
+        ]
     # a float miniSEED can carry NaN or inf; one of them turns a whole PSD or fit into nulls
     bad = sum(int(np.count_nonzero(~np.isfinite(p.data))) for p in pieces)
     if bad:
@@ -127,6 +169,31 @@ def read_channel(sources: Sequence[str | Path], channel: str) -> list[Piece]:
             f"channel {channel} in {', '.join(map(str, sources))}: {bad} of {total} samples are NaN or infinite"
         )
     return pieces
+
+
+def _back_to_back(st: obspy.Stream) -> bool:
+    """True when the (time-sorted) traces are one station's and each starts one sample after the
+    last ended, as ObsPy's merge rounds it: the usual case of a run's archive (a trace per day file)."""
+    first = st[0].stats
+    for a, b in zip(st[:-1], st[1:], strict=True):
+        if b.stats.sampling_rate != first.sampling_rate or b.id != st[0].id:
+            return False
+        if round((b.stats.starttime - a.stats.endtime) * first.sampling_rate) != 1:
+            return False
+    return True
+
+
+def _joined(st: obspy.Stream, channel: str) -> Piece:
+    """Back-to-back traces as one float64 piece, filled in place: ObsPy's merge adds traces pairwise,
+    copying the growing record each time (0.2 s per day file on a campaign's 59 h recordings)."""
+    data = np.empty(sum(tr.stats.npts for tr in st), dtype=np.float64)
+    i = 0
+    for tr in st:
+        data[i : i + tr.stats.npts] = tr.data
+        i += tr.stats.npts
+    first = st[0].stats
+    return Piece(channel=channel, start=float(first.starttime.timestamp), sampling_rate=float(first.sampling_rate),
+                 data=data)
 
 
 def select_segments(segments: Iterable[Segment], pattern: str) -> list[Segment]:

@@ -63,7 +63,9 @@ instruments:
     url: socket://127.0.0.1:0
     serial: {baudrate: 9600, bytesize: 6, parity: N, stopbits: 1, dtr: true, rts: true}
     codec: send_mode
-    timeout: 3 s
+    # the simulated meter sends every min(reading_interval, timeout / 2.5) = 10 s (rig/sim_rig.py): one
+    # message per reading the engine takes, not ten (each costs a wake-up of the simulated rig)
+    timeout: 25 s
 
 references:
   multimeter:

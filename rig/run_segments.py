@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -17,12 +18,43 @@ def is_run_dir(path: str | Path) -> bool:
     return (Path(path) / "journal.jsonl").is_file()
 
 
+def _journal_key(run_dir: str | Path) -> tuple[str, int, int] | None:
+    path = Path(run_dir) / "journal.jsonl"
+    try:
+        st = path.stat()
+    except OSError:
+        return None  # read_journal names the problem
+    return str(path.resolve()), st.st_size, st.st_mtime_ns
+
+
+#: what was last taken from each journal, by its path, size and modification time: a campaign's
+#: journal has ~200,000 lines, and its temperature analysis and certificate asked for the readings
+#: and segments of one run over a hundred times (two minutes of JSON parsing)
+_from_journal: dict[tuple, Any] = {}
+
+
+def _cached(run_dir: str | Path, what: tuple, make: Callable[[], Any]) -> Any:
+    key = _journal_key(run_dir)
+    if key is None:
+        return make()
+    full = (*key, *what)
+    if full not in _from_journal:
+        for old in [k for k in _from_journal if k[0] == key[0] and k[1:3] != key[1:3]]:
+            del _from_journal[old]  # the journal has grown since
+        _from_journal[full] = make()
+    return _from_journal[full]
+
+
 def load_segments(run_dir: str | Path) -> list[Segment]:
     """Closed segments of a run, from ``segment_start``/``segment_end`` journal events.
 
     A segment still open when the journal ends (a crash) is dropped; ``rig resume`` closes it where
     the data stopped and opens it again, so one label may give several segments.
     """
+    return [s.model_copy() for s in _cached(run_dir, ("segments",), lambda: _load_segments(run_dir))]
+
+
+def _load_segments(run_dir: str | Path) -> list[Segment]:
     open_: dict[str, float] = {}
     out: list[Segment] = []
     for ev in read_journal(run_dir):
@@ -37,6 +69,11 @@ def load_segments(run_dir: str | Path) -> list[Segment]:
 
 def journal_readings(run_dir: str | Path, instrument: str, quantity: str = "temperature") -> list[tuple[float, float]]:
     """(ts, value) of the journal's reading lines of one instrument."""
+    return list(_cached(run_dir, ("readings", instrument, quantity),
+                        lambda: _journal_readings(run_dir, instrument, quantity)))
+
+
+def _journal_readings(run_dir: str | Path, instrument: str, quantity: str) -> list[tuple[float, float]]:
     out: list[tuple[float, float]] = []
     for ev in read_journal(run_dir):
         if ev.get("event") == "reading" and ev.get("instrument") == instrument and ev.get("quantity", quantity) == quantity:

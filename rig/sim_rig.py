@@ -85,8 +85,13 @@ def sim_kwargs(rig: RigConfig) -> dict[str, Any]:
                 kw["controller_device_id"] = inst.modbus.device_id
             if inst.time_constant:
                 thermal = ThermalParams(ambient_c=rig.site.ambient, chamber_tau_s=inst.time_constant)
-        elif inst.kind == "thermometer" and inst.codec:
-            kw["multimeter_mode"] = inst.codec
+        elif inst.kind == "thermometer":
+            if inst.codec:
+                kw["multimeter_mode"] = inst.codec
+            if inst.timeout:
+                # the meter's send interval (set on its front panel) as the operator would choose it:
+                # a fresh reading for every one the engine takes, well inside the read timeout
+                kw["multimeter_interval_s"] = min(rig.recording.reading_interval, inst.timeout / 2.5)
     kw["thermal"] = thermal
     kw["ports"] = ports
     return kw

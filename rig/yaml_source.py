@@ -6,6 +6,7 @@ ruamel.yaml records so every error can say ``file:line:column: message``.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -134,6 +135,21 @@ def load_yaml(path: str | Path, *, display: str | None = None, limits: Limits = 
     path = Path(path)
     name = display or str(path)
     text = read_text(path, name, limits.max_file_bytes)
+    key = (name, limits, text)
+    if key not in _parsed:
+        if len(_parsed) >= _PARSED_MAX:
+            _parsed.pop(next(iter(_parsed)))
+        _parsed[key] = _parse(text, name, limits)
+    return copy.deepcopy(_parsed[key])  # callers may change what they get
+
+
+#: documents parsed in this process, by name, limits and text: one run reads the sensor inventory
+#: and the rig file several times, and ruamel takes ~0.3 s for the inventory each time
+_parsed: dict[tuple[str, Limits, str], SourceDoc] = {}
+_PARSED_MAX = 64
+
+
+def _parse(text: str, name: str, limits: Limits) -> SourceDoc:
     yaml = checked_yaml(EventCheck(name, limits))
     try:
         node = yaml.load(text)

@@ -21,3 +21,67 @@ def test_a_channel_is_read_from_its_own_files_only(tmp_path):
     assert len(pieces) == 1 and np.array_equal(pieces[0].data, np.arange(500))
     with pytest.raises(AnalysisInputError, match="HJY"):
         read_channel([tmp_path], "HJY")
+
+
+def _write(path, data, start=0.0):
+    tr = obspy.Trace(np.asarray(data, dtype=np.int32), header={"network": "XX", "station": "I0083", "location": "00",
+                                                                "channel": "HJX", "sampling_rate": 100.0,
+                                                                "starttime": obspy.UTCDateTime(start)})
+    tr.write(str(path), format="MSEED", encoding="STEIM2", reclen=512)
+
+
+def test_a_channel_read_again_unchanged_comes_from_memory_and_a_changed_file_is_read_anew(tmp_path, monkeypatch):
+    import analysis.io as io
+
+    f = tmp_path / "a.mseed"
+    _write(f, np.arange(1000))
+    calls = []
+    real = io._read_channel
+    monkeypatch.setattr(io, "_read_channel", lambda s, c: calls.append(c) or real(s, c))
+    first = read_channel([f], "HJX")
+    again = read_channel([f], "HJX")
+    assert len(calls) == 1 and again[0].data is first[0].data
+    with pytest.raises(ValueError, match="read-only"):
+        first[0].data[0] = 5.0  # shared with later readers: nobody may change it
+    _write(f, np.arange(2000) * 2)  # the recording grew: its size (and time) changed
+    grown = read_channel([f], "HJX")
+    assert len(calls) == 2 and np.array_equal(grown[0].data, np.arange(2000) * 2)
+
+
+def test_the_cache_keeps_within_its_bound(tmp_path, monkeypatch):
+    import analysis.io as io
+
+    monkeypatch.setattr(io, "CACHE_BYTES", 3 * 1000 * 8)
+    monkeypatch.setattr(io, "_cache", type(io._cache)())
+    for i in range(5):
+        _write(tmp_path / f"{i}.mseed", np.arange(1000) + i)
+        read_channel([tmp_path / f"{i}.mseed"], "HJX")
+    assert len(io._cache) == 3  # the two oldest went
+    assert sum(p.data.nbytes for v in io._cache.values() for p in v) <= io.CACHE_BYTES
+
+
+def test_day_files_back_to_back_join_as_obspy_merges_them_and_a_gap_or_overlap_still_goes_through_obspy(tmp_path):
+    from analysis.io import _read_channel
+
+    rng = np.random.default_rng(3)
+    data = rng.integers(-1000, 1000, 3000)
+    # three files back to back (the middle one starting at the next sample), as a run's day files are
+    for i, (a, b) in enumerate([(0, 1000), (1000, 2200), (2200, 3000)]):
+        _write(tmp_path / f"{i}.mseed", data[a:b], start=a / 100.0)
+    joined = _read_channel([tmp_path], "HJX")
+    st = obspy.read(str(tmp_path / "*.mseed"))
+    st.merge(method=1)
+    assert len(joined) == 1 and np.array_equal(joined[0].data, st[0].data.astype(np.float64))
+    assert joined[0].start == pytest.approx(st[0].stats.starttime.timestamp, abs=1e-9)
+    # a 5-sample gap: two pieces; an overlap of identical samples: one, as ObsPy's merge has them
+    gap = tmp_path / "gap"
+    gap.mkdir()
+    _write(gap / "a.mseed", data[:1000])
+    _write(gap / "b.mseed", data[1005:2000], start=10.05)
+    assert [len(p.data) for p in _read_channel([gap], "HJX")] == [1000, 995]
+    over = tmp_path / "over"
+    over.mkdir()
+    _write(over / "a.mseed", data[:1000])
+    _write(over / "b.mseed", data[990:2000], start=9.9)
+    (piece,) = _read_channel([over], "HJX")
+    assert np.array_equal(piece.data, data[:2000])

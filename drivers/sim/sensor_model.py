@@ -234,6 +234,7 @@ class SensorModel:
         )
         self._temp_offsets = np.asarray(p.temperature_offsets_c, dtype=np.float64)
         self._comb_rot = np.zeros(3)  # extra cycles driven by rotation so far
+        self._comb_tab: np.ndarray | None = None
 
         self._rng = np.random.default_rng([*_unit_seed(seed, truth.serial), 1])
         self._gm = self._make_gm_bank()
@@ -341,32 +342,41 @@ class SensorModel:
             self._rrw = self._rrw + walk[-1]
         knots = np.vstack([self._coarse_last[None, :], coarse])  # value at the end of each coarse step
         self._coarse_last = coarse[-1].copy()
-        i = np.arange(b)
-        frac = ((i % d) + 1.0) / d
-        j = i // d
-        colored = knots[j] + (knots[j + 1] - knots[j]) * frac[:, None]
+        frac = (np.arange(d) + 1.0) / d  # each coarse step's d samples, as broadcast (m, d, 6) views
+        colored = (knots[:-1, None, :] + np.diff(knots, axis=0)[:, None, :] * frac[None, :, None]).reshape(b, 6)
         p = self.params
         tnoise = self._rng.normal(0.0, p.temperature_noise_c, (b, 3)) if p.temperature_noise_c > 0 else None
         comb = self._comb_wave(self._drawn, b, self._comb_rot) if np.any(self._comb_amp > 0) else None
         self._drawn += b
         return white, colored, tnoise, comb
 
+    #: points per cycle of the comb's tabulated waveform; linear interpolation between them is off by
+    #: (2π h / N)² / 8 of harmonic h: 3e-5 of the 12th harmonic's amplitude, 1e-11 rad/s at most
+    COMB_TABLE = 8192
+
+    def _comb_table(self) -> np.ndarray:
+        """One cycle of each axis' comb, (3, COMB_TABLE + 1) with the first point repeated at the end."""
+        if self._comb_tab is None:
+            x = 2.0 * math.pi * np.arange(self.COMB_TABLE + 1, dtype=np.float64) / self.COMB_TABLE
+            hx = np.outer(self._comb_h, x)  # (H, N+1)
+            a_cos, a_sin = self._comb_coef.imag, self._comb_coef.real  # a_h sin ψ_h, a_h cos ψ_h per (axis, h)
+            self._comb_tab = a_sin @ np.sin(hx) + a_cos @ np.cos(hx)
+        return self._comb_tab
+
     def _comb_wave(self, k0: int, n: int, rot: np.ndarray) -> np.ndarray:
         """The FOG comb (rad/s, (n, 3)) of samples k0 .. k0+n at rotation-driven phase ``rot`` (cycles;
-        (3,) or per sample (n, 3)): Σ_h a_h sin(h x + ψ_h), x = 2π φ, with sin hx and cos hx from the
-        Chebyshev recurrence (two sines in all instead of n·3·H)."""
+        (3,) or per sample (n, 3)): Σ_h a_h sin(h x + ψ_h), x = 2π φ, read from one tabulated cycle
+        per axis (the sum itself costs 12 harmonics × 3 axes per sample; a simulated day has 8.6 M)."""
         k = k0 + np.arange(n, dtype=np.float64) + 0.5  # at each sample's midpoint
-        x = 2.0 * math.pi * ((self._comb_phase0[None, :] + np.outer(k, self._comb_freq / self.fs) + rot) % 1.0)
-        s1, c1 = np.sin(x), np.cos(x)
-        two_c = 2.0 * c1
-        a_cos, a_sin = self._comb_coef.imag, self._comb_coef.real  # a_h sin ψ_h, a_h cos ψ_h per (axis, h)
-        out = s1 * a_sin[:, 0] + c1 * a_cos[:, 0]
-        s_prev, c_prev, s_h, c_h = np.zeros_like(x), np.ones_like(x), s1, c1
-        for h in range(1, self._comb_h.size):
-            s_prev, s_h = s_h, two_c * s_h - s_prev
-            c_prev, c_h = c_h, two_c * c_h - c_prev
-            out += s_h * a_sin[:, h] + c_h * a_cos[:, h]
-        return out
+        u = (self._comb_phase0[None, :] + np.outer(k, self._comb_freq / self.fs) + rot) % 1.0
+        u *= self.COMB_TABLE
+        i = u.astype(np.intp)
+        np.minimum(i, self.COMB_TABLE - 1, out=i)  # u rounds up to exactly N once in a while
+        u -= i
+        i += (np.arange(3) * (self.COMB_TABLE + 1))[None, :]
+        tab = self._comb_table().ravel()
+        lo = tab[i]
+        return lo + (tab[i + 1] - lo) * u
 
     def _noise(self, n: int) -> _NoiseBlock:
         """The next ``n`` samples of world-independent noise (views into the drawn blocks)."""

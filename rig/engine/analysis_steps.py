@@ -8,7 +8,9 @@ summary for the journal. Methods whose analysis is not available yet are recorde
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -86,22 +88,26 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
             raise no_segments([run_dir], [pattern], segments)
         channels = [action.args["channel"]] if action.args.get("channel") else [
             c for c in CHANNELS if sensor.is_connected(c)]
-        results: dict[str, Any] = {}
-        for c in channels:
+        recordings = [
+            TemperatureSegment(segment=s, temperature=t, temperature_std=sd)
+            for s in chosen or []
+            for t, sd in [segment_temperature(run_dir, s.label, s.start, s.end)]
+        ] if kind == "temperature" else []
+
+        def one(c: str) -> BaseModel:
             scale = inventory.scale_factor(sensor, c)
             if kind == "allan":
-                results[c] = analyze_allan([run_dir], c, chosen, scale=scale)
-            elif kind == "psd":
-                results[c] = analyze_psd([run_dir], c, chosen, scale=scale)
-            elif kind == "ord":
-                results[c] = analyze_ord([run_dir], c, chosen, scale=scale)
-            else:
-                recordings = [
-                    TemperatureSegment(segment=s, temperature=t, temperature_std=sd)
-                    for s in chosen or []
-                    for t, sd in [segment_temperature(run_dir, s.label, s.start, s.end)]
-                ]
-                results[c] = analyze_temperature([run_dir], c, recordings, scale=scale)
+                return analyze_allan([run_dir], c, chosen, scale=scale)
+            if kind == "psd":
+                return analyze_psd([run_dir], c, chosen, scale=scale)
+            if kind == "ord":
+                return analyze_ord([run_dir], c, chosen, scale=scale)
+            return analyze_temperature([run_dir], c, recordings, scale=scale)
+
+        # Channels are independent and numpy lets go of the GIL in its loops: two at a time use the
+        # second core (the rig waits for the step either way). Results and errors come in channel order.
+        with ThreadPoolExecutor(max_workers=min(2, os.cpu_count() or 1), thread_name_prefix="analysis") as pool:
+            results: dict[str, Any] = dict(zip(channels, pool.map(one, channels), strict=True))
         return _ChannelResults(results=results), ",".join(channels)
 
     return run
