@@ -17,7 +17,9 @@ sensors:
       HNZ: {scale_factor: 407091, std: 14894, source: Table 4}
   - serial: "0025"
     channels:
-      HJX: {scale_factor: 200217, std: 4628, source: Table 2}
+      # Table 2: this FOG scatters ten times more than the others (STD 4,628); the simulator
+      # draws its white noise that much larger
+      HJX: {scale_factor: 200217, std: 4628, source: Table 2, noise_scale: 10}
       HJY: nc
       HJZ: {scale_factor: 200848, std: 312, source: Table 2}
       HNX: {scale_factor: 407031, std: 18567, source: Table 4}

@@ -253,6 +253,8 @@ class ChannelSpec(Strict):
     scale_factor: float | None = Field(None, gt=0)  # counts per rad/s (HJ*) or per m/s^2 (HN*)
     std: float | None = Field(None, ge=0)
     source: str = ""
+    #: white noise of the simulated unit's channel relative to the model's default (a noisier channel)
+    noise_scale: float = Field(1.0, gt=0)
 
 
 def _channel(v: Any) -> Any:

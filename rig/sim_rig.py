@@ -20,11 +20,14 @@ SIM_ROLE = {"imu": "imu", "step_table": "table", "temperature_controller": "temp
 
 
 def truth_of(inventory: SensorInventory, sensor: SensorSpec) -> SensorTruth:
-    """The simulator's truth for a unit: its inventory scale factors and dead channels."""
+    """The simulator's truth for a unit: its inventory scale factors (the model's nominal where the
+    inventory has none, as for HNY, which the paper could not calibrate), dead channels and noisier
+    channels."""
     return SensorTruth(
         serial=sensor.serial,
         scale_factors={c: inventory.scale_factor(sensor, c) for c in CHANNELS},
         connected={c: sensor.is_connected(c) for c in CHANNELS},
+        noise_scale={c: spec.noise_scale for c, spec in sensor.channels.items() if spec.noise_scale != 1.0},
     )
 
 

@@ -211,11 +211,12 @@ def test_the_certificate_carries_the_results_beyond_the_reference_method(tilt_ca
 
 
 def test_each_unit_gets_its_own_seeded_misalignment_of_realistic_size():
-    from drivers.sim.sensor_model import NoiseParams, paper_serials, paper_truth
+    from drivers.sim.sensor_model import NoiseParams
 
     mats = []
-    for serial in paper_serials():
-        truth = paper_truth(serial)
+    inventory = load_sensors(DEFAULT_SENSORS)
+    for sensor in inventory.sensors:
+        truth = truth_of(inventory, sensor)
         world = World(ManualClock(0.0), truth)
         mg, ma = SensorModel(truth, world, 100.0, SEED).misalignment
         again = SensorModel(truth, world, 100.0, SEED).misalignment
@@ -227,15 +228,16 @@ def test_each_unit_gets_its_own_seeded_misalignment_of_realistic_size():
     a = np.concatenate([m[1][off] for m in mats])
     assert 0.3e-3 < g.std() < 0.8e-3 and 1e-3 < a.std() < 2.2e-3  # FOG triad ~0.5 mrad, MEMS ~1.5 mrad
     assert len({round(float(x), 12) for x in g}) == g.size  # every unit its own
-    quiet = SensorModel(paper_truth(SERIAL), World(ManualClock(0.0), paper_truth(SERIAL)), 100.0, SEED,
-                        params=NoiseParams.quiet())
+    world, _ = _truth()
+    quiet = SensorModel(world.truth, world, 100.0, SEED, params=NoiseParams.quiet())
     assert not np.any(quiet.misalignment[0]) and not np.any(quiet.misalignment[1])  # the exact signal stays exact
 
 
 def test_misalignment_reaches_the_samples():
-    from drivers.sim.sensor_model import NoiseParams, paper_truth
+    from drivers.sim.sensor_model import NoiseParams
 
-    truth = paper_truth(SERIAL)
+    inv = load_sensors(DEFAULT_SENSORS)
+    truth = truth_of(inv, inv.get(SERIAL))
     world = World(ManualClock(0.0), truth)
     params = NoiseParams.quiet()
     params.accel_misalignment_rad = 1.5e-3

@@ -73,10 +73,10 @@ def test_orientation_from_segment_labels():
 
 def test_rolled_frame_matches_the_simulated_world():
     from drivers.clock import ManualClock
-    from drivers.sim.sensor_model import paper_truth
     from drivers.sim.world import World
+    from rig.sim_rig import sensor_truth
 
-    w = World(ManualClock(0.0), paper_truth("0083"), latitude_deg=LAT)
+    w = World(ManualClock(0.0), sensor_truth("0083"), latitude_deg=LAT)
     for h, r in POSITIONS:
         w.mount.heading_deg, w.mount.roll_deg = h, r
         assert earth_rate_in_sensor(LAT, h, r) == pytest.approx(w.earth_rate_sensor(), abs=1e-15)

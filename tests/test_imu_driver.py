@@ -13,8 +13,8 @@ from drivers.base import FrameBatch, InertialSensor, InstrumentLinkLost, Instrum
 from drivers.clock import VirtualClock
 from drivers.imu50 import IMU50
 from drivers.sim.imu_sim import IMUSimulator
-from drivers.sim.sensor_model import paper_truth
 from drivers.sim.world import World
+from rig.sim_rig import sensor_truth
 
 SPEED = 100.0
 FS = 100.0
@@ -31,7 +31,7 @@ class Rig:
 @pytest.fixture
 async def rig() -> AsyncIterator[Rig]:
     clock = VirtualClock()
-    world = World(clock, paper_truth("0083"))
+    world = World(clock, sensor_truth("0083"))
     sim = IMUSimulator(world, clock=clock, sample_rate=FS)
     await sim.start()
     imu = IMU50("imu", sim.url, clock=clock, sample_rate=FS)

@@ -18,16 +18,17 @@ import pytest
 from drivers.clock import VirtualClock
 from drivers.imu50 import IMU50
 from drivers.sim.imu_sim import IMUSimulator
-from drivers.sim.sensor_model import NoiseParams, paper_truth
+from drivers.sim.sensor_model import NoiseParams
 from drivers.sim.world import World
 from drivers.virtual_time import run_virtual
+from rig.sim_rig import sensor_truth
 
 FS = 100.0
 SPEED = 100.0
 QUIET_S = 12.0
 MARGIN_S = 0.5
 THETA = math.asin((1.0 / 3.0) * 1.0 / 405.0)
-SF = paper_truth("0083").scale_factors
+SF = sensor_truth("0083").scale_factors
 
 
 @dataclass
@@ -42,7 +43,7 @@ class Recording:
 
 async def record_one_step(sign: int) -> Recording:
     clock = VirtualClock()
-    world = World(clock, paper_truth("0083"))
+    world = World(clock, sensor_truth("0083"))
     world.mount.setup = "tilt_lever"
     world.mount.axis = "Y"
     world.mount.sign = sign

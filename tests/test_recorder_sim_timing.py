@@ -17,16 +17,16 @@ import obspy
 from drivers.clock import VirtualClock
 from drivers.imu50 import IMU50
 from drivers.sim.imu_sim import IMUSimulator
-from drivers.sim.sensor_model import paper_truth
 from drivers.sim.world import World
 from rig.engine.recorder import Recorder
+from rig.sim_rig import sensor_truth
 
 
 def test_recorded_times_within_1ms_of_the_simulators_truth_under_20ms_jitter(tmp_path):
     async def go():
         # real time (speed 1): host arrival times carry only the real latency plus the injected jitter
         clock = VirtualClock()
-        truth = paper_truth("0083")
+        truth = sensor_truth("0083")
         world = World(clock, truth)
         sim = IMUSimulator(world, truth, clock, sample_rate=100.0)
         rng = np.random.default_rng(11)

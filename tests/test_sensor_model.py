@@ -10,8 +10,10 @@ import pytest
 from scipy.signal import welch
 
 from drivers.clock import ManualClock
-from drivers.sim.sensor_model import NoiseParams, SensorModel, paper_serials, paper_truth
+from drivers.sim.sensor_model import NoiseParams, SensorModel
 from drivers.sim.world import World
+from rig.config import load_sensors
+from rig.sim_rig import sensor_truth
 
 FS = 100.0
 T0 = 1_700_000_000.0
@@ -20,7 +22,7 @@ THETA_STEP = math.asin((1.0 / 3.0) * 1.0 / 405.0)  # one 1 mm step on the lever,
 
 def make(serial: str = "0083", params: NoiseParams | None = None, seed: int = 1) -> tuple[World, SensorModel]:
     clock = ManualClock(start=T0)
-    truth = paper_truth(serial)
+    truth = sensor_truth(serial)
     world = World(clock, truth)
     return world, SensorModel(truth, world, FS, seed, params=params, t0=T0)
 
@@ -31,16 +33,29 @@ def allan_at(x: np.ndarray, m: int) -> float:
     return float(np.sqrt(0.5 * np.mean(np.diff(y) ** 2)))
 
 
-def test_paper_truth_tables():
-    assert len(paper_serials()) == 20
-    t = paper_truth("0083")
+def test_truth_is_the_inventory_of_the_papers_units():
+    # the values below are the paper's (Table 2 HJY, Table 4 HNZ of unit 0083); HNY was never calibrated
+    # (the units cannot lie on their sides), so its truth is the inventory's nominal factor
+    inventory = load_sensors()
+    assert len(inventory.sensors) == 20
+    t = sensor_truth("0083")
     assert t.scale_factors["HJY"] == 201082 and t.scale_factors["HNZ"] == 413184
-    assert t.scale_factors["HNY"] == pytest.approx((411917 + 413184) / 2)
-    assert all(t.connected.values())
-    dead = paper_truth("0215")
+    assert t.scale_factors["HNY"] == inventory.nominal_accelerometer_scale_factor == 412000
+    assert all(t.connected.values()) and t.noise_scale == {}
+    dead = sensor_truth("0215")
     assert not dead.connected["HJY"] and not dead.connected["HNX"] and dead.connected["HNZ"]
+    # 0025's HJX scatters ten times more than the others in Table 2 (STD 4,628 against ~300)
+    assert sensor_truth("0025").noise_scale == {"HJX": 10.0}
     with pytest.raises(KeyError):
-        paper_truth("9999")
+        sensor_truth("9999")
+
+
+def test_a_noisier_channel_of_the_truth_gets_more_white_noise():
+    clock = ManualClock(start=T0)
+    quiet = sensor_truth("0083")
+    noisy = dataclasses.replace(quiet, noise_scale={"HJX": 10.0})
+    sigma = [SensorModel(t, World(clock, t), FS, 1, t0=T0).white_sigma(15.0) for t in (quiet, noisy)]
+    assert sigma[1][0] == pytest.approx(10.0 * sigma[0][0]) and np.array_equal(sigma[1][1:], sigma[0][1:])
 
 
 def test_dead_channels_output_zeros():
@@ -61,7 +76,7 @@ def test_white_noise_gives_the_configured_arw():
     _, model = make(params=no_artefacts)
     n = 400_000
     counts, _ = model.generate(n)
-    sf = np.array([paper_truth("0083").scale_factors[c] for c in ("HJX", "HJY", "HJZ", "HNX", "HNY", "HNZ")])
+    sf = np.array([sensor_truth("0083").scale_factors[c] for c in ("HJX", "HJY", "HJZ", "HNX", "HNY", "HNZ")])
     rate = counts / sf
     params = NoiseParams()
     arw = params.fog_arw_rad_sqrt_s
@@ -85,7 +100,7 @@ def test_level_quiet_sensor_reads_scale_factor_times_earth_rate_and_gravity():
     world, model = make(params=NoiseParams.quiet())
     n = 6000
     counts, _ = model.generate(n)
-    truth = paper_truth("0083")
+    truth = sensor_truth("0083")
     earth = world.earth_rate_sensor()
     for i, ch in enumerate(("HJX", "HJY", "HJZ")):
         # error-feedback quantisation: the sum never strays more than ½ count from the exact sum
@@ -101,7 +116,7 @@ def test_tilt_step_integrates_to_scale_factor_times_angle_across_calls():
     parts = [model.generate(n)[0] for n in (150, 77, 1, 300, 72)]  # 6 s, uneven calls
     counts = np.concatenate(parts)
     n = counts.shape[0]
-    sf = paper_truth("0083").scale_factors
+    sf = sensor_truth("0083").scale_factors
     axis = world.tilt_axis_vector()
     earth = world.earth_rate_sensor()
     theta = float(world.tilt_rad(np.array([T0 + 10.0]))[0])
@@ -120,7 +135,7 @@ def test_vertical_step_double_integrates_to_scale_factor_times_displacement():
     world.mount.setup = "vertical"
     world.table_move_to(1.0, t=T0 + 1.0)
     counts = np.concatenate([model.generate(n)[0] for n in (123, 250, 227)])
-    sf = paper_truth("0083").scale_factors["HNZ"]
+    sf = sensor_truth("0083").scale_factors["HNZ"]
     dyn = counts[:, 5].astype(np.float64) - sf * world.gravity  # remove the exact gravity part
     displacement = np.cumsum(np.cumsum(dyn) / FS) / FS  # counts·s²
     assert displacement[-1] == pytest.approx(sf * 1e-3, rel=1e-4)
@@ -180,7 +195,7 @@ def test_standing_on_its_side_the_step_and_gravity_go_to_hnx():
     world.mount.setup, world.mount.axis = "vertical", "X"
     world.table_move_to(1.0, t=T0 + 1.0)
     counts = np.concatenate([model.generate(n)[0] for n in (123, 250, 227)])
-    sf = paper_truth("0083").scale_factors["HNX"]
+    sf = sensor_truth("0083").scale_factors["HNX"]
     dyn = counts[:, 3].astype(np.float64) - sf * world.gravity
     displacement = np.cumsum(np.cumsum(dyn) / FS) / FS
     assert displacement[-1] == pytest.approx(sf * 1e-3, rel=1e-4)

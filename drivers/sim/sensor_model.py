@@ -78,7 +78,7 @@ class NoiseParams:
     #: board and block temperatures relative to the sensor body (°C): FOG, accelerometer, board
     temperature_offsets_c: tuple[float, float, float] = (0.4, 0.2, 1.5)
     temperature_noise_c: float = 0.005
-    #: per-channel multiplier on the white noise (e.g. the paper's noisy HJX of unit 0025)
+    #: per-channel multiplier on the white noise (a unit's noisier channel, see ``SensorTruth.noise_scale``)
     channel_noise_scale: dict[str, float] = field(default_factory=dict)
     gyro_misalignment_rad: float = 5e-4  # σ of each off-diagonal m_ij of the FOG triad
     accel_misalignment_rad: float = 1.5e-3  # σ of each off-diagonal m_ij of the MEMS triad
@@ -114,60 +114,6 @@ class NoiseParams:
         return self.accel_noise_ug_sqrt_hz * UG
 
 
-# The paper's Tables 2 and 4 (counts per rad/s, counts per m/s²); None = 'nc' (not connected).
-# HNY was never calibrated (the units cannot lie on their sides): its truth is the mean of HNX/HNZ.
-_TABLE2: dict[str, tuple[float | None, float | None, float | None]] = {
-    "0024": (200721, 200966, 200147), "0025": (200217, None, 200848), "0034": (199494, 200442, 200171),
-    "0063": (203097, 203509, 203308), "0067": (203236, 203915, 203835), "0083": (200689, 201082, 200499),
-    "0102": (203186, 203291, 203281), "0110": (200747, 201010, 201373), "0150": (200972, 201112, 201004),
-    "0170": (200221, 200544, 200961), "0173": (200653, 201282, 200948), "0215": (200968, None, 201126),
-    "0285": (203263, 203265, 202118), "0293": (202397, 202092, 201595), "0320": (199464, 200215, 199812),
-    "0337": (200083, 200136, 200408), "0342": (201549, 201954, 201915), "0347": (201673, 202045, 201436),
-    "0505": (201542, 201663, 201618), "0664": (200885, None, 200982),
-}  # fmt: skip
-_TABLE4: dict[str, tuple[float | None, float | None]] = {
-    "0024": (410806, 407091), "0025": (407031, 406292), "0034": (409195, 416221), "0063": (None, 411635),
-    "0067": (412381, 404720), "0083": (411917, 413184), "0102": (416146, 412305), "0110": (405746, 409390),
-    "0150": (415073, 415086), "0170": (416082, 413792), "0173": (408875, 416936), "0215": (None, 409410),
-    "0285": (400483, 422534), "0293": (423882, 415986), "0320": (415662, 414580), "0337": (422381, None),
-    "0342": (414306, 406266), "0347": (411903, 416931), "0505": (407151, 414869), "0664": (404975, 407266),
-}  # fmt: skip
-_PAPER_NOISE_QUIRKS: dict[str, dict[str, float]] = {"0025": {"HJX": 10.0}}  # Table 2: HJX STD 10x the others
-
-
-def paper_serials() -> list[str]:
-    """Serial numbers of the twenty units in the paper."""
-    return sorted(_TABLE2)
-
-
-def paper_truth(serial: str) -> SensorTruth:
-    """A simulated unit whose true scale factors are the paper's Tables 2 and 4 for ``serial``.
-
-    'nc' channels are dead (``connected`` False) and get the mean of the unit's other factors, so a
-    nominal value exists. HNY has no table entry; it is connected, with the mean of HNX and HNZ.
-    """
-    if serial not in _TABLE2:
-        raise KeyError(f"unit {serial!r} is not in the paper's tables; known: {', '.join(paper_serials())}")
-    gyro = _TABLE2[serial]
-    hnx, hnz = _TABLE4[serial]
-    gyro_ok = [g for g in gyro if g is not None]
-    acc_ok = [a for a in (hnx, hnz) if a is not None]
-    g_mean = sum(gyro_ok) / len(gyro_ok)
-    a_mean = sum(acc_ok) / len(acc_ok)
-    values = [*gyro, hnx, a_mean, hnz]
-    sf: dict[str, float] = {}
-    connected: dict[str, bool] = {}
-    for i, (ch, v) in enumerate(zip(CHANNELS, values, strict=True)):
-        connected[ch] = v is not None
-        sf[ch] = float(v) if v is not None else (g_mean if i < 3 else a_mean)
-    return SensorTruth(serial=serial, scale_factors=sf, connected=connected)
-
-
-def paper_noise(serial: str) -> NoiseParams:
-    """Default noise, with the paper's per-unit quirks (e.g. 0025's noisy HJX)."""
-    return NoiseParams(channel_noise_scale=dict(_PAPER_NOISE_QUIRKS.get(serial, {})))
-
-
 #: white normals, bias instability + random walk, temperature-readout noise, and the comb (rad/s) at
 #: the rotation-driven phase it had when drawn
 _NoiseBlock = tuple[np.ndarray, np.ndarray, "np.ndarray | None", "np.ndarray | None"]
@@ -199,7 +145,8 @@ class SensorModel:
         self.truth = truth
         self.world = world
         self.fs = float(sample_rate)
-        self.params = params if params is not None else paper_noise(truth.serial)
+        # the unit's own noisier channels (from its truth) unless the caller sets the noise itself
+        self.params = params if params is not None else NoiseParams(channel_noise_scale=dict(truth.noise_scale))
         self.t0 = world.clock.now() if t0 is None else float(t0)
         self.samples = 0  # index of the next sample
         p = self.params

@@ -25,11 +25,16 @@ Setup = Literal["tilt_lever", "tilt_direct", "vertical"]
 
 @dataclass
 class SensorTruth:
-    """The simulated unit: its true scale factors (counts per rad/s, counts per m/s²) and dead channels."""
+    """The simulated unit: its true scale factors (counts per rad/s, counts per m/s²), dead channels and
+    channels noisier than the model's default (white-noise multiplier per channel, 1 when absent).
+
+    The simulators hold no unit tables of their own: whoever builds a simulated rig fills this in
+    (the rig reads it from its sensor inventory)."""
 
     serial: str
     scale_factors: dict[str, float]
     connected: dict[str, bool]
+    noise_scale: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
