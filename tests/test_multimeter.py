@@ -8,16 +8,9 @@ import pytest
 
 from drivers.base import InstrumentTimeout, Thermometer
 from drivers.clock import VirtualClock
-from drivers.metrahit import (
-    BD232Codec,
-    Metrahit,
-    MultimeterCodec,
-    SendModeCodec,
-    decode_bd232_wire,
-    encode_bd232_reply,
-    encode_bd232_request,
-    encode_send_mode,
-)
+from drivers.metrahit import BD232Codec, Metrahit, MultimeterCodec, SendModeCodec
+from drivers.metrahit.bd232 import decode_bd232_wire, encode_bd232_reply, encode_bd232_request
+from drivers.metrahit.send_mode import encode_send_mode
 from drivers.modbus_controller import ModbusTemperatureController
 from drivers.sim.controller_sim import ControllerSimulator
 from drivers.sim.multimeter_sim import MultimeterSimulator

@@ -14,13 +14,9 @@ import contextlib
 from typing import Literal
 
 from drivers.clock import Clock
-from drivers.metrahit import (
-    FUNC_TEMPERATURE,
-    SEND_INTERVALS_S,
-    decode_bd232_wire,
-    encode_bd232_reply,
-    encode_send_mode,
-)
+from drivers.metrahit.bd232 import decode_bd232_wire, encode_bd232_reply
+from drivers.metrahit.reading import FUNC_TEMPERATURE
+from drivers.metrahit.send_mode import SEND_INTERVALS_S, encode_send_mode
 from drivers.sim.loopback import LoopbackServer
 from drivers.sim.world import FaultPlan, World
 
