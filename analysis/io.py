@@ -7,7 +7,6 @@ Segments (labelled time windows) are passed in as data; ``rig`` reads them from 
 
 from __future__ import annotations
 
-import fnmatch
 import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -127,28 +126,6 @@ def read_channel(sources: Sequence[str | Path], channel: str) -> list[Piece]:
             f"channel {channel} in {', '.join(map(str, sources))}: {bad} of {total} samples are NaN or infinite"
         )
     return pieces
-
-
-def select_segments(segments: Iterable[Segment], pattern: str) -> list[Segment]:
-    """Segments whose label matches the shell-style ``pattern`` (``tilt/HJY/*``), in time order."""
-    return sorted((s for s in segments if fnmatch.fnmatchcase(s.label, pattern)), key=lambda s: s.start)
-
-
-def cut(pieces: Sequence[Piece], start: float, end: float) -> list[Piece]:
-    """The parts of ``pieces`` inside ``[start, end)``."""
-    out: list[Piece] = []
-    # UNIX times near 1.7e9 s carry ~2.4e-7 s of float64 rounding (2.4e-5 samples at 100 Hz), so a
-    # boundary meant to fall on a sample needs a tolerance well above that, here 1e-3 samples
-    tol = 1e-3
-    for p in pieces:
-        i0 = max(0, int(np.ceil((start - p.start) * p.sampling_rate - tol)))
-        i1 = min(len(p.data), int(np.ceil((end - p.start) * p.sampling_rate - tol)))
-        if i1 > i0:
-            out.append(
-                Piece(channel=p.channel, start=p.start + i0 / p.sampling_rate,
-                      sampling_rate=p.sampling_rate, data=p.data[i0:i1])
-            )
-    return out
 
 
 def require_live(piece_data: np.ndarray, channel: str) -> None:

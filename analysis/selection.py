@@ -1,28 +1,65 @@
-"""Choosing the data to analyse: a run's segments (by label pattern) applied to the pieces of a channel."""
+"""Choosing the data to analyse: a run's segments (by label pattern) applied to the pieces of a channel.
+
+The one selection every analysis uses (the engine's analysis steps and ``rig analyze`` alike): the
+segments whose labels match a shell-style pattern, their windows merged where they overlap or touch,
+and the samples inside those windows. Merging keeps every sample once: ``tilt/HJY/*`` matches both a
+position (``tilt/HJY/pos1``) and its steps (``tilt/HJY/pos1/step07``), and a segment closed and opened
+again by ``rig resume`` ends where its continuation starts. Disjoint windows stay separate pieces, so
+no Allan difference, PSD segment or tilt step spans the time between two segments.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import fnmatch
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from analysis.io import AnalysisInputError, Piece, Segment, cut, require_live, select_segments
+from analysis.io import AnalysisInputError, Piece, Segment, require_live
 
 
-def segment_windows(segments: Sequence[Segment], pattern: str) -> list[tuple[float, float]]:
-    """Union of the windows of the segments matching ``pattern``, as disjoint sorted intervals.
+def select_segments(segments: Iterable[Segment], pattern: str) -> list[Segment]:
+    """Segments whose label matches the shell-style ``pattern`` (``tilt/HJY/*``), in time order."""
+    return sorted((s for s in segments if fnmatch.fnmatchcase(s.label, pattern)), key=lambda s: s.start)
 
-    Patterns such as ``tilt/HJY/*`` match both a position (``tilt/HJY/pos1``) and its steps
-    (``tilt/HJY/pos1/step07``); merging overlapping windows keeps every sample once.
-    """
-    chosen = select_segments(segments, pattern)
+
+def merge_windows(segments: Iterable[Segment]) -> list[tuple[float, float]]:
+    """The union of the segments' ``[start, end)`` windows as disjoint sorted intervals: windows that
+    overlap or touch (one ends where the next starts) become one."""
     out: list[tuple[float, float]] = []
-    for s in chosen:
+    for s in sorted(segments, key=lambda s: s.start):
         if out and s.start <= out[-1][1]:
             out[-1] = (out[-1][0], max(out[-1][1], s.end))
         else:
             out.append((s.start, s.end))
     return out
+
+
+def segment_windows(segments: Sequence[Segment], pattern: str) -> list[tuple[float, float]]:
+    """The merged windows of the segments matching ``pattern``."""
+    return merge_windows(select_segments(segments, pattern))
+
+
+def cut(pieces: Sequence[Piece], start: float, end: float) -> list[Piece]:
+    """The parts of ``pieces`` inside ``[start, end)``."""
+    out: list[Piece] = []
+    # UNIX times near 1.7e9 s carry ~2.4e-7 s of float64 rounding (2.4e-5 samples at 100 Hz), so a
+    # boundary meant to fall on a sample needs a tolerance well above that, here 1e-3 samples
+    tol = 1e-3
+    for p in pieces:
+        i0 = max(0, int(np.ceil((start - p.start) * p.sampling_rate - tol)))
+        i1 = min(len(p.data), int(np.ceil((end - p.start) * p.sampling_rate - tol)))
+        if i1 > i0:
+            out.append(
+                Piece(channel=p.channel, start=p.start + i0 / p.sampling_rate,
+                      sampling_rate=p.sampling_rate, data=p.data[i0:i1])
+            )
+    return out
+
+
+def pieces_in(pieces: Sequence[Piece], segments: Sequence[Segment]) -> list[Piece]:
+    """The parts of ``pieces`` inside the (merged) windows of ``segments``."""
+    return [q for a, b in merge_windows(segments) for q in cut(pieces, a, b)]
 
 
 def select_pieces(pieces: Sequence[Piece], segments: Sequence[Segment] | None, pattern: str | None) -> list[Piece]:
@@ -33,14 +70,12 @@ def select_pieces(pieces: Sequence[Piece], segments: Sequence[Segment] | None, p
     """
     if segments is None or pattern is None:
         return list(pieces)
-    windows = segment_windows(segments, pattern)
-    if not windows:
+    chosen = select_segments(segments, pattern)
+    if not chosen:
         labels = sorted({s.label for s in segments})
         shown = ", ".join(labels[:12]) + (" ..." if len(labels) > 12 else "")
         raise AnalysisInputError(f"no segment matches {pattern!r} (segments: {shown or 'none'})")
-    out: list[Piece] = []
-    for a, b in windows:
-        out.extend(cut(pieces, a, b))
+    out = pieces_in(pieces, chosen)
     if not out:
         ch = pieces[0].channel if pieces else "?"
         raise AnalysisInputError(f"channel {ch}: no samples inside the segments matching {pattern!r}")

@@ -15,7 +15,7 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from analysis.allan import AllanResult, DataType, Progress, TauSpec, allan_deviation
-from analysis.io import AnalysisInputError, Piece, Segment, cut, read_channel, require_live
+from analysis.io import AnalysisInputError, Piece, Segment, read_channel, require_live
 from analysis.noise_types import NoiseTypes, Quantity, identify_noise
 from analysis.ord import OperatingRange, operating_range
 from analysis.psd import (
@@ -28,6 +28,7 @@ from analysis.psd import (
     peaks_and_comb,
     welch_psd,
 )
+from analysis.selection import pieces_in
 from analysis.temperature_dependence import (
     PAPER_CENTRES,
     TemperatureDependence,
@@ -56,7 +57,7 @@ def load_pieces(sources: Sources, channel: str, segments: Sequence[Segment] | No
     """Contiguous pieces of ``channel`` inside ``segments`` (all data if None), live and at one rate."""
     pieces = read_channel(list(sources), channel)
     if segments is not None:
-        pieces = [p for s in segments for p in cut(pieces, s.start, s.end)]
+        pieces = pieces_in(pieces, segments)
         if not pieces:
             labels = ", ".join(s.label for s in segments) or "(none)"
             raise AnalysisInputError(f"channel {channel}: no samples inside the segments {labels}")

@@ -12,10 +12,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
 
 from pydantic import BaseModel
 
@@ -23,48 +21,23 @@ from analysis.calibration_earth import analyze_earth_rotation, analyze_gravity
 from analysis.calibration_step import StepTableOptions, analyze_step
 from analysis.calibration_tilt import analyze_tilt
 from analysis.geometry import TiltGeometry
-from analysis.io import AnalysisInputError, Segment, select_segments
+from analysis.io import AnalysisInputError
 from analysis.motion import DetectionOptions
 from analysis.results import StepCalibrationResult
 from analysis.uncertainty import UncertaintyBudget
 from rig.calibration_context import CalibrationContext
+from rig.cli_analyze_common import add_inputs, note, print_json, select_run_segments
 from rig.cli_guard import guarded
-from rig.run_segments import is_run_dir, load_segments, no_segments
 
 DEG_H = math.pi / 180.0 / 3600.0  # 1 deg/h in rad/s
-
-
-class _Selection(NamedTuple):
-    segments: list[Segment] | None
-    pattern: str | None
-
-
-def _note(msg: str) -> None:
-    print(msg, file=sys.stderr)
-
-
-def _select(files: Sequence[str], explicit: str | None, defaults: Sequence[str]) -> _Selection:
-    """Segments of the run directories among ``files`` and the pattern to apply to them."""
-    runs = [f for f in files if is_run_dir(f)]
-    if not runs:
-        if explicit:
-            raise AnalysisInputError(f"--segment {explicit!r} needs a run directory (one with journal.jsonl)")
-        return _Selection(segments=None, pattern=None)
-    segments = [s for r in runs for s in load_segments(r)]
-    for pat in [explicit] if explicit else defaults:
-        if select_segments(segments, pat):
-            _note(f"using the segments matching {pat!r} of {', '.join(runs)}")
-            return _Selection(segments=segments, pattern=pat)
-    # no fallback to all data: a tilt run analysed as a step run gives nonsense with exit 0
-    raise no_segments(runs, [explicit] if explicit else defaults, segments)
 
 
 def _emit(args: argparse.Namespace, result: BaseModel, human: Callable[[], str]) -> int:
     if args.json:
         exclude = None if args.with_arrays else {"figure"}
-        obj = json.loads(result.model_dump_json(exclude=exclude))  # NaN/inf become null: valid JSON
+        obj = json.loads(result.model_dump_json(exclude=exclude))
         obj["sources"] = [str(f) for f in args.files]
-        print(json.dumps(obj))
+        print_json(obj)
     else:
         print(human())
     return 0
@@ -105,7 +78,7 @@ def _context(args: argparse.Namespace) -> CalibrationContext:
     if args.rig is not None:
         return CalibrationContext.from_file(args.rig)
     ctx = CalibrationContext.for_sources(list(args.files))
-    _note(f"calibration context from {ctx.source}")
+    note(f"calibration context from {ctx.source}")
     return ctx
 
 
@@ -114,7 +87,7 @@ def _run_tilt(args: argparse.Namespace) -> int:
     geo_given = any(v is not None for v in (args.lever, args.height_mm, args.length_mm))
     if args.angle is not None and geo_given:
         raise AnalysisInputError("give either --angle or --lever/--height-mm/--length-mm, not both")
-    sel = _select(args.files, args.segment, [f"tilt/{args.channel}/*"])
+    sel = select_run_segments(args.files, args.segment, [f"tilt/{args.channel}/*"])
     ctx = _context(args)
     geometry = None
     if args.angle is None:
@@ -136,7 +109,7 @@ def _run_tilt(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------------ step
 def _run_step(args: argparse.Namespace) -> int:
-    sel = _select(args.files, args.segment, [f"step/{args.channel}/*"])
+    sel = select_run_segments(args.files, args.segment, [f"step/{args.channel}/*"])
     ctx = _context(args)
     height_mm = _given(args.height_mm, ctx.accelerometer_step * 1e3)
     opts = StepTableOptions(guard_s=args.guard_s, window_s=args.window_s, trend_order=args.trend_order,
@@ -153,7 +126,7 @@ def _run_earth(args: argparse.Namespace) -> int:
     chans = tuple(c.strip() for c in args.channels.split(","))
     if len(chans) != 3 or not all(chans):
         raise AnalysisInputError(f"--channels needs three names (horizontal, horizontal, vertical), got {args.channels!r}")
-    sel = _select(args.files, args.segment, ["earth/*"])
+    sel = select_run_segments(args.files, args.segment, ["earth/*"])
     ctx = _context(args)
     r = analyze_earth_rotation(
         args.files, _given(args.latitude, ctx.latitude_deg), channels=(chans[0], chans[1], chans[2]),
@@ -177,7 +150,7 @@ def _run_earth(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------------ gravity
 def _run_gravity(args: argparse.Namespace) -> int:
-    sel = _select(args.files, args.segment, ["gravity/*", "earth/*"])
+    sel = select_run_segments(args.files, args.segment, ["gravity/*", "earth/*"])
     ctx = _context(args)
     r = analyze_gravity(args.files, args.channel, _given(args.g, ctx.gravity), segments=sel.segments,
                         pattern=sel.pattern or "earth/*", section_s=args.section_s, points=args.points,
@@ -197,9 +170,7 @@ def _run_gravity(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------------ parsers
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("files", nargs="+", metavar="FILES", help="miniSEED files, folders or run directories")
-    p.add_argument("--segment", metavar="PATTERN", help="segment label pattern of a run (shell-style)")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_inputs(p)
     p.add_argument("--with-arrays", action="store_true", help="include the figure arrays in the JSON")
     p.add_argument("--rig", type=Path, default=None,
                    help="rig file giving site, geometry and references (default: the run's own rig.yaml, "

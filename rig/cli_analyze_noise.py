@@ -1,8 +1,9 @@
 """``rig analyze`` subcommands for self-noise: allan, psd, temperature, ord, compare.
 
 Each takes miniSEED files, folders and/or run directories. For a run directory the journal's segments
-select the data (``--segment PATTERN``, default ``noise/*``); several matching segments are pooled
-(no difference or PSD segment spans two of them). ``--scale`` (counts per rad/s or per m/s²) gives
+select the data (``--segment PATTERN``, default ``noise/*``); several matching segments are pooled,
+overlapping or touching ones merged (:mod:`analysis.selection`), and no difference or PSD segment
+spans the time between two of them. ``--scale`` (counts per rad/s or per m/s²) gives
 SI results; without it results are in counts. With ``--json`` exactly one JSON object goes to
 stdout; progress and messages go to stderr. Bad input exits with status 2 and a message naming the
 file or channel.
@@ -11,16 +12,12 @@ file or channel.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import sys
-import time
-from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from analysis.allan import AllanResult, allan_deviation
-from analysis.io import AnalysisInputError, Piece, Segment, cut, read_channel, require_live, select_segments
+from analysis.io import AnalysisInputError, Piece, Segment, read_channel, require_live
 from analysis.noise_types import NoiseTypes, identify_noise
 from analysis.ord import operating_range
 from analysis.psd import (
@@ -32,6 +29,7 @@ from analysis.psd import (
     welch_psd,
 )
 from analysis.reference_compare import compare_with_self_noise, reference_psd
+from analysis.selection import pieces_in
 from analysis.self_noise import (
     TemperatureSegment,
     channel_quantity,
@@ -41,128 +39,35 @@ from analysis.self_noise import (
 )
 from analysis.temperature_dependence import PAPER_CENTRES
 from analysis.temperature_dependence import PAPER_SEGMENT_SECONDS as TEMPERATURE_SEGMENT_SECONDS
+from rig.cli_analyze_common import (
+    Progress,
+    add_inputs,
+    note,
+    parse_floats,
+    parse_lowpass,
+    parse_taus,
+    parse_time,
+    print_json,
+    run_scale,
+    select_run_segments,
+)
 from rig.cli_guard import guarded
 from rig.cli_types import positive_number
-from rig.config import load_sensors
-from rig.run_segments import is_run_dir, load_segments, no_segments, segment_temperature
+from rig.run_segments import is_run_dir, segment_temperature
 
 DEFAULT_PATTERN = "noise/*"
 INT32_FULL_SCALE = 2**31 - 1  # the recorder's clip level in counts
 
 
-def _note(msg: str) -> None:
-    print(msg, file=sys.stderr)
-
-
-class _Progress:
-    """Fraction-done reports turned into an ETA line on stderr, at most once a second, after 2 s."""
-
-    def __init__(self, what: str) -> None:
-        self.what = what
-        self.t0 = time.monotonic()
-        self.last = 0.0
-        self.shown = False
-        self.tty = sys.stderr.isatty()
-
-    def __call__(self, fraction: float) -> None:
-        now = time.monotonic()
-        elapsed = now - self.t0
-        if elapsed < 2.0 or now - self.last < 1.0 or fraction <= 0:
-            return
-        self.last = now
-        eta = elapsed * (1.0 - fraction) / fraction
-        end = "\r" if self.tty else "\n"
-        print(f"{self.what}: {100 * min(fraction, 1.0):5.1f} % done, ETA {eta:5.0f} s", end=end,
-              file=sys.stderr, flush=True)
-        self.shown = True
-
-    def done(self) -> None:
-        if self.shown and self.tty:
-            print(file=sys.stderr)
-
-
-# ----------------------------------------------------------------------------------------- input
-_quantity = channel_quantity
-_unit = channel_unit
-
-
-def _segments_of(files: Sequence[str], pattern: str | None) -> list[tuple[str, float, float]] | None:
-    """(label, start, end) of the selected segments of the run directories, or None for all data."""
-    runs = [f for f in files if is_run_dir(f)]
-    if not runs:
-        if pattern:
-            raise AnalysisInputError(f"--segment {pattern!r} needs a run directory (one with journal.jsonl)")
-        return None
-    pat = pattern or DEFAULT_PATTERN
-    segments = [s for r in runs for s in load_segments(r)]
-    chosen = select_segments(segments, pat)
-    if not chosen:  # no fallback to all data: "self-noise" over table moves is no self-noise
-        raise no_segments(runs, [pat], segments)
-    _note(f"using {len(chosen)} segment(s) matching {pat!r}: {', '.join(s.label for s in chosen)}")
-    return [(s.label, s.start, s.end) for s in chosen]
-
-
-def _load(files: Sequence[str], channel: str, pattern: str | None) -> list[Piece]:
-    """The pieces of ``channel`` to analyse (cut to the selected segments), live and at one rate."""
-    segs = _segments_of(files, pattern)
-    chosen = None if segs is None else [Segment(label=lab, start=a, end=b) for lab, a, b in segs]
-    return load_pieces(list(files), channel, chosen)
-
-
-def _run_scale(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-    """Without ``--scale``, a run directory's own sensor inventory gives the channel's scale factor (as
-    the engine's analysis step uses it), so results are in SI and agree with the run's."""
-
-    def handler(args: argparse.Namespace) -> int:
-        if getattr(args, "scale", None) is None and getattr(args, "channel", None):
-            runs = [f for f in args.files if is_run_dir(f) and (Path(f) / "run.json").is_file()]
-            if runs:
-                meta = json.loads((Path(runs[0]) / "run.json").read_text())
-                inventory = load_sensors(Path(runs[0]) / "sensors.yaml")
-                args.scale = inventory.scale_factor(inventory.get(meta["sensor"]), args.channel)
-                _note(f"--scale {args.scale:g} from {runs[0]}/sensors.yaml (sensor {meta['sensor']})")
-        return run(args)
-
-    return handler
-
-
-def _parse_taus(text: str) -> str | list[float]:
-    if text in ("octave", "log"):
-        return text
-    try:
-        taus = [float(t) for t in text.split(",") if t.strip()]
-    except ValueError as exc:
-        raise AnalysisInputError(f"--taus {text!r}: use octave, log or a list of seconds like 1,10,100") from exc
-    if not taus or any(t <= 0 for t in taus):
-        raise AnalysisInputError(f"--taus {text!r}: τ values must be positive seconds")
-    return taus
-
-
-def _floats(text: str, what: str) -> list[float]:
-    try:
-        return [float(t) for t in text.split(",") if t.strip()]
-    except ValueError as exc:
-        raise AnalysisInputError(f"{what} {text!r}: expected numbers separated by commas") from exc
-
-
-def _clean(obj: Any) -> Any:
-    """Replace NaN/inf by None so that the output is valid JSON."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    return obj
-
-
-def _print_json(obj: dict[str, Any]) -> None:
-    print(json.dumps(_clean(obj)))
+def _load(files: list[str], channel: str, pattern: str | None) -> list[Piece]:
+    """The pieces of ``channel`` to analyse (inside the selected segments), live and at one rate."""
+    return load_pieces(files, channel, select_run_segments(files, pattern, [DEFAULT_PATTERN]).chosen)
 
 
 # ----------------------------------------------------------------------------------------- allan
 def allan_json(res: AllanResult, nt: NoiseTypes) -> dict[str, Any]:
-    """The JSON object of ``rig analyze allan`` (keys as in issue 6, plus the MDEV bounds and α per τ)."""
+    """The JSON object of ``rig analyze allan``: τ, OADEV and MDEV with their 68 % bounds, α per τ, the
+    noise-type sections and the IEEE 952 coefficients."""
     return {
         "taus": res.taus, "adev": res.adev, "mdev": res.mdev,
         "adev_ci": [[lo, hi] for lo, hi in res.adev_ci],
@@ -177,14 +82,14 @@ def allan_json(res: AllanResult, nt: NoiseTypes) -> dict[str, Any]:
 
 def _run_allan(args: argparse.Namespace) -> int:
     pieces = _load(args.files, args.channel, args.segment)
-    unit = _unit(args.channel, args.scale)
-    prog = _Progress(f"allan {args.channel}")
-    res = allan_deviation([p.data for p in pieces], pieces[0].sampling_rate, taus=_parse_taus(args.taus),
+    unit = channel_unit(args.channel, args.scale)
+    prog = Progress(f"allan {args.channel}")
+    res = allan_deviation([p.data for p in pieces], pieces[0].sampling_rate, taus=parse_taus(args.taus),
                           data_type=args.data_type, scale=args.scale or 1.0, unit=unit, progress=prog)
     prog.done()
-    nt = identify_noise(res, _quantity(args.channel))
+    nt = identify_noise(res, channel_quantity(args.channel))
     if args.json:
-        _print_json(allan_json(res, nt))
+        print_json(allan_json(res, nt))
         return 0
     lines = [f"Allan deviation of {args.channel} ({res.n_samples} samples in {res.n_pieces} piece(s), "
              f"{res.sampling_rate:g} Hz), unit {unit}" + ("" if args.scale else " (no --scale: counts)"),
@@ -202,15 +107,11 @@ def _run_allan(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------------------------------- psd
-def _lowpass(text: str) -> float | None:
-    return None if text.lower() in ("none", "off", "0") else float(text)
-
-
 def _psd_of(args: argparse.Namespace, pieces: list[Piece], segment_seconds: float) -> PsdResult:
-    prog = _Progress(f"psd {args.channel}")
+    prog = Progress(f"psd {args.channel}")
     res = welch_psd([p.data for p in pieces], pieces[0].sampling_rate, segment_seconds=segment_seconds,
-                    overlap=args.overlap, lowpass_hz=_lowpass(args.lowpass), scale=args.scale or 1.0,
-                    unit=_unit(args.channel, args.scale), progress=prog)
+                    overlap=args.overlap, lowpass_hz=parse_lowpass(args.lowpass), scale=args.scale or 1.0,
+                    unit=channel_unit(args.channel, args.scale), progress=prog)
     prog.done()
     return res
 
@@ -225,7 +126,7 @@ def _run_psd(args: argparse.Namespace) -> int:
     res = _psd_of(args, pieces, args.segment_seconds)
     peaks, comb = peaks_and_comb(res, min_prominence_db=args.min_prominence)
     if args.json:
-        _print_json({
+        print_json({
             "frequency": res.frequency, "psd": res.psd,
             "peaks": [{"frequency": p.frequency, "prominence_db": p.prominence_db} for p in peaks],
             "comb": None if comb is None else {
@@ -252,22 +153,18 @@ def _run_psd(args: argparse.Namespace) -> int:
 
 # ----------------------------------------------------------------------------------- temperature
 def _recordings(args: argparse.Namespace) -> list[tuple[str, float, float | None, list[Piece]]]:
-    explicit = _floats(args.temperatures, "--temperatures") if args.temperatures else None
+    explicit = parse_floats(args.temperatures, "--temperatures") if args.temperatures else None
     plain: list[tuple[str, float | None]] = []
     out: list[tuple[str, float, float | None, list[Piece]]] = []
     for item in args.files:
         path, _, temp = item.rpartition("@") if "@" in item else (item, "", "")
         if is_run_dir(path):
             pieces = read_channel([path], args.channel)
-            run_segs = load_segments(path)
-            segs = select_segments(run_segs, args.segment or DEFAULT_PATTERN)
-            if not segs:
-                raise no_segments([path], [args.segment or DEFAULT_PATTERN], run_segs)
-            for s in segs:
-                cut_pieces = cut(pieces, s.start, s.end)
+            for s in select_run_segments([path], args.segment, [DEFAULT_PATTERN]).chosen or []:
+                cut_pieces = pieces_in(pieces, [s])
                 if not cut_pieces:
                     raise AnalysisInputError(f"{path}: segment {s.label}: no {args.channel} samples")
-                mean, std = segment_temperature(path, s.label, s.start, s.end, _note)
+                mean, std = segment_temperature(path, s.label, s.start, s.end, note)
                 out.append((s.label, mean, std, cut_pieces))
         else:
             try:
@@ -295,10 +192,10 @@ def _run_temperature(args: argparse.Namespace) -> int:
         [TemperatureSegment(segment=Segment(label=lab, start=ps[0].start, end=ps[-1].end), temperature=t,
                             temperature_std=sd) for lab, t, sd, ps in recs],
         args.channel, scale=args.scale, segment_seconds=args.segment_seconds, overlap=args.overlap,
-        lowpass_hz=_lowpass(args.lowpass), length_seconds=args.length, centres=_floats(args.centres, "--centres"))
-    _note(f"each recording cut to the same length ({'--length' if args.length else 'the shortest'})")
+        lowpass_hz=parse_lowpass(args.lowpass), length_seconds=args.length, centres=parse_floats(args.centres, "--centres"))
+    note(f"each recording cut to the same length ({'--length' if args.length else 'the shortest'})")
     if args.json:
-        _print_json(res.model_dump())
+        print_json(res.model_dump())
         return 0
     lines = [f"Temperature dependence of {args.channel} (median √PSD per half-octave, {res.unit}"
              + ("" if args.scale else ", no --scale: counts") + ")"]
@@ -320,10 +217,10 @@ def _run_ord(args: argparse.Namespace) -> int:
     else:
         peak = INT32_FULL_SCALE / (args.scale or 1.0)
         source = "int32 recorder full scale (2^31-1 counts); give --full-scale for the sensor's range"
-        _note(f"clip level: {source}")
-    res = operating_range(psd, peak, quantity=_quantity(args.channel), clip_source=source)
+        note(f"clip level: {source}")
+    res = operating_range(psd, peak, quantity=channel_quantity(args.channel), clip_source=source)
     if args.json:
-        _print_json(res.model_dump())
+        print_json(res.model_dump())
         return 0
     lines = [f"Operating range of {args.channel} ({res.convention}); clip {res.clip_peak:.4g} {res.unit} peak, "
              f"{res.clip_rms:.4g} {res.unit} RMS ({res.clip_source})",
@@ -337,17 +234,6 @@ def _run_ord(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------- compare
-def _time(text: str | None) -> float | None:
-    if text is None:
-        return None
-    import obspy
-
-    try:
-        return float(obspy.UTCDateTime(text).timestamp)
-    except Exception as exc:  # UTCDateTime raises several types
-        raise AnalysisInputError(f"{text!r} is not a time (use ISO 8601, e.g. 2017-11-01T08:40:00)") from exc
-
-
 def _run_compare(args: argparse.Namespace) -> int:
     pieces = _load(args.files, args.channel, args.segment)
     sensor = _psd_of(args, pieces, args.segment_seconds)
@@ -355,11 +241,11 @@ def _run_compare(args: argparse.Namespace) -> int:
         if not Path(f).exists():
             raise AnalysisInputError(f"{f}: no such file or directory")
     ref = reference_psd(args.reference, args.reference_channel or args.channel, args.inventory,
-                        output=args.output, start=_time(args.start), end=_time(args.end),
+                        output=args.output, start=parse_time(args.start), end=parse_time(args.end),
                         segment_seconds=sensor.segment_seconds, overlap=sensor.overlap)
     res = compare_with_self_noise(sensor, ref)
     if args.json:
-        _print_json(res.model_dump())
+        print_json(res.model_dump())
         return 0
     bands = ", ".join(f"{a:.3g}–{b:.3g} Hz" for a, b in res.bands_above) or "nowhere"
     print(f"{args.reference_channel or args.channel} reference vs {args.channel} self-noise ({res.unit}/√Hz): "
@@ -368,14 +254,11 @@ def _run_compare(args: argparse.Namespace) -> int:
 
 
 # -------------------------------------------------------------------------------------- register
-def _common(p: argparse.ArgumentParser, *, channel_required: bool = True) -> None:
-    p.add_argument("files", nargs="+", metavar="FILE", help="miniSEED file, folder or run directory")
-    p.add_argument("--channel", required=channel_required, help="channel code, e.g. HJX or HNZ")
+def _common(p: argparse.ArgumentParser) -> None:
+    add_inputs(p, DEFAULT_PATTERN)
+    p.add_argument("--channel", required=True, help="channel code, e.g. HJX or HNZ")
     p.add_argument("--scale", type=positive_number, default=None, metavar="COUNTS_PER_UNIT",
                    help="scale factor, counts per rad/s (HJ*) or per m/s² (HN*); results in SI")
-    p.add_argument("--segment", default=None, metavar="PATTERN",
-                   help=f"journal segments of a run directory to use (default {DEFAULT_PATTERN!r})")
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
 def _psd_options(p: argparse.ArgumentParser, segment_seconds: float) -> None:
@@ -393,13 +276,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--taus", default="octave", help="octave, log, or seconds like 1,10,100")
     p.add_argument("--data-type", choices=["rate", "angle"], default="rate",
                    help="rate (default) or angle (integrated) samples")
-    p.set_defaults(func=guarded("allan", _run_scale(_run_allan)))
+    p.set_defaults(func=guarded("allan", run_scale(_run_allan)))
 
     p = sub.add_parser("psd", help="Welch PSD with peaks and the ramp-peak comb")
     _common(p)
     _psd_options(p, PAPER_SEGMENT_SECONDS)
     p.add_argument("--min-prominence", type=float, default=3.0, help="peak prominence threshold, dB")
-    p.set_defaults(func=guarded("psd", _run_scale(_run_psd)))
+    p.set_defaults(func=guarded("psd", run_scale(_run_psd)))
 
     p = sub.add_parser("temperature", help="self-noise per half-octave against temperature")
     _common(p)
@@ -410,14 +293,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="centre frequencies of the linear fits, Hz")
     p.add_argument("--length", type=float, default=None,
                    help="cut every recording to this many seconds (default: the shortest)")
-    p.set_defaults(func=guarded("temperature", _run_scale(_run_temperature)))
+    p.set_defaults(func=guarded("temperature", run_scale(_run_temperature)))
 
     p = sub.add_parser("ord", help="operating range diagram (Evans et al. 2010)")
     _common(p)
     _psd_options(p, PAPER_SEGMENT_SECONDS)
     p.add_argument("--full-scale", type=positive_number, default=None, metavar="PEAK",
                    help="peak amplitude at which the channel clips, in SI (with --scale) or counts")
-    p.set_defaults(func=guarded("ord", _run_scale(_run_ord)))
+    p.set_defaults(func=guarded("ord", run_scale(_run_ord)))
 
     p = sub.add_parser("compare", help="reference (building) recording against the self-noise")
     _common(p)

@@ -18,8 +18,8 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from analysis.cross_axis import SensitivityMatrixResult
-from analysis.io import AnalysisInputError, Segment, read_channel, select_segments
-from analysis.selection import select_pieces
+from analysis.io import AnalysisInputError, Segment, read_channel
+from analysis.selection import select_pieces, select_segments
 from analysis.tilt_responses import ACCELS, GYROS, TiltRunResponses, measure_tilt_run
 from rig.calibration_context import CalibrationContext
 from rig.config import SensorInventory, SensorSpec

@@ -71,7 +71,7 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
     named), in SI units with the inventory's scale factors."""
 
     def run(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
-        from analysis.io import select_segments
+        from analysis.selection import select_segments
         from analysis.self_noise import (
             TemperatureSegment,
             analyze_allan,
