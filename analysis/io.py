@@ -128,6 +128,15 @@ def read_channel(sources: Sequence[str | Path], channel: str) -> list[Piece]:
     return pieces
 
 
+def missing_samples(pieces: Sequence[Piece]) -> int:
+    """Samples absent from the gaps between consecutive pieces of one channel (time order): what dropped
+    or corrupted IMU frames leave in the data."""
+    total = 0
+    for a, b in zip(pieces, pieces[1:], strict=False):
+        total += max(0, int(round((b.start - a.end) * a.sampling_rate)))
+    return total
+
+
 def require_live(piece_data: np.ndarray, channel: str) -> None:
     """Refuse a channel that carries no signal (all zeros or constant: 'nc', not connected)."""
     if piece_data.size == 0:

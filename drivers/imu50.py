@@ -14,7 +14,8 @@ import numpy as np
 
 from drivers.base import FrameBatch, InstrumentLinkLost, InstrumentTimeout
 from drivers.clock import Clock, RealClock
-from drivers.stdbin import CounterTracker, DecodedFrames, StdbinDecoder
+from drivers.frame_accounting import CounterTracker
+from drivers.stdbin import DecodedFrames, StdbinDecoder
 from drivers.transport import SerialSettings, SerialTransport, reconnect_with_backoff
 
 
@@ -64,6 +65,7 @@ class IMU50:
         self._transport = SerialTransport(url, self.settings, name=name, clock=self.clock)
         self._tracker = CounterTracker()
         self._pending: list[FrameBatch] = []
+        self._undelivered = 0  # corrupted frames not yet reported in a delivered batch
         self._closed = True
         self.stats = IMUStats()
 
@@ -77,6 +79,7 @@ class IMU50:
         self._closed = False
         self.stats = IMUStats()
         self._tracker = CounterTracker()
+        self._undelivered = 0
         self._decoder = self._decoder_factory()
         self._pending.clear()
         await self._transport.open()
@@ -148,9 +151,10 @@ class IMU50:
                 return batch
 
     async def _reconnect(self) -> None:
-        lost = self._decoder.reset()  # a partial frame cut by the outage
+        # a partial frame cut by the outage: reported with the next frames, whose counter gap it explains
+        lost = self._decoder.reset()
         self.stats.corrupted += lost
-        self._tracker.add_corrupted(lost)
+        self._undelivered += lost
         await reconnect_with_backoff(self._transport, attempts=self.reconnect_attempts)
         self.stats.reconnects += 1
 
@@ -158,7 +162,13 @@ class IMU50:
         return InstrumentTimeout(self.name, self.url, f"no valid IMU frame within {timeout:g} s")
 
     def _account(self, d: DecodedFrames, arrived: float) -> FrameBatch:
-        missing, dropped = self._tracker.update(d.counter, d.corrupted)
+        # Corruption seen without good frames (a damaged read, a frame cut by a reconnect) goes out with
+        # the next delivered batch: whoever counts frames from the batches (the recorder) then has the
+        # same corrupted frames, and so the same dropped ones, as this driver.
+        self._undelivered += d.corrupted
+        corrupted = self._undelivered if len(d) else 0
+        self._undelivered -= corrupted
+        missing, dropped = self._tracker.update(d.counter, corrupted)
         s = self.stats
         s.frames += len(d)
         s.corrupted += d.corrupted
@@ -172,7 +182,7 @@ class IMU50:
             counts=d.counts,
             temperatures=d.temperatures,
             host_time=np.full(len(d), arrived, dtype=np.float64),
-            corrupted=d.corrupted,
+            corrupted=corrupted,
             extra={
                 "missing": float(missing),
                 "dropped": float(dropped),

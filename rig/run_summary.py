@@ -3,7 +3,8 @@
 Each analysis the journal records (in order) with its headline value, expanded uncertainty U and a
 guarded-acceptance verdict against the sensor model's limits (``config/limits/<MODEL>.yaml``, as the
 certificate judges it), the time the run took on the rig's clock, interlock trips, operator deviations
-(an answer other than the prompt's first choice, a pause, an abort, a resume), then the run directory
+(an answer other than the prompt's first choice, a pause, an abort, a resume), the recorder's account of
+the IMU frames (recorded, dropped, corrupted, gaps in the data), then the run directory
 and the certificate PDF where one was made. ``rig run``/``rig resume`` print it at the end; it reads
 the files again rather than trusting the process's memory, so it shows what a later reader will find.
 """
@@ -18,6 +19,8 @@ from typing import Any, TextIO
 
 from rig.engine.journal import read_journal
 
+RECORDING_FIELDS = ("frames", "dropped", "corrupted", "gaps")
+
 
 @dataclass
 class _Journal:
@@ -31,6 +34,8 @@ class _Journal:
     analyses: list[dict[str, Any]] = field(default_factory=list)
     trips: list[str] = field(default_factory=list)
     deviations: list[str] = field(default_factory=list)
+    #: the recorder's frame accounting, summed over the processes of the run (each writes its own)
+    recording: dict[str, int] = field(default_factory=dict)
 
 
 def _read(run_dir: Path) -> _Journal:
@@ -56,6 +61,9 @@ def _read(run_dir: Path) -> _Journal:
                 j.deviations.append(f"{when} answered {ev.get('answer')!r} (not {offered[0]!r}) to: {ev.get('message')}")
         elif kind in ("pause", "abort"):
             j.deviations.append(f"{when} {kind}: {ev.get('reason') or ev.get('message') or ''}".rstrip(": "))
+        elif kind == "recording":
+            for k in RECORDING_FIELDS:
+                j.recording[k] = j.recording.get(k, 0) + int(ev.get(k) or 0)
         elif kind == "resume":
             j.deviations.append(f"{when} resumed after the process stopped")
     return j
@@ -131,6 +139,14 @@ def _earth_vertical(run_dir: Path, res: dict[str, Any]) -> tuple[str, float, flo
         return None
 
 
+def _recording_line(rec: dict[str, int]) -> str:
+    """The IMU data as the recorder accounted it (its count of dropped frames is the run's)."""
+    if not rec:
+        return "  recording: no account (the run wrote none)"
+    return (f"  recording: {rec['frames']} frames, {rec['dropped']} dropped, {rec['corrupted']} corrupted, "
+            f"{rec['gaps']} gap(s) in the data")
+
+
 def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     """The summary of a run (lines for the terminal) and its certificate PDF, if one was made."""
     run_dir = Path(run_dir)
@@ -140,6 +156,7 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     clock = "simulated clock" if j.simulated else "rig clock"
     lines = [f"run {run_dir.name}: {j.status}" + (f" ({j.message})" if j.message else ""),
              f"  procedure {j.procedure}, sensor {j.sensor}, took {took} ({clock})"]
+    lines.append(_recording_line(j.recording))
     lines.append(f"results ({len(j.analyses)}; U expanded, k = 2; verdict by guarded acceptance):"
                  if j.analyses else "results: none")
     lines += [_result_line(run_dir, ev, limits) for ev in j.analyses]

@@ -9,7 +9,8 @@ import pytest
 
 from analysis.io import AnalysisInputError, read_channel
 from analysis.psd import welch_psd
-from drivers.stdbin import CounterTracker, StdbinFloatDecoder, encode_float_frames
+from drivers.frame_accounting import CounterTracker
+from drivers.stdbin import StdbinFloatDecoder, encode_float_frames
 from rig.cli import main
 
 FS = 100.0

@@ -7,9 +7,9 @@ import struct
 import numpy as np
 import pytest
 
+from drivers.frame_accounting import CounterTracker
 from drivers.stdbin import (
     FRAME_SIZE,
-    CounterTracker,
     StdbinDecoder,
     StdbinFloatDecoder,
     encode_float_frames,

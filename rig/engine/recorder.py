@@ -28,6 +28,7 @@ import obspy
 
 from drivers.base import CHANNELS, FrameBatch
 from drivers.clock import Clock
+from drivers.frame_accounting import CounterTracker
 from drivers.virtual_time import offload
 from rig.engine.timebase import LOCKED_RESIDUAL_S, TimeBase, Unwrapper, timing_quality
 
@@ -45,7 +46,8 @@ class RecorderStats:
 
     frames: int = 0
     written: int = 0
-    dropped: int = 0
+    dropped: int = 0  # frames that never arrived (drivers.frame_accounting: the run's count of record)
+    missing: int = 0  # all frames absent from the data: dropped plus corrupted ones that left a counter gap
     corrupted: int = 0
     gaps: int = 0
     epochs: int = 0
@@ -89,12 +91,12 @@ class Recorder:
         self.chunk_s = chunk_s
         self.fsync = fsync
         self.stats = RecorderStats()
+        self._frame_account = CounterTracker()
         self._timebase = TimeBase()
         self._unwrap_counter = Unwrapper()
         self._unwrap_ticks = Unwrapper()
         # one entry per batch; each batch keeps the time base of its epoch
         self._pending: list[_Pending] = []
-        self._last_counter: int | None = None  # last counter added (this epoch, unwrapped)
         self._last_raw: int | None = None
         self._last_ticks: int | None = None  # ticks of the newest frame taken in (this epoch)
         self._written_counter: int | None = None  # last counter written
@@ -108,6 +110,8 @@ class Recorder:
         """Take a batch of frames (no I/O here)."""
         n = len(batch)
         self.stats.corrupted += batch.corrupted
+        self._frame_account.update(batch.counter, batch.corrupted)
+        self.stats.dropped, self.stats.missing = self._frame_account.dropped, self._frame_account.missing
         if n == 0:
             return
         first_raw = int(batch.counter[0])
@@ -117,13 +121,6 @@ class Recorder:
         self._last_raw = int(batch.counter[-1])
         counter = self._unwrap_counter(batch.counter)
         ticks = self._unwrap_ticks(batch.validity_ticks)
-        if self._last_counter is not None:
-            missing = int(counter[0]) - self._last_counter - 1
-            if missing > 0:
-                self.stats.dropped += missing
-        inner = np.diff(counter)
-        self.stats.dropped += int(np.sum(inner[inner > 1] - 1))
-        self._last_counter = int(counter[-1])
         self._last_ticks = int(ticks[-1])
         candidate = self._timebase.observe(ticks, batch.host_time)
         assert candidate is not None  # n > 0
@@ -146,7 +143,6 @@ class Recorder:
         self._timebase = TimeBase()
         self._unwrap_counter = Unwrapper()
         self._unwrap_ticks = Unwrapper()
-        self._last_counter = None
         self._last_ticks = None
         self.stats.epochs += 1
 
