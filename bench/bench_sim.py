@@ -1,6 +1,6 @@
 """Simulated rig on virtual time: wall time of a simulated day of self-noise, and of a whole campaign.
 
-Targets (issue 9, on the 2-core development machine): one simulated day of self-noise recording
+Targets (on the 2-core development machine): one simulated day of self-noise recording
 (100 Hz, six channels, recorded and analysed) in under 30 s of wall time; the paper's campaign
 (about six days of rig time) in under 3 minutes.
 

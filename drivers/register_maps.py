@@ -1,4 +1,4 @@
-"""Register maps of Modbus temperature controllers, as data (protocols.md §3).
+"""Register maps of Modbus temperature controllers, as data.
 
 A :class:`ControllerProfile` says, for each role (``pv``, ``setpoint``, ...), which register holds
 it, which function code reads it (3 holding, 4 input), how it is scaled (x10 for 0.1 °C display

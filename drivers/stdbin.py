@@ -1,6 +1,6 @@
 """iXblue STDBIN V3 framing for the IMU50: a vectorised encoder and streaming decoders.
 
-Frame layout (big-endian, 65 bytes; see ``reference/protocols.md`` §1):
+Frame layout (big-endian, 65 bytes):
 
 ======  ====  ===============================================================
 offset  size  field

@@ -1,4 +1,4 @@
-"""Step-table driver speaking the Zaber ASCII subset (protocols.md §4), positions in micrometres.
+"""Step-table driver speaking the Zaber ASCII subset, positions in micrometres.
 
 Every command carries a message id (0..99) so that a reply that arrives late, after a timeout, is
 recognised as stale and skipped instead of being taken for the answer to the next command. Replies

@@ -1,4 +1,4 @@
-# Earth rate without the bias (beyond the reference method, issue 16): the quiet earth-rotation
+# Earth rate without the bias (beyond the reference method): the quiet earth-rotation
 # recording of earth_reference.yaml, repeated in several orientations on the pier. Level at four
 # headings (X to north, east, south, west: each horizontal gyro sees +/-Omega*cos(lat) and zero), then
 # on its side (rolled -90 degrees about X, Y down) where the mount allows: at heading 90 Z sees

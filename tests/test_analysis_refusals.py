@@ -1,4 +1,4 @@
-"""No silent fallback (issue 14, point 3): an analysis of a run without the segments it needs is refused
+"""No silent fallback: an analysis of a run without the segments it needs is refused
 with exit 2 and the labels the run does have, instead of analysing all data with exit 0."""
 
 from __future__ import annotations

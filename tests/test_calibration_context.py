@@ -1,4 +1,4 @@
-"""The calibration context of record (issue 10, point 1): the run's own rig file feeds the engine's
+"""The calibration context of record: the run's own rig file feeds the engine's
 analysis and `rig analyze RUN_DIR` alike."""
 
 from __future__ import annotations

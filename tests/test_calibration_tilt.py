@@ -2,7 +2,7 @@
 
 Noise: angle random walk 0.6 deg/h·√s, i.e. σ ≈ 5.9 counts per sample at 100 Hz. With dwell times of
 6–10 s each step height (165.5 count·s) scatters by ≈ 0.7 %, so the mean of 32 steps has a standard
-error ≈ 0.12 %; the tests require the truth within 4 standard errors and within the issue's 0.3 %.
+error ≈ 0.12 %; the tests require the truth within 4 standard errors and within 0.3 % (the required accuracy).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Calibration certificates (issue 11): a short campaign on the simulated rig ends in a certificate;
+"""Calibration certificates: a short campaign on the simulated rig ends in a certificate;
 its PDF, JSON and StationXML agree, ObsPy can use the StationXML, numbers are never reused."""
 
 from __future__ import annotations

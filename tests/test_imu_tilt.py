@@ -1,4 +1,4 @@
-"""One tilt-table step, recorded through the simulator, the socket and the driver (issue 3).
+"""One tilt-table step, recorded through the simulator, the socket and the driver.
 
 The lever setup tilts sensor 0083 about Y by θ = arcsin((1/3)·1 mm/405 mm) = 8.23e-4 rad. The
 integrated HJY counts (bias and earth rate removed with the quiet parts) must equal SF × θ within

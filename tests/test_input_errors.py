@@ -1,4 +1,4 @@
-"""Bad input of every kind the adversarial pass found (issue 17, points 5-7): a located error and exit 2.
+"""Bad input of every kind an adversarial review found: a located error and exit 2.
 
 Each case is a small file (or command-line value) and the exact ``line:column`` and message it must
 get; before the fix each of these was a traceback (exit 1), a silent acceptance, or an echo of a

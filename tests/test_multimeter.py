@@ -16,7 +16,7 @@ from drivers.sim.controller_sim import ControllerSimulator
 from drivers.sim.multimeter_sim import MultimeterSimulator
 from drivers.sim.world import SensorTruth, World
 
-EXAMPLE = bytes.fromhex("0E 32 30 30 30 35 34 33 32 30 30 31 34")  # protocols.md §2.2: 23.45 °C
+EXAMPLE = bytes.fromhex("0E 32 30 30 30 35 34 33 32 30 30 31 34")  # 23.45 °C in send mode (digits LSB first)
 
 
 def _truth() -> SensorTruth:
@@ -174,7 +174,7 @@ async def test_bd232_polled_mode():
         await sim.stop()
 
 
-# ------------------------------------------------------------------ the heat-up test
+# ------------------------------------------------------------------ heat-up: the probe follows with a lag
 async def test_heat_chamber_to_45_multimeter_follows_with_lag():
     clock, world = _world()
     ctl_sim = ControllerSimulator(world)

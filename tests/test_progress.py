@@ -24,7 +24,7 @@ def _progress(elapsed: float, eta: float, planned: float, index: int = 3, kind: 
 
 
 def test_operator_time_does_not_count_toward_the_percentage(tmp_path):
-    # the issue: '[ 2/23] 89.4% ... ETA 0:02:39' right after the first prompt
+    # before the fix: '[ 2/23] 89.4% ... ETA 0:02:39' right after the first prompt
     plan = plan_for(tmp_path, """
         procedure: ask
         requires: [imu]
@@ -53,7 +53,7 @@ def test_operator_time_does_not_count_toward_the_percentage(tmp_path):
 
 
 def test_without_a_terminal_a_line_every_tenth_and_every_minute():
-    # the issue: nothing between 0.0 % and 99.7 % during a 2 h record
+    # before the fix: nothing between 0.0 % and 99.7 % during a 2 h record
     out = io.StringIO()
     printer = ProgressPrinter(out, live=False)
     planned = 7200.0
@@ -87,7 +87,7 @@ def test_the_live_bar_stops_for_a_prompt():
 
 
 def test_resume_continues_the_count(tmp_path):
-    # the issue: 'rig resume' restarted at 0.0 %
+    # before the fix: 'rig resume' restarted at 0.0 %
     plan = plan_for(tmp_path, """
         procedure: two
         requires: [imu]

@@ -186,7 +186,7 @@ def test_imu_restart_starts_a_new_time_base(tmp_path):
     assert st[1].stats.starttime.timestamp == pytest.approx(t_pu + 30.0, abs=0.002)
 
 
-# ---------------------------------------------------------------- all channels flushed together (#17 case 3)
+# ---------------------------------------------------------------- all channels flushed together (a kill mid-write)
 def noisy_frames(n: int, t_power_up: float, seed: int, per_batch: int = 10) -> list[FrameBatch]:
     """Frames whose counts carry real noise, so STEIM2 packs ~100 samples per 512-byte record."""
     rng = np.random.default_rng(seed)
@@ -291,7 +291,7 @@ def test_a_kill_mid_flush_leaves_channels_ending_within_one_record(tmp_path, mon
     assert max(ends.values()) - min(ends.values()) <= longest + 1e-6
 
 
-# ---------------------------------------------------------------- timing quality (#15 point 4)
+# ---------------------------------------------------------------- timing quality (blockette 1001)
 def test_timing_quality_mapping_follows_the_documented_decades():
     from rig.engine.timebase import timing_quality
 

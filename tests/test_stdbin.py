@@ -38,7 +38,7 @@ def test_frame_layout_matches_the_reference_byte_for_byte():
         np.array([[20.5, 21.0, 25.25]], np.float32),
     )
     assert len(data) == FRAME_SIZE
-    # Built independently with struct, following protocols.md §1.1/§1.2.
+    # Built independently with struct, field by field as in the module's frame layout.
     body = b"IX" + struct.pack(">BIIIHII", 3, 1 << 25, 1 << 31, 0, 65, 1234, 7)
     body += struct.pack(">3f", 20.5, 21.0, 25.25) + struct.pack(">6i", -3, -6, -9, -12, -15, -18)
     assert len(body) == 61

@@ -36,7 +36,7 @@ async def _until(clock: VirtualClock, cond, limit: float = 50.0) -> None:
 
 def test_wire_format_and_parsing():
     assert format_command(1, 0, "move rel 1000", with_checksum=True).startswith(b"/1 0 move rel 1000:")
-    # protocols.md's example: "/1 move rel 1000:B4" (checksum over what sits between / and :)
+    # a worked example: "/1 move rel 1000:B4" (checksum over what sits between / and :)
     from drivers.zaber_table import checksum
 
     assert checksum(b"1 move rel 1000") == 0xB4

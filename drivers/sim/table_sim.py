@@ -1,6 +1,6 @@
 """Simulator of the step table's controller adaptor, speaking the Zaber ASCII subset.
 
-Wire (protocols.md §4): commands ``/<dev> <axis> [<id>] <command> [args][:CC]\\n``, replies
+Wire: commands ``/<dev> <axis> [<id>] <command> [args][:CC]\\n``, replies
 ``@<dd> <a> [<id>] <OK|RJ> <BUSY|IDLE> <warn|--> <data>\\r\\n``. Units are micrometres. Motion and
 limits come from the shared :class:`World`, so the IMU simulator sees the same tilt. A command that
 carried a checksum gets a reply with one; a command whose checksum is wrong is dropped unanswered
@@ -20,7 +20,7 @@ from drivers.sim.world import FaultPlan, World
 # What the simulator says it is, to whoever asks (zaber-motion's ``identify()`` reads all of these, in
 # this order, with the axis settings on axis 1): a Zaber X-LSM025A integrated linear stage (25.4 mm
 # travel, 0.047625 µm microstep) on firmware 7. Positions and limits stay the adaptor's micrometres and
-# the world's travel (protocols.md §4), so the driver and the rig see no change.
+# the world's travel, so the driver and the rig see no change.
 IDENTITY: dict[str, str] = {
     "deviceid": "50030",  # X-LSM025A [a lab's public note of what the stage reads back; not Zaber's table]
     "system.serial": "123456",  # one unit's serial number (made up: any unit has its own)

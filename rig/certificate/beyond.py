@@ -1,4 +1,4 @@
-"""The certificate's "beyond the reference method" section, from the runs' issue-16 results.
+"""The certificate's "beyond the reference method" section, from the runs' results of those methods.
 
 Reads the results the engine wrote for ``accelerometer-tilt``, ``cross-axis``, ``earth-multiposition``
 and ``tilt-crosscheck`` (the latest of each kind and channel) and turns them into the certificate's
@@ -45,7 +45,7 @@ def _matrix(res: SensitivityMatrixResult, src: str) -> SensitivityMatrix:
 
 
 def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
-    """The section from every run's issue-16 results; later runs replace earlier ones of the same kind."""
+    """The section from every run's beyond-the-reference results; later runs replace earlier ones of the same kind."""
     accel: dict[str, BeyondScale] = {}
     matrices: dict[str, SensitivityMatrix] = {}
     biases: dict[str, GyroBias] = {}

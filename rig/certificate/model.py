@@ -256,7 +256,7 @@ class CrossCheck(BaseModel):
 
 
 class BeyondSection(BaseModel):
-    """Results beyond the reference method (issue 16), each with its method named so."""
+    """Results beyond the reference method (methods the paper does not use), each with its method named so."""
 
     statement: str = ("Beyond the reference method: these results come from the same recordings (and one "
                       "multi-position earth recording) by methods the reference method (the paper) does not use; "

@@ -1,4 +1,4 @@
-"""The engine's ``analyze`` methods beyond the reference method (issue 16).
+"""The engine's ``analyze`` methods beyond the reference method (the paper's).
 
 - ``accelerometer-tilt``: HNX (from the HJY tilt runs) or HNY (from the HJX runs), from the tilt steps;
 - ``tilt-crosscheck``: per tilt step, the gyro angle against asin(Δa/g);
