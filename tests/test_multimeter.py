@@ -8,22 +8,15 @@ import pytest
 
 from drivers.base import InstrumentTimeout, Thermometer
 from drivers.clock import VirtualClock
-from drivers.metrahit import (
-    BD232Codec,
-    Metrahit,
-    MultimeterCodec,
-    SendModeCodec,
-    decode_bd232_wire,
-    encode_bd232_reply,
-    encode_bd232_request,
-    encode_send_mode,
-)
+from drivers.metrahit import BD232Codec, Metrahit, MultimeterCodec, SendModeCodec
+from drivers.metrahit.bd232 import decode_bd232_wire, encode_bd232_reply, encode_bd232_request
+from drivers.metrahit.send_mode import encode_send_mode
 from drivers.modbus_controller import ModbusTemperatureController
 from drivers.sim.controller_sim import ControllerSimulator
 from drivers.sim.multimeter_sim import MultimeterSimulator
 from drivers.sim.world import SensorTruth, World
 
-EXAMPLE = bytes.fromhex("0E 32 30 30 30 35 34 33 32 30 30 31 34")  # protocols.md §2.2: 23.45 °C
+EXAMPLE = bytes.fromhex("0E 32 30 30 30 35 34 33 32 30 30 31 34")  # 23.45 °C in send mode (digits LSB first)
 
 
 def _truth() -> SensorTruth:
@@ -181,7 +174,7 @@ async def test_bd232_polled_mode():
         await sim.stop()
 
 
-# ------------------------------------------------------------------ the heat-up test
+# ------------------------------------------------------------------ heat-up: the probe follows with a lag
 async def test_heat_chamber_to_45_multimeter_follows_with_lag():
     clock, world = _world()
     ctl_sim = ControllerSimulator(world)

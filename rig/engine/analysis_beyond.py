@@ -1,4 +1,4 @@
-"""The engine's ``analyze`` methods beyond the reference method (issue 16).
+"""The engine's ``analyze`` methods beyond the reference method (the paper's).
 
 - ``accelerometer-tilt``: HNX (from the HJY tilt runs) or HNY (from the HJX runs), from the tilt steps;
 - ``tilt-crosscheck``: per tilt step, the gyro angle against asin(Δa/g);
@@ -18,8 +18,8 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from analysis.cross_axis import SensitivityMatrixResult
-from analysis.io import AnalysisInputError, Segment, read_channel, select_segments
-from analysis.selection import select_pieces
+from analysis.io import AnalysisInputError, Segment, read_channel
+from analysis.selection import select_pieces, select_segments
 from analysis.tilt_responses import ACCELS, GYROS, TiltRunResponses, measure_tilt_run
 from rig.calibration_context import CalibrationContext
 from rig.config import SensorInventory, SensorSpec
