@@ -9,7 +9,7 @@ import allantools.ci as at_ci
 import numpy as np
 import pytest
 
-from analysis import allan
+from analysis import allan, allan_sums
 from analysis.allan_edf import (
     b1_expected,
     b1_ratio,
@@ -147,7 +147,7 @@ def test_b1_rn_identifies_few_averages(kind, accepted):
     # With the drift removed first (as Stable32), random-walk FM mostly reads as flicker FM here.
     m, hits = 500, 0
     for seed in range(20):
-        x = allan.rate_to_phase(_power_law(kind, 10_000, np.random.default_rng(seed)))
+        x = allan_sums.rate_to_phase(_power_law(kind, 10_000, np.random.default_rng(seed)))
         assert lag1_alpha(x, m) is None
         alphas, methods = identify_alphas(x, np.array([m]))
         assert methods == ["b1"]
@@ -158,17 +158,17 @@ def test_b1_rn_identifies_few_averages(kind, accepted):
 def test_b1_ignores_a_frequency_drift():
     rng = np.random.default_rng(34)
     y = rng.standard_normal(10_000) + np.linspace(0.0, 3.0, 10_000)  # white FM plus a ramp
-    assert b1_ratio(allan.rate_to_phase(y), 500) == pytest.approx(1.0, abs=0.5)
+    assert b1_ratio(allan_sums.rate_to_phase(y), 500) == pytest.approx(1.0, abs=0.5)
 
 
 def test_lag1_noise_identification():
     rng = np.random.default_rng(11)
     white = rng.standard_normal(50_000)
-    x_white = allan.rate_to_phase(white)
+    x_white = allan_sums.rate_to_phase(white)
     assert lag1_alpha(x_white, 1) == 0
-    x_walk = allan.rate_to_phase(np.cumsum(white))
+    x_walk = allan_sums.rate_to_phase(np.cumsum(white))
     assert lag1_alpha(x_walk, 4) == -2
-    x_violet = allan.rate_to_phase(np.diff(white))  # rate = derivative of white angle noise
+    x_violet = allan_sums.rate_to_phase(np.diff(white))  # rate = derivative of white angle noise
     assert lag1_alpha(x_violet, 1) == 2
 
 
@@ -219,7 +219,7 @@ def test_too_short_is_refused():
 
 
 @pytest.mark.parametrize("taus", ["octave", "log"])
-@pytest.mark.parametrize("chunk", [allan.CHUNK, 1 << 12])
+@pytest.mark.parametrize("chunk", [allan_sums.CHUNK, 1 << 12])
 def test_oadev_sums_match_extended_precision_reference_under_strong_drift(taus, chunk):
     # Strong rate random walk: d_m ≫ v_m, so the three-term sums lose digits (ρ up to ~7000 here, some
     # τ above CANCELLATION_LIMIT → exact path, many between 300 and the limit → fast path).
@@ -227,13 +227,13 @@ def test_oadev_sums_match_extended_precision_reference_under_strong_drift(taus, 
     rng = np.random.default_rng(12)
     n = 1 << 18
     y = rng.standard_normal(n) + 0.05 * np.cumsum(rng.standard_normal(n)) + 300.0
-    x = allan.rate_to_phase(y)
+    x = allan_sums.rate_to_phase(y)
     ms = allan.tau_factors(n, 1.0, taus)
     xl = x.astype(np.longdouble)  # second differences in extended precision, squares summed by fsum
     ref = []
     for m in ms:
         v = xl[2 * m :] - 2 * xl[m:-m] + xl[: -2 * m]
         ref.append(math.fsum((v * v).astype(np.float64)))
-    sums, counts = allan.oadev_sums(x, ms, chunk=chunk)
+    sums, counts = allan_sums.oadev_sums(x, ms, chunk=chunk)
     np.testing.assert_allclose(sums, ref, rtol=1e-10, atol=0)
     assert list(counts) == [n + 1 - 2 * int(m) for m in ms]
