@@ -22,7 +22,7 @@ import numpy as np
 
 from analysis.io import AnalysisInputError, Piece, Segment, read_channel
 from analysis.results import EarthRotationResult, GravityResult, SectionFigure, SectionScaleFactor
-from analysis.selection import require_live_pieces, select_pieces
+from analysis.selection import require_live_pieces, select_pieces, span
 from analysis.uncertainty import UncertaintyComponent, combine, component, type_a, type_a_component
 
 EARTH_RATE = 7.292115e-5  # rad/s (IERS/WGS84 nominal), given to 7 digits
@@ -231,7 +231,7 @@ def gravity_scale_factor(
 
 def _read(sources: Sequence[str | Path], channel: str, segments: Sequence[Segment] | None,
           pattern: str) -> list[Piece]:
-    pieces = read_channel(sources, channel)
+    pieces = read_channel(sources, channel, span(segments, pattern))
     return select_pieces(pieces, segments, pattern) if segments is not None else pieces
 
 

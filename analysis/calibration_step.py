@@ -30,7 +30,7 @@ from scipy.ndimage import median_filter
 from analysis.io import AnalysisInputError, Piece, Segment, read_channel
 from analysis.motion import Detection, DetectionOptions, detect_motions, step_windows
 from analysis.results import StepCalibrationResult, StepFigure, StepValue, Trace, Window
-from analysis.selection import require_live_pieces, select_pieces
+from analysis.selection import require_live_pieces, select_pieces, span
 from analysis.step_stats import Shift, finalize_steps, iso, paired_shift, shift_note, step_result, summarise
 from analysis.uncertainty import UncertaintyComponent, combine, component, type_a_component
 
@@ -200,8 +200,9 @@ def analyze_step(
 ) -> StepCalibrationResult:
     """Read ``channel`` from ``sources``, keep the windows of the ``segments`` matching ``pattern``
     (default ``step/<channel>/*`` when segments are given) and run :func:`step_scale_factor`."""
-    pieces = read_channel(sources, channel)
+    pattern = pattern or f"step/{channel}/*"
+    pieces = read_channel(sources, channel, span(segments, pattern))
     if segments is not None:
-        pieces = select_pieces(pieces, segments, pattern or f"step/{channel}/*")
+        pieces = select_pieces(pieces, segments, pattern)
     return step_scale_factor(pieces, height_mm, height_tol_mm=height_tol_mm, options=options,
                              time_base_ppm=time_base_ppm, with_figure=with_figure)

@@ -29,7 +29,7 @@ from analysis.geometry import TiltGeometry
 from analysis.io import AnalysisInputError, Piece, Segment, read_channel
 from analysis.motion import Detection, DetectionOptions, detect_motions, quiet_mask, step_windows
 from analysis.results import StepCalibrationResult, StepFigure, StepValue, Trace, Window
-from analysis.selection import require_live_pieces, select_pieces
+from analysis.selection import require_live_pieces, select_pieces, span
 from analysis.step_stats import Shift, finalize_steps, iso, paired_shift, shift_note, step_result, summarise
 from analysis.uncertainty import UncertaintyComponent, combine, component, type_a_component
 
@@ -212,9 +212,10 @@ def analyze_tilt(
     """Read ``channel`` from ``sources`` (miniSEED files, folders, run directories), keep the windows of
     the ``segments`` matching ``pattern`` (default ``tilt/<channel>/*`` when segments are given) and run
     :func:`tilt_scale_factor`."""
-    pieces = read_channel(sources, channel)
+    pattern = pattern or f"tilt/{channel}/*"
+    pieces = read_channel(sources, channel, span(segments, pattern))
     if segments is not None:
-        pieces = select_pieces(pieces, segments, pattern or f"tilt/{channel}/*")
+        pieces = select_pieces(pieces, segments, pattern)
     return tilt_scale_factor(pieces, geometry, angle_rad=angle_rad, angle_tol_rad=angle_tol_rad,
                              options=options, bias_order=bias_order, time_base_ppm=time_base_ppm,
                              with_figure=with_figure)

@@ -77,8 +77,10 @@ def _sds_channel(path: Path) -> str | None:
     return m.group(1) if m else None
 
 
-def read_stream(sources: Iterable[str | Path], channel: str | None = None) -> obspy.Stream:
-    """Read every miniSEED file of ``sources`` (optionally only ``channel``) into one Stream.
+def read_stream(sources: Iterable[str | Path], channel: str | None = None,
+                window: tuple[float, float] | None = None) -> obspy.Stream:
+    """Read every miniSEED file of ``sources`` (optionally only ``channel``, and only the records that
+    overlap ``window``, UNIX seconds) into one Stream.
 
     A file that is not a whole sequence of records (a torn write) is refused, naming the byte.
     """
@@ -92,7 +94,12 @@ def read_stream(sources: Iterable[str | Path], channel: str | None = None) -> ob
         except RecordError as exc:
             raise AnalysisInputError(str(exc)) from exc
         try:
-            part = obspy.read(str(f), format="MSEED", channel=channel) if channel else obspy.read(str(f))
+            # a window lets libmseed skip the records outside it undecoded (a campaign's day file holds
+            # 59 h of earth recording around a 15-minute tilt run)
+            span = {} if window is None else {"starttime": obspy.UTCDateTime(window[0]),
+                                              "endtime": obspy.UTCDateTime(window[1])}
+            part = obspy.read(str(f), format="MSEED", channel=channel, **span) if channel else \
+                obspy.read(str(f), **span)
         except Exception as exc:  # ObsPy raises several types for non-miniSEED input
             raise AnalysisInputError(f"{f}: not readable as miniSEED ({exc})") from exc
         st += part
@@ -108,26 +115,29 @@ _cache: OrderedDict[tuple, list[Piece]] = OrderedDict()
 _cache_lock = threading.Lock()  # channels may be analysed on two threads
 
 
-def _cache_key(sources: Sequence[str | Path], channel: str) -> tuple | None:
+def _cache_key(sources: Sequence[str | Path], channel: str, window: tuple[float, float] | None) -> tuple | None:
     try:
         files = [f for f in _expand_sources(sources) if _sds_channel(f) in (None, channel)]
-        return (channel, *((str(f.resolve()), st.st_size, st.st_mtime_ns) for f in files for st in [f.stat()]))
+        return (channel, window,
+                *((str(f.resolve()), st.st_size, st.st_mtime_ns) for f in files for st in [f.stat()]))
     except (AnalysisInputError, OSError):
         return None  # read_stream names the problem
 
 
-def read_channel(sources: Sequence[str | Path], channel: str) -> list[Piece]:
-    """All samples of ``channel`` as contiguous pieces in time order (gaps split pieces).
+def read_channel(sources: Sequence[str | Path], channel: str,
+                 window: tuple[float, float] | None = None) -> list[Piece]:
+    """All samples of ``channel`` as contiguous pieces in time order (gaps split pieces); with a
+    ``window`` (UNIX seconds) those of the records overlapping it, and no error if there are none.
 
     Overlapping duplicates are merged away; data are float64 counts, read-only (they may be shared
     with the next caller that reads the same files unchanged).
     """
-    key = _cache_key(sources, channel)
+    key = _cache_key(sources, channel, window)
     with _cache_lock:
         if key is not None and key in _cache:
             _cache.move_to_end(key)
             return list(_cache[key])
-    pieces = _read_channel(sources, channel)
+    pieces = _read_channel(sources, channel, window)
     for p in pieces:
         p.data.flags.writeable = False
     size = sum(p.data.nbytes for p in pieces)
@@ -139,9 +149,12 @@ def read_channel(sources: Sequence[str | Path], channel: str) -> list[Piece]:
     return list(pieces)
 
 
-def _read_channel(sources: Sequence[str | Path], channel: str) -> list[Piece]:
-    st = read_stream(sources, channel)
+def _read_channel(sources: Sequence[str | Path], channel: str,
+                  window: tuple[float, float] | None = None) -> list[Piece]:
+    st = read_stream(sources, channel, window)
     st = st.select(channel=channel)
+    if len(st) == 0 and window is not None:
+        return []  # the caller's segment selection says what is missing
     if len(st) == 0:
         raise AnalysisInputError(f"channel {channel} not found in {', '.join(map(str, sources))}")
     st.sort(keys=["starttime"])

@@ -40,6 +40,21 @@ def segment_windows(segments: Sequence[Segment], pattern: str) -> list[tuple[flo
     return merge_windows(select_segments(segments, pattern))
 
 
+#: seconds read on either side of the segments: whole records are read anyway, and ``cut`` takes
+#: the exact samples
+SPAN_MARGIN = 1.0
+
+
+def span(segments: Sequence[Segment] | None, pattern: str | None = None) -> tuple[float, float] | None:
+    """The time span (UNIX s, with a margin) that holds the segments matching ``pattern`` (all the
+    segments without one): what to read for them. None (read everything) when nothing matches,
+    so that the selection itself reports what is missing."""
+    chosen = list(segments or []) if pattern is None else select_segments(segments or [], pattern)
+    if not chosen:
+        return None
+    return min(s.start for s in chosen) - SPAN_MARGIN, max(s.end for s in chosen) + SPAN_MARGIN
+
+
 def cut(pieces: Sequence[Piece], start: float, end: float) -> list[Piece]:
     """The parts of ``pieces`` inside ``[start, end)``."""
     out: list[Piece] = []

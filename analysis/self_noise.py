@@ -28,7 +28,7 @@ from analysis.psd import (
     peaks_and_comb,
     welch_psd,
 )
-from analysis.selection import pieces_in
+from analysis.selection import pieces_in, span
 from analysis.temperature_dependence import (
     PAPER_CENTRES,
     TemperatureDependence,
@@ -55,7 +55,7 @@ def channel_unit(channel: str, scale: float | None) -> str:
 
 def load_pieces(sources: Sources, channel: str, segments: Sequence[Segment] | None = None) -> list[Piece]:
     """Contiguous pieces of ``channel`` inside ``segments`` (all data if None), live and at one rate."""
-    pieces = read_channel(list(sources), channel)
+    pieces = read_channel(list(sources), channel, span(segments))
     if segments is not None:
         pieces = pieces_in(pieces, segments)
         if not pieces:

@@ -37,7 +37,7 @@ def test_a_channel_read_again_unchanged_comes_from_memory_and_a_changed_file_is_
     _write(f, np.arange(1000))
     calls = []
     real = io._read_channel
-    monkeypatch.setattr(io, "_read_channel", lambda s, c: calls.append(c) or real(s, c))
+    monkeypatch.setattr(io, "_read_channel", lambda s, c, w: calls.append(c) or real(s, c, w))
     first = read_channel([f], "HJX")
     again = read_channel([f], "HJX")
     assert len(calls) == 1 and again[0].data is first[0].data
