@@ -12,7 +12,16 @@ from datetime import date
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    WrapValidator,
+    field_validator,
+    model_validator,
+)
 
 from drivers.base import CHANNELS  # the one channel list (the IMU50 frame order)
 from rig.limits import Limits
@@ -82,47 +91,49 @@ class SerialLine(Strict):
     rts: bool | None = None
 
 
-class ModbusSettings(Strict):
-    """Modbus RTU addressing and retry policy."""
-
-    device_id: int = Field(1, ge=1, le=247)
-    timeout: PositiveDuration = 1.0
-    retries: int = Field(2, ge=0, le=10)
-
-
 class InstrumentConfig(Strict):
-    """One instrument of the rig: what it is, which driver speaks to it, and where."""
+    """What every instrument of the rig has: what it is, which driver speaks to it, and where.
 
-    kind: Literal["imu", "step_table", "temperature_controller", "thermometer"]
-    driver: Literal["ixblue_imu50", "zaber_ascii", "modbus_rtu", "metrahit"]
+    Each instrument kind (rig/kinds/) extends this with its own settings; a rig file's entry is
+    validated against the model of the kind it names (see :func:`_by_kind`).
+    """
+
+    kind: str
+    driver: str
     url: str
     model: str = ""
     serial: SerialLine = SerialLine()
-    # IMU
-    sample_rate: PositiveFrequency | None = None
-    # step table
-    device: int = Field(1, ge=0, le=99)
-    axis: int = Field(1, ge=0, le=9)
-    speed: PositiveSpeed | None = None
-    # temperature controller
-    modbus: ModbusSettings | None = None
-    profile: str | None = None
-    time_constant: PositiveDuration | None = None
-    # multimeter
-    codec: Literal["send_mode", "bd232"] | None = None
     timeout: PositiveDuration = 2.0
+
+    @field_validator("kind")
+    @classmethod
+    def _known_kind(cls, v: str) -> str:
+        from rig.kinds.registry import KINDS
+
+        if v not in KINDS:
+            raise ValueError(f"unknown instrument kind '{v}' (kinds: {', '.join(KINDS)})")
+        return v
 
     @model_validator(mode="after")
     def _kind_fields(self) -> InstrumentConfig:
-        expected = {
-            "imu": "ixblue_imu50",
-            "step_table": "zaber_ascii",
-            "temperature_controller": "modbus_rtu",
-            "thermometer": "metrahit",
-        }[self.kind]
+        from rig.kinds.registry import KINDS
+
+        expected = KINDS[self.kind].driver
         if self.driver != expected:
             raise ValueError(f"a {self.kind} uses driver '{expected}', not '{self.driver}'")
         return self
+
+
+def _by_kind(value: Any, handler: Any) -> Any:
+    """Validate a rig file's instrument entry with the config model of the kind it names."""
+    from rig.kinds.registry import KINDS
+
+    if isinstance(value, dict) and isinstance(value.get("kind"), str) and value["kind"] in KINDS:
+        return KINDS[value["kind"]].config.model_validate(value)
+    return handler(value)
+
+
+AnyInstrumentConfig = Annotated[SerializeAsAny[InstrumentConfig], WrapValidator(_by_kind)]
 
 
 class Site(Strict):
@@ -229,7 +240,7 @@ class RigConfig(Strict):
     simulated: bool = False
     site: Site
     geometry: Geometry = Geometry()
-    instruments: dict[str, InstrumentConfig]
+    instruments: dict[str, AnyInstrumentConfig]
     references: dict[str, ReferenceEquipment] = {}
     safety: Safety = Safety()
     recording: Recording = Recording()

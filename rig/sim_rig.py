@@ -13,10 +13,9 @@ from drivers.base import CHANNELS
 from drivers.sim.rig_sim import INSTRUMENTS
 from drivers.sim.world import SensorTruth, ThermalParams
 from rig.config import DEFAULT_SENSORS, RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
+from rig.kinds.registry import KINDS
 
 DEFAULT_SENSOR = "0083"
-#: which simulator stands in for each kind of configured instrument
-SIM_ROLE = {"imu": "imu", "step_table": "table", "temperature_controller": "temperature", "thermometer": "multimeter"}
 
 
 def truth_of(inventory: SensorInventory, sensor: SensorSpec) -> SensorTruth:
@@ -52,8 +51,8 @@ def rig_kwargs(rig_file: str | Path | None) -> dict[str, Any]:
 
 
 def sim_kwargs(rig: RigConfig) -> dict[str, Any]:
-    """:class:`SimulatedRig` keyword arguments from a rig configuration: site, geometry, travel,
-    controller profile, multimeter codec, IMU rate, table speed, chamber time constant, ports."""
+    """:class:`SimulatedRig` keyword arguments from a rig configuration: site, geometry, travel, ports,
+    and what each instrument kind adds of its own (controller profile, multimeter codec, IMU rate, ...)."""
     kw: dict[str, Any] = {
         "latitude_deg": rig.site.latitude_deg,
         "gravity": rig.site.gravity,
@@ -61,32 +60,17 @@ def sim_kwargs(rig: RigConfig) -> dict[str, Any]:
         "bridge_length_mm": rig.geometry.bridge_length * 1e3,
         "table_travel_mm": (rig.safety.table_travel_min * 1e3, rig.safety.table_travel_max * 1e3),
     }
-    thermal = ThermalParams(ambient_c=rig.site.ambient)
     ports: dict[str, int] = {}
     for name, inst in rig.instruments.items():
-        role = SIM_ROLE[inst.kind]
+        kind = KINDS[inst.kind]
+        role = kind.sim_role
+        if role is None:  # no simulator stands in for it: it is reached at its own URL
+            continue
         if role != name and name in INSTRUMENTS:
             raise ValueError(f"instrument '{name}' is a {inst.kind}")
         ports[role] = _port(inst.url)
-        if inst.kind == "imu":
-            if inst.sample_rate:
-                kw["sample_rate"] = inst.sample_rate
-            if inst.timeout:
-                # bursts well inside the read timeout (and so the stall limit), however it is set
-                kw["imu_burst_s"] = min(10.0, inst.timeout / 2.5)
-        elif inst.kind == "step_table":
-            kw["table_device"], kw["table_axis"] = inst.device, inst.axis
-            if inst.speed:
-                kw["table_speed_mm_s"] = inst.speed * 1e3
-        elif inst.kind == "temperature_controller":
-            if inst.profile:
-                kw["controller_profile"] = inst.profile
-            if inst.modbus is not None:
-                kw["controller_device_id"] = inst.modbus.device_id
-            if inst.time_constant:
-                thermal = ThermalParams(ambient_c=rig.site.ambient, chamber_tau_s=inst.time_constant)
-        elif inst.kind == "thermometer" and inst.codec:
-            kw["multimeter_mode"] = inst.codec
-    kw["thermal"] = thermal
+        if kind.sim_settings is not None:
+            kind.sim_settings(inst, rig, kw)
+    kw.setdefault("thermal", ThermalParams(ambient_c=rig.site.ambient))
     kw["ports"] = ports
     return kw

@@ -17,7 +17,7 @@ from rig.engine.instruments import RigConnection
 from rig.engine.journal import Journal, read_journal
 from rig.engine.operator import ScriptedOperator
 from rig.engine.runstore import RunIndex
-from rig.engine.safe_state import HEATER_UNKNOWN
+from rig.kinds.temperature_controller import HEATER_UNKNOWN
 from rig.procedure.plan import Plan
 
 T0 = 1_765_000_000.0

@@ -2,7 +2,7 @@
 
 Background tasks run for the whole plan: the recorder (IMU frames to the SDS archive), the
 readings (controller and thermometer into the journal at the configured interval) and the
-interlocks (judged every clock second). Actions only wait through ``_sleep``/``_checkpoint``, so a
+interlocks (judged every clock second). Actions only wait through ``sleep``/``_checkpoint``, so a
 pause, an abort or an interlock takes effect within a second of clock time. Whatever ends the run
 (completion, abort, Ctrl-C, an error), ``run`` brings the rig to a safe state: heater off, table
 stopped, buffered samples written, journal closed.
@@ -22,19 +22,15 @@ from drivers.clock import Clock
 from drivers.virtual_time import VirtualTimeLoop, offload
 from rig.config import RigConfig, SensorSpec
 from rig.engine import interlocks, safe_state
+from rig.engine.errors import EngineError, RunAborted
 from rig.engine.instruments import RigConnection
 from rig.engine.journal import Journal
 from rig.engine.operator import Operator
 from rig.engine.recorder import Recorder, station_code
+from rig.kinds.registry import KINDS
 from rig.procedure.plan import Action, Plan
 
-
-class RunAborted(Exception):
-    """The run was aborted (operator, interlock, Ctrl-C)."""
-
-
-class EngineError(Exception):
-    """A step could not be carried out."""
+__all__ = ["AnalysisRunner", "Engine", "EngineError", "Progress", "RunAborted"]
 
 
 @dataclass
@@ -125,8 +121,9 @@ class Engine:
         self._action_started = self._t_start
         self.status = "running"
         self.completed_index = start_after
-        self._unsafe: list[str] = []  # safe states that could not be confirmed
-        self._heater_retry: asyncio.Task[None] | None = None
+        self._unsafe: dict[str, str] = {}  # instrument -> its safe state that could not be confirmed
+        self._retries: dict[str, asyncio.Task[None]] = {}  # instrument -> retrying its safe state
+        self.temperatures: dict[str, tuple[str, float]] = {}  # instrument -> (role, latest degC)
         self._ended_as = ("running", "")  # status and error of the procedure, before 'unsafe'
 
     # ------------------------------------------------------------------ control
@@ -171,7 +168,8 @@ class Engine:
             if self._abort_reason is not None:
                 raise RunAborted(self._abort_reason)
 
-    async def _sleep(self, seconds: float) -> None:
+    async def sleep(self, seconds: float) -> None:
+        """Wait ``seconds`` of clock time; a pause or an abort takes effect at once."""
         # Wakes at once for a pause or an abort (they set ``_control``), else at each progress
         # interval to report: no polling.
         end = self.clock.now() + seconds
@@ -268,24 +266,26 @@ class Engine:
             self.journal.write("error", message="did not stop in time: " + ", ".join(t.get_name() for t in pending))
 
     async def _safe_state(self) -> None:
-        # each safe state is read back; what cannot be confirmed makes the run 'unsafe'
-        ctl, table = self.conn.controller, self.conn.table
-        if ctl is not None:
-            problem = await safe_state.heater_off_confirmed(ctl, self.clock)
-            if problem is None:
-                self.journal.write("safe_state", instrument="temperature", action="heater_off", confirmed=True)
-            else:
-                self.journal.write("error", message=f"{safe_state.HEATER_UNKNOWN}: {problem}")
-                self._unsafe.append(f"{safe_state.HEATER_UNKNOWN} ({problem})")
-                self._heater_retry = asyncio.create_task(
-                    safe_state.keep_heater_off(ctl, self.clock, self.journal), name="interlock-heater-off")
-        if table is not None:
-            problem = await safe_state.table_stop_confirmed(table, self.clock)
-            if problem is None:
-                self.journal.write("safe_state", instrument="table", action="stop", confirmed=True)
-            else:
-                self.journal.write("error", message=f"{safe_state.TABLE_UNKNOWN}: {problem}")
-                self._unsafe.append(f"{safe_state.TABLE_UNKNOWN} ({problem})")
+        # every instrument of every kind that has a safe state, in the registry's order (heaters
+        # first); each is read back, and what cannot be confirmed makes the run 'unsafe'
+        for kind in KINDS.values():
+            safe = kind.safe_state
+            if safe is None:
+                continue
+            instances = self.conn.instances(kind.name)
+            for name, drv in instances:
+                problem = await safe.confirm(drv, self.clock)
+                if problem is None:
+                    self.journal.write("safe_state", instrument=name, action=safe.action, confirmed=True)
+                    continue
+                self.journal.write("error", message=f"{safe.unknown}: {problem}")
+                which = f"{name}: " if len(instances) > 1 else ""
+                self._unsafe[name] = f"{safe.unknown} ({which}{problem})"
+                if safe.keep_trying:
+                    self._retries[name] = asyncio.create_task(
+                        safe_state.keep_safe(safe.confirm, drv, self.clock, self.journal, instrument=name,
+                                             action=safe.action, unknown=safe.unknown),
+                        name=f"interlock-{name}-{safe.action}")
 
     def _declare_unsafe(self) -> None:
         if not self._unsafe:
@@ -294,27 +294,32 @@ class Engine:
             self._ended_as = (self.status, getattr(self, "error", "") or "")
         status, error = self._ended_as
         self.status = "unsafe"
-        self.error = "; ".join(self._unsafe) + f" [the procedure itself ended {status}{': ' + error if error else ''}]"
+        self.error = "; ".join(self._unsafe.values()) + f" [the procedure itself ended {status}{': ' + error if error else ''}]"
 
     async def finish_retrying(self, grace: float) -> str:
-        """Give an unconfirmed heater-off up to ``grace`` more clock seconds of retries, then stop them.
+        """Give unconfirmed safe states (heaters off) up to ``grace`` more clock seconds of retries, then
+        stop them.
 
-        Called as the run closes, while the links are still open. A retry that gets the heater
-        confirmed off gives the run back the status its procedure ended with; returns the status.
+        Called as the run closes, while the links are still open. Retries that get every one
+        confirmed give the run back the status its procedure ended with; returns the status.
         """
-        task, self._heater_retry = self._heater_retry, None
-        if task is None:
+        tasks, self._retries = self._retries, {}
+        if not tasks:
             return self.status
         deadline = self.clock.now() + grace
-        while not task.done() and self.clock.now() < deadline:
+        while not all(t.done() for t in tasks.values()) and self.clock.now() < deadline:
             await self.clock.sleep(min(1.0, deadline - self.clock.now()))
-        if task.done() and not task.cancelled() and task.exception() is None:
-            self._unsafe = [u for u in self._unsafe if not u.startswith(safe_state.HEATER_UNKNOWN)]
+        confirmed = [n for n, t in tasks.items() if t.done() and not t.cancelled() and t.exception() is None]
+        for name in confirmed:
+            self._unsafe.pop(name, None)
+        if confirmed:
             self.status, self.error = self._ended_as
-            self._declare_unsafe()  # the table may still be unknown
-        else:
-            task.cancel()
-            await asyncio.wait([task], timeout=5.0)
+            self._declare_unsafe()  # another instrument may still be unknown
+        pending = [t for t in tasks.values() if not t.done()]
+        for t in pending:
+            t.cancel()
+        if pending:
+            await asyncio.wait(pending, timeout=5.0)
         return self.status
 
     # ------------------------------------------------------------------ background
@@ -349,21 +354,37 @@ class Engine:
     async def _readings_loop(self) -> None:
         interval = self.rig.recording.reading_interval
         while True:
-            await self._read_temperatures()
+            await self.read_temperatures()
             if self.recorder is not None and self.recorder.stats.last_temperatures:
                 fog, acc, board = (self.recorder.stats.last_temperatures + [None] * 3)[:3]
                 self.journal.write("reading", instrument="imu", quantity="temperature", value=fog,
                                    accelerometer=acc, board=board, unit="degC")
             await self.clock.sleep(interval)
 
-    async def _read_temperatures(self) -> None:
-        ctl, th = self.conn.controller, self.conn.thermometer
-        if ctl is not None:
-            pv = await self._reading("temperature", ctl.read_process_value)
-            self.conditions.controller_c = pv if pv is not None else self.conditions.controller_c
-        if th is not None:
-            t = await self._reading("multimeter", th.read_temperature)
-            self.conditions.thermometer_c = t if t is not None else self.conditions.thermometer_c
+    async def read_temperatures(self) -> None:
+        """Read every instrument whose kind reads a temperature (controllers, thermometers), once.
+
+        The interlocks judge the hottest controller and the hottest thermometer.
+        """
+        for kind in KINDS.values():
+            if kind.temperature is None:
+                continue
+            role, read = kind.temperature
+            for name, drv in self.conn.instances(kind.name):
+                value = await self._reading(name, lambda drv=drv, read=read: read(drv))
+                if value is not None:
+                    self.temperatures[name] = (role, value)
+        controllers = [v for r, v in self.temperatures.values() if r == "controller"]
+        thermometers = [v for r, v in self.temperatures.values() if r == "thermometer"]
+        if controllers:
+            self.conditions.controller_c = max(controllers)
+        if thermometers:
+            self.conditions.thermometer_c = max(thermometers)
+
+    def temperatures_for(self, instrument: str) -> list[float]:
+        """The latest readings that judge ``instrument``'s chamber: its own and every thermometer's."""
+        own = [v for n, (_, v) in self.temperatures.items() if n == instrument]
+        return own + [v for n, (r, v) in self.temperatures.items() if r == "thermometer" and n != instrument]
 
     async def _reading(self, name: str, read: Callable[[], Awaitable[Any]]) -> float | None:
         """One temperature reading into the journal (°C), or None with the failure handled."""
@@ -408,19 +429,24 @@ class Engine:
 
     async def _trip(self, trip: interlocks.Trip) -> None:
         self.journal.write("interlock", name=trip.name, message=trip.message, reaction=trip.reaction)
-        if trip.name == "over_temperature" and self.conn.controller is not None:
-            try:
-                await self.conn.controller.heater_off()
-                self.journal.write("safe_state", instrument="temperature", action="heater_off", reason=trip.name)
-            except InstrumentError as exc:
-                self.journal.write("error", message=f"heater off failed: {exc}")
+        if trip.name == "over_temperature":
+            for kind in KINDS.values():  # every heater of the rig, not the first one found
+                if kind.on_over_temperature is None:
+                    continue
+                for name, drv in self.conn.instances(kind.name):
+                    try:
+                        await kind.on_over_temperature(drv)
+                        self.journal.write("safe_state", instrument=name, action="heater_off", reason=trip.name)
+                    except InstrumentError as exc:
+                        self.journal.write("error", message=f"heater off failed: {exc}")
         if trip.reaction == "abort":
             self.request_abort(f"interlock {trip.name}: {trip.message}", by="interlock")
         else:
             self.request_pause(f"interlock {trip.name}: {trip.message}")
 
     # ------------------------------------------------------------------ actions
-    async def _call(self, instrument: str, method: str, *args: Any) -> Any:
+    async def call(self, instrument: str, method: str, *args: Any) -> Any:
+        """Call ``method`` of an instrument's driver, journalled with its reply or error."""
         drv = self.conn.drivers.get(instrument)
         if drv is None:
             raise EngineError(f"instrument '{instrument}' is not connected")
@@ -436,7 +462,7 @@ class Engine:
     async def _execute(self, a: Action) -> None:
         kind = a.kind
         if kind == "wait":
-            await self._sleep(a.args["duration"])
+            await self.sleep(a.args["duration"])
         elif kind == "record":
             await self._record(a)
         elif kind == "segment_start":
@@ -455,7 +481,8 @@ class Engine:
         elif kind == "analyze":
             await self._analyze(a)
         elif a.instrument is not None:
-            await getattr(self, "_do_" + self.conn.kinds[a.instrument] + "_" + kind.split(".", 1)[1])(a)
+            spec = KINDS[self.conn.kinds[a.instrument]].actions[kind.split(".", 1)[1]]
+            await spec.run(self, a, spec.planned.model_validate(a.args))
         else:  # pragma: no cover - the resolver emits no other kinds
             raise EngineError(f"unknown action kind {kind}")
 
@@ -471,7 +498,7 @@ class Engine:
         t0 = self.clock.now()
         if label:
             self.journal.write("segment_start", label=label, ts=t0)
-        await self._sleep(duration)
+        await self.sleep(duration)
         if label:
             self._record_window = (label, t0 + duration)
 
@@ -531,71 +558,6 @@ class Engine:
                 return
             await self.clock.sleep(0.1)
 
-    # step table
-    async def _do_step_table_home(self, a: Action) -> None:
-        await self._call(a.instrument or "table", "home")
-
-    async def _do_step_table_step(self, a: Action) -> None:
-        um = int(round(a.args["height"] * 1e6)) * (1 if a.args["direction"] == "up" else -1)
-        await self._move(a, "move_relative", um)
-
-    async def _do_step_table_move_to(self, a: Action) -> None:
-        await self._move(a, "move_absolute", int(round(a.args["position"] * 1e6)))
-
-    async def _move(self, a: Action, method: str, um: int) -> None:
-        inst = a.instrument or "table"
-        await self._call(inst, method, um)
-        await self._call(inst, "wait_idle", max(10.0, 3 * a.duration))
-        await self._sleep(a.args.get("settle", 0.0))
-
-    async def _do_step_table_stop(self, a: Action) -> None:
-        await self._call(a.instrument or "table", "stop")
-
-    # temperature controller
-    async def _do_temperature_controller_set(self, a: Action) -> None:
-        inst = a.instrument or "temperature"
-        await self._call(inst, "set_setpoint", a.args["setpoint"])
-        await self._call(inst, "run")
-
-    async def _do_temperature_controller_off(self, a: Action) -> None:
-        await self._call(a.instrument or "temperature", "heater_off")
-
-    async def _do_temperature_controller_wait_stable(self, a: Action) -> None:
-        sp, tol, hold, timeout = a.args["setpoint"], a.args["tolerance"], a.args["hold"], a.args["timeout"]
-        start = self.clock.now()
-        stable_since: float | None = None
-        poll = max(1.0, min(10.0, hold / 10.0))
-        while True:
-            await self._read_temperatures()
-            temps = [t for t in (self.conditions.controller_c, self.conditions.thermometer_c) if t is not None]
-            now = self.clock.now()
-            inside = bool(temps) and all(abs(t - sp) <= tol for t in temps)
-            stable_since = (stable_since or now) if inside else None
-            if stable_since is not None and now - stable_since >= hold:
-                self.journal.write("stable", setpoint=sp, tolerance=tol, after=now - start)
-                return
-            if now - start > timeout:
-                raise EngineError(
-                    f"{a.source}: temperature not stable at {sp:g} ± {tol:g} K within {timeout / 3600:g} h "
-                    f"(last: {', '.join(f'{t:.2f}' for t in temps)} degC)"
-                )
-            await self._sleep(poll)
-
-    # thermometer
-    async def _do_thermometer_read(self, a: Action) -> None:
-        r = await self._call(a.instrument or "multimeter", "read_temperature")
-        self.journal.write("reading", instrument=a.instrument, quantity="temperature", value=r.celsius, unit="degC")
-
-    # imu
-    async def _do_imu_check(self, a: Action) -> None:
-        deadline = self.clock.now() + max(5.0, self.rig.safety.imu_stall_timeout * 2)
-        rec = self.recorder
-        while rec is not None and rec.stats.frames == 0:
-            if self.clock.now() > deadline:
-                raise EngineError(f"{a.instrument}: no IMU frames received")
-            await self._sleep(0.2)
-        self.journal.write("imu_check", frames=rec.stats.frames if rec else 0)
-
     # ------------------------------------------------------------------ resume
     async def _restore_state(self) -> None:
         """Bring the rig back to the state the plan had reached, with the steps' resume rules."""
@@ -612,17 +574,17 @@ class Engine:
         self.journal.write("restore", table_target=table_target, setpoint=setpoint)
         table = next((n for n, k in self.conn.kinds.items() if k == "step_table"), None)
         if table and (homed or table_target is not None):
-            await self._call(table, "home")
+            await self.call(table, "home")
             if table_target:
-                await self._call(table, "move_absolute", int(round(table_target * 1e6)))
-                await self._call(table, "wait_idle", 60.0)
+                await self.call(table, "move_absolute", int(round(table_target * 1e6)))
+                await self.call(table, "wait_idle", 60.0)
         ctl = next((n for n, k in self.conn.kinds.items() if k == "temperature_controller"), None)
         if ctl and setpoint is not None:
-            await self._call(ctl, "set_setpoint", setpoint)
-            await self._call(ctl, "run")
+            await self.call(ctl, "set_setpoint", setpoint)
+            await self.call(ctl, "run")
             soak = next((x for x in reversed(done) if x.resume == "resoak"), None)
             if soak is not None:
-                await self._read_temperatures()
+                await self.read_temperatures()
                 temps = [t for t in (self.conditions.controller_c, self.conditions.thermometer_c) if t is not None]
                 tol = soak.args.get("tolerance", 0.5)
                 if not temps or any(abs(t - setpoint) > tol for t in temps):

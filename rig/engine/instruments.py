@@ -12,39 +12,15 @@ from typing import Any
 
 from drivers.base import InertialSensor, StepTable, TemperatureController, Thermometer
 from drivers.clock import Clock
-from drivers.imu50 import IMU50
-from drivers.metrahit import Metrahit
-from drivers.modbus_controller import ModbusTemperatureController
-from drivers.transport import SerialSettings
 from drivers.virtual_time import is_virtual
-from drivers.zaber_table import ZaberTable
 from rig.config import InstrumentConfig, RigConfig, SensorInventory, SensorSpec
-from rig.sim_rig import SIM_ROLE, sim_kwargs, truth_of
-
-
-def serial_settings(cfg: InstrumentConfig) -> SerialSettings:
-    """pyserial line settings of an instrument."""
-    s = cfg.serial
-    return SerialSettings(baudrate=s.baudrate, bytesize=s.bytesize, parity=s.parity, stopbits=s.stopbits,
-                          dtr=s.dtr, rts=s.rts)
+from rig.kinds.registry import KINDS
+from rig.sim_rig import sim_kwargs, truth_of
 
 
 def make_driver(name: str, cfg: InstrumentConfig, url: str, clock: Clock) -> Any:
-    """The driver object for one configured instrument."""
-    settings = serial_settings(cfg)
-    if cfg.kind == "imu":
-        return IMU50(name, url, settings, clock, sample_rate=cfg.sample_rate or 100.0, read_timeout=cfg.timeout)
-    if cfg.kind == "step_table":
-        return ZaberTable(name, url, settings, clock, device=cfg.device, axis=cfg.axis, timeout=cfg.timeout)
-    if cfg.kind == "temperature_controller":
-        m = cfg.modbus
-        return ModbusTemperatureController(
-            name, url, settings, clock, profile=cfg.profile or "eurotherm3200",
-            device_id=m.device_id if m else 1, timeout=m.timeout if m else 1.0, retries=m.retries if m else 2,
-        )
-    if cfg.kind == "thermometer":
-        return Metrahit(name, url, settings, clock, codec=cfg.codec or "send_mode", timeout=cfg.timeout)
-    raise ValueError(f"no driver for instrument kind {cfg.kind!r}")  # pragma: no cover - config forbids it
+    """The driver object for one configured instrument (its kind's factory)."""
+    return KINDS[cfg.kind].make_driver(name, cfg, url, clock)
 
 
 @dataclass
@@ -57,11 +33,16 @@ class RigConnection:
     urls: dict[str, str] = field(default_factory=dict)
 
     def of_kind(self, kind: str) -> Any | None:
-        """The first instrument of ``kind`` (``imu``, ``step_table``, ...), if the rig has one."""
-        for name, k in self.kinds.items():
-            if k == kind:
-                return self.drivers[name]
-        return None
+        """The first instrument of ``kind`` (``imu``, ``step_table``, ...), if the rig has one.
+
+        For what needs one of a kind (the IMU the recorder reads, a display); whatever protects
+        the rig goes through :meth:`instances`, every one of them.
+        """
+        return next((drv for _, drv in self.instances(kind)), None)
+
+    def instances(self, kind: str) -> list[tuple[str, Any]]:
+        """Every connected instrument of ``kind``, as (name, driver), in rig-file order."""
+        return [(name, self.drivers[name]) for name, k in self.kinds.items() if k == kind and name in self.drivers]
 
     @property
     def imu(self) -> InertialSensor | None:
@@ -130,7 +111,9 @@ async def open_rig(
                            **sim_kwargs(rig))
         await sim.start()
         for name, cfg in rig.instruments.items():
-            urls[name] = sim.urls[SIM_ROLE[cfg.kind]]
+            role = KINDS[cfg.kind].sim_role
+            if role is not None:  # a kind without a simulator is reached at its own URL
+                urls[name] = sim.urls[role]
     conn = RigConnection(drivers={}, kinds={n: c.kind for n, c in rig.instruments.items() if n in needed},
                          sim=sim, urls=urls)
     try:

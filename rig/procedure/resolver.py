@@ -9,7 +9,6 @@ together.
 
 from __future__ import annotations
 
-import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -19,11 +18,12 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from rig.config import RigConfig, SensorSpec, reference_due_marks
+from rig.config import InstrumentConfig, RigConfig, SensorSpec, reference_due_marks
+from rig.kinds.base import InstrumentState, fmt_s
+from rig.kinds.registry import KINDS
 from rig.limits import Limits
 from rig.procedure.plan import Action, Plan
 from rig.procedure.schema import (
-    INSTRUMENT_ACTIONS,
     PLAIN_ACTIONS,
     RESUME_RULES,
     STEP_OPTIONS,
@@ -33,10 +33,6 @@ from rig.procedure.schema import (
     ProcedureFile,
     Prompt,
     Record,
-    TableMoveTo,
-    TableStep,
-    TemperatureSet,
-    TemperatureWaitStable,
     Wait,
     convert_parameter,
 )
@@ -70,18 +66,6 @@ MAX_DIAGNOSTICS = 200
 INVALID = _Invalid()
 _WHOLE_REF = re.compile(r"^\{(\w+)\}$")
 ANALYZE_SECONDS = 10.0
-IMU_CHECK_SECONDS = 2.0
-READ_SECONDS = 1.0
-
-
-@dataclass
-class _State:
-    """What the rig would be doing at this point of the plan."""
-
-    table_m: float = 0.0
-    table_homed: bool = False
-    chamber_c: float = 15.0
-    target_c: float | None = None
 
 
 @dataclass
@@ -92,7 +76,7 @@ class _Resolver:
     today: date
     diagnostics: list[Diagnostic] = field(default_factory=list)
     actions: list[Action] = field(default_factory=list)
-    state: _State = field(default_factory=_State)
+    states: dict[str, InstrumentState] = field(default_factory=dict)  # each instrument's expected state
     stack: list[Path] = field(default_factory=list)
     references_used: dict[str, Mark] = field(default_factory=dict)
     segments: list[str] = field(default_factory=list)
@@ -320,7 +304,7 @@ class _Resolver:
         args = self.validate_args(Wait, doc, loc, body if isinstance(body, dict) else {"duration": body})
         if isinstance(args, Wait):
             self.emit(doc, loc, "wait", args={"duration": args.duration}, duration=args.duration,
-                      description=f"wait {_fmt_s(args.duration)}", resume=resume)
+                      description=f"wait {fmt_s(args.duration)}", resume=resume)
 
     def do_record(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
         body = self.substitute(doc, loc, body, env)
@@ -333,7 +317,7 @@ class _Resolver:
             self.emit(doc, loc, "segment_start", args={"label": args.label}, description=args.label)
             self.segments.append(args.label)
         self.emit(doc, loc, "record", args={"duration": args.duration, "label": args.label},
-                  duration=args.duration, description=f"record {_fmt_s(args.duration)}", resume=resume)
+                  duration=args.duration, description=f"record {fmt_s(args.duration)}", resume=resume)
         if args.label:
             self.segments.pop()
             self.emit(doc, loc, "segment_end", args={"label": args.label}, description=args.label)
@@ -492,17 +476,17 @@ class _Resolver:
             )
             return
         cfg = self.rig.instruments[inst]
-        catalogue = INSTRUMENT_ACTIONS[cfg.kind]
-        if action not in catalogue:
+        kind = KINDS[cfg.kind]
+        if action not in kind.actions:
             self.error(
                 doc.mark(kloc, key=True),
                 f"unknown action '{name}' ({inst} is a {cfg.kind}; its actions: "
-                + ", ".join(f"{inst}.{a}" for a in catalogue) + ")",
+                + ", ".join(f"{inst}.{a}" for a in kind.actions) + ")",
             )
             return
         if inst not in requires:
             self.error(doc.mark(kloc, key=True), f"'{name}' uses instrument '{inst}', which is not listed in 'requires'")
-        spec = catalogue[action]
+        spec = kind.actions[action]
         bloc = (*loc, name)
         body = self.substitute(doc, bloc, body, env)
         args = self.validate_args(spec.args, doc, bloc, body if body is not None else {})
@@ -510,112 +494,14 @@ class _Resolver:
             return
         for ref in spec.references:
             self.use_reference(ref, doc.mark(kloc, key=True))
-        planner = getattr(self, f"plan_{cfg.kind}_{action}")
-        planner(doc, bloc, inst, args, resume)
-
-    def plan_imu_check(self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str) -> None:
-        self.emit(doc, loc, f"{inst}.check", instrument=inst, duration=IMU_CHECK_SECONDS,
-                  description="check the IMU stream", resume=resume)
-
-    def _table_speed(self, inst: str) -> float:
-        return self.rig.instruments[inst].speed or 1e-3
-
-    def _table_move(self, doc: SourceDoc, loc: Loc, inst: str, target: float) -> float | None:
-        s = self.rig.safety
-        if not s.table_travel_min - 1e-12 <= target <= s.table_travel_max + 1e-12:
-            self.error(
-                doc.mark(loc),
-                f"table would move to {target * 1e3:g} mm, outside the travel limits "
-                f"{s.table_travel_min * 1e3:g}..{s.table_travel_max * 1e3:g} mm (safety.table_travel_*)",
-            )
-            return None
-        distance = abs(target - self.state.table_m)
-        self.state.table_m = target
-        return max(0.3, distance / self._table_speed(inst)) if distance > 0 else 0.0
-
-    def plan_step_table_home(self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str) -> None:
-        travel = max(abs(self.state.table_m), 0.0) if self.state.table_homed else (
-            self.rig.safety.table_travel_max - self.rig.safety.table_travel_min) / 2
-        self.state.table_m = 0.0
-        self.state.table_homed = True
-        self.emit(doc, loc, f"{inst}.home", instrument=inst, duration=travel / self._table_speed(inst) + 1.0,
-                  description="home the table", resume=resume)
-
-    def plan_step_table_step(self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str) -> None:
-        assert isinstance(args, TableStep)
-        height = args.height if args.height is not None else self.rig.geometry.tilt_step
-        direction = args.direction
-        if direction == "alternate":
-            direction = "up" if self.state.table_m <= 1e-12 else "down"
-        target = self.state.table_m + (height if direction == "up" else -height)
-        move = self._table_move(doc, loc, inst, target)
-        if move is None:
+        if inst not in self.states and kind.initial_state is not None:
+            self.states[inst] = kind.initial_state(self.rig, cfg)
+        step = _PlanStep(self, doc, bloc, inst, cfg, self.states.get(inst))
+        planned = spec.plan(step, args)
+        if planned is None:
             return
-        self.emit(doc, loc, f"{inst}.step", instrument=inst,
-                  args={"direction": direction, "height": height, "settle": args.settle, "target": target},
-                  duration=move + args.settle,
-                  description=f"{direction} {height * 1e3:g} mm -> {target * 1e3:g} mm", resume=resume)
-
-    def plan_step_table_move_to(self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str) -> None:
-        assert isinstance(args, TableMoveTo)
-        move = self._table_move(doc, (*loc, "position"), inst, args.position)
-        if move is None:
-            return
-        self.emit(doc, loc, f"{inst}.move_to", instrument=inst,
-                  args={"position": args.position, "settle": args.settle, "target": args.position},
-                  duration=move + args.settle, description=f"move to {args.position * 1e3:g} mm", resume=resume)
-
-    def plan_step_table_stop(self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str) -> None:
-        self.emit(doc, loc, f"{inst}.stop", instrument=inst, duration=0.0, description="stop", resume=resume)
-
-    def plan_temperature_controller_set(
-        self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str
-    ) -> None:
-        assert isinstance(args, TemperatureSet)
-        s = self.rig.safety
-        if args.setpoint > s.max_chamber_temperature:
-            self.error(
-                doc.mark((*loc, "setpoint")),
-                f"setpoint {args.setpoint:g} degC is above the maximum chamber temperature "
-                f"{s.max_chamber_temperature:g} degC (safety.max_chamber_temperature)",
-            )
-            return
-        if args.setpoint < s.min_chamber_temperature:
-            self.error(
-                doc.mark((*loc, "setpoint")),
-                f"setpoint {args.setpoint:g} degC is below the minimum chamber temperature "
-                f"{s.min_chamber_temperature:g} degC (safety.min_chamber_temperature)",
-            )
-            return
-        self.state.target_c = args.setpoint
-        self.emit(doc, loc, f"{inst}.set", instrument=inst, args={"setpoint": args.setpoint},
-                  description=f"setpoint {args.setpoint:g} degC", resume=resume)
-
-    def plan_temperature_controller_wait_stable(
-        self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str
-    ) -> None:
-        assert isinstance(args, TemperatureWaitStable)
-        target = self.state.target_c if self.state.target_c is not None else self.rig.site.ambient
-        tau = self.rig.instruments[inst].time_constant or 600.0
-        gap = abs(target - self.state.chamber_c)
-        # first-order chamber: reaching the band takes tau*ln(gap/tolerance); the sensor lags about as much again
-        approach = 2.0 * tau * math.log(gap / args.tolerance) if gap > args.tolerance else 0.0
-        duration = min(args.timeout, approach + args.hold)
-        self.state.chamber_c = target
-        self.emit(doc, loc, f"{inst}.wait_stable", instrument=inst,
-                  args={"setpoint": target, "tolerance": args.tolerance, "hold": args.hold, "timeout": args.timeout},
-                  duration=duration,
-                  description=f"stable at {target:g} ± {args.tolerance:g} K for {_fmt_s(args.hold)}", resume=resume)
-
-    def plan_temperature_controller_off(
-        self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str
-    ) -> None:
-        self.state.target_c = self.rig.site.ambient
-        self.emit(doc, loc, f"{inst}.off", instrument=inst, description="heater off", resume=resume)
-
-    def plan_thermometer_read(self, doc: SourceDoc, loc: Loc, inst: str, args: BaseModel, resume: str) -> None:
-        self.emit(doc, loc, f"{inst}.read", instrument=inst, duration=READ_SECONDS,
-                  description="read the thermometer", resume=resume)
+        self.emit(doc, bloc, name, instrument=inst, args=planned.args.model_dump(), duration=planned.duration,
+                  description=planned.description, resume=resume)
 
     # --------------------------------------------------------------------------- references
     def check_references(self) -> None:
@@ -633,6 +519,25 @@ class _Resolver:
                     f"calibration of reference '{name}' ({ref.description}) expired on {ref.calibration_due} "
                     f"(needed by the step at {used_at})",
                 )
+
+
+@dataclass
+class _PlanStep:
+    """One instrument step as its kind's planner sees it (rig/kinds/base.py PlanStep)."""
+
+    resolver: _Resolver
+    doc: SourceDoc
+    loc: Loc
+    instrument: str
+    config: InstrumentConfig
+    state: InstrumentState | None
+
+    @property
+    def rig(self) -> RigConfig:
+        return self.resolver.rig
+
+    def error(self, message: str, *at: str | int) -> None:
+        self.resolver.error(self.doc.mark((*self.loc, *at)), message)
 
 
 def _mount_dict(m: Mount) -> dict[str, Any]:
@@ -655,14 +560,6 @@ def _include_roots(path: Path, rig: RigConfig, rig_doc: SourceDoc | None) -> lis
         except (OSError, ValueError):  # pragma: no cover - a rig file naming an unusable folder
             continue
     return roots
-
-
-def _fmt_s(seconds: float) -> str:
-    if seconds >= 3600 and seconds % 3600 == 0:
-        return f"{seconds / 3600:g} h"
-    if seconds >= 60 and seconds % 60 == 0:
-        return f"{seconds / 60:g} min"
-    return f"{seconds:g} s"
 
 
 def _display_path(target: Path) -> str:
@@ -703,7 +600,6 @@ def load_plan(
     """Resolve the procedure at ``path`` into a Plan, or raise DiagnosticError with every problem."""
     path = Path(path)
     r = _Resolver(rig=rig, rig_doc=rig_doc, sensor=sensor, today=today or date.today())
-    r.state.chamber_c = rig.site.ambient
     header = None
     try:
         r.roots = _include_roots(path, rig, rig_doc)

@@ -1,8 +1,8 @@
-"""What a procedure file may say: its header, parameter types, and the catalogue of actions.
+"""What a procedure file may say: its header, parameter types, and the plain actions' arguments.
 
-Every instrument action has a pydantic model for its arguments; quantities are parsed with units
-(a bare number where a unit is needed is an error). The catalogue also says which reference
-equipment an action relies on, so an expired calibration is caught before anything moves.
+Every action has a pydantic model for its arguments; quantities are parsed with units (a bare
+number where a unit is needed is an error). Instrument actions (``table.step``, ...) and the
+reference equipment they rely on belong to their instrument kind (rig/kinds/).
 """
 
 from __future__ import annotations
@@ -11,15 +11,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from rig.config import (
-    CHANNELS,
-    Length,
-    PlausibleTemperature,
-    PositiveDuration,
-    PositiveLength,
-    PositiveTemperatureDifference,
-    StepDuration,
-)
+from rig.config import CHANNELS, PositiveDuration, PositiveLength, StepDuration
 from rig.units import Quantity, UnitError, parse_quantity
 
 PARAM_TYPES = (
@@ -123,44 +115,7 @@ def convert_parameter(spec: ParameterSpec, raw: Any, *, from_text: bool) -> Any:
     return value
 
 
-# ----------------------------------------------------------------------------- action arguments
-class NoArgs(Strict):
-    """An action that takes no arguments."""
-
-
-class TableStep(Strict):
-    """One table step up or down (``alternate``: up from the home side, down otherwise)."""
-
-    direction: Literal["up", "down", "alternate"] = "alternate"
-    height: PositiveLength | None = None  # default: the rig's tilt step; 'direction' gives the sign
-    settle: StepDuration = 2.0
-
-
-class TableMoveTo(Strict):
-    """Move the table to an absolute height."""
-
-    position: Length
-    settle: StepDuration = 2.0
-
-
-class TemperatureSet(Strict):
-    """Set the chamber setpoint and start regulating."""
-
-    setpoint: PlausibleTemperature
-
-
-class TemperatureWaitStable(Strict):
-    """Wait until controller and thermometer are within ``tolerance`` of the setpoint for ``hold``."""
-
-    tolerance: PositiveTemperatureDifference = 0.5
-    hold: StepDuration = 300.0
-    timeout: PositiveDuration = 4 * 3600.0
-
-
-class MultimeterRead(Strict):
-    """Read the reference thermometer once into the journal."""
-
-
+# ----------------------------------------------------------------------------- plain action arguments
 class Wait(Strict):
     """Wait (the IMU keeps recording)."""
 
@@ -228,41 +183,6 @@ class Analyze(Strict):
                 raise ValueError(f"unknown channel {c!r} (channels: {', '.join(CHANNELS)})")
         return v
 
-
-class ActionSpec(BaseModel):
-    """A catalogue entry: the instrument kind an action needs, its argument model, its references."""
-
-    model_config = ConfigDict(arbitrary_types_allowed=True)
-
-    kind: str
-    args: type[BaseModel]
-    references: tuple[str, ...] = ()
-    summary: str = ""
-
-
-# instrument kind -> action name -> spec
-INSTRUMENT_ACTIONS: dict[str, dict[str, ActionSpec]] = {
-    "imu": {
-        "check": ActionSpec(kind="imu", args=NoArgs, summary="check the IMU stream is alive"),
-    },
-    "step_table": {
-        "home": ActionSpec(kind="step_table", args=NoArgs, references=("table_gauge",), summary="home the table"),
-        "step": ActionSpec(kind="step_table", args=TableStep, references=("table_gauge",), summary="one table step"),
-        "move_to": ActionSpec(kind="step_table", args=TableMoveTo, references=("table_gauge",), summary="move to"),
-        "stop": ActionSpec(kind="step_table", args=NoArgs, summary="stop the table"),
-    },
-    "temperature_controller": {
-        "set": ActionSpec(kind="temperature_controller", args=TemperatureSet, summary="set the chamber setpoint"),
-        "wait_stable": ActionSpec(
-            kind="temperature_controller", args=TemperatureWaitStable, references=("multimeter",),
-            summary="wait for a stable temperature",
-        ),
-        "off": ActionSpec(kind="temperature_controller", args=NoArgs, summary="heater off"),
-    },
-    "thermometer": {
-        "read": ActionSpec(kind="thermometer", args=MultimeterRead, references=("multimeter",), summary="read"),
-    },
-}
 
 PLAIN_ACTIONS = ("wait", "record", "prompt", "segment", "repeat", "for_each", "analyze", "include")
 STEP_OPTIONS = ("resume", "name")

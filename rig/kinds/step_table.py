@@ -1,0 +1,228 @@
+"""The step/tilt table (Lennartz CT-EW1 behind a Zaber-ASCII adaptor): settings, actions, driver,
+simulator, expected position, and its safe state (stopped, read back idle)."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import TYPE_CHECKING, Any, Literal
+
+from pydantic import Field
+
+from drivers.clock import Clock
+from drivers.zaber_table import ZaberTable
+from rig.config import InstrumentConfig, Length, PositiveLength, PositiveSpeed, RigConfig, StepDuration
+from rig.engine.safe_state import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
+from rig.kinds.base import (
+    ActionArgs,
+    ActionDef,
+    InstrumentState,
+    Kind,
+    NoArgs,
+    NoPlannedArgs,
+    Planned,
+    PlannedArgs,
+    PlanStep,
+    RunContext,
+    SafeState,
+    serial_settings,
+)
+
+if TYPE_CHECKING:
+    from rig.procedure.plan import Action
+
+TABLE_UNKNOWN = "table state unknown — check the rig"
+DEFAULT_SPEED = 1e-3  # m/s, when the rig file gives none
+
+
+class TableConfig(InstrumentConfig):
+    """A step table of the rig file."""
+
+    kind: Literal["step_table"] = "step_table"
+    device: int = Field(1, ge=0, le=99)
+    axis: int = Field(1, ge=0, le=9)
+    speed: PositiveSpeed | None = None
+
+
+# ----------------------------------------------------------------------------- arguments
+class Step(ActionArgs):
+    """One table step up or down (``alternate``: up from the home side, down otherwise)."""
+
+    direction: Literal["up", "down", "alternate"] = "alternate"
+    height: PositiveLength | None = None  # default: the rig's tilt step; 'direction' gives the sign
+    settle: StepDuration = 2.0
+
+
+class MoveTo(ActionArgs):
+    """Move the table to an absolute height."""
+
+    position: Length
+    settle: StepDuration = 2.0
+
+
+class PlannedStep(PlannedArgs):
+    """A step as planned: its direction decided, its height and target known (metres)."""
+
+    direction: Literal["up", "down"]
+    height: float
+    settle: float
+    target: float
+
+
+class PlannedMoveTo(PlannedArgs):
+    """A move as planned (metres)."""
+
+    position: float
+    settle: float
+    target: float
+
+
+class TableState(InstrumentState):
+    """Where the table is expected to be."""
+
+    kind: Literal["step_table"] = "step_table"
+    position: float = 0.0  # m
+    homed: bool = False
+    moved: bool = False  # a step or move was made since the start (resume homes and goes back)
+
+
+# ----------------------------------------------------------------------------- planning
+def _state(step: PlanStep) -> TableState:
+    assert isinstance(step.state, TableState)
+    return step.state
+
+
+def _speed(step: PlanStep) -> float:
+    cfg = step.config
+    return (cfg.speed if isinstance(cfg, TableConfig) else None) or DEFAULT_SPEED
+
+
+def _move(step: PlanStep, target: float, *at: str) -> float | None:
+    """Seconds to move to ``target``, or None (reported) when it is outside the travel limits."""
+    s = step.rig.safety
+    if not s.table_travel_min - 1e-12 <= target <= s.table_travel_max + 1e-12:
+        step.error(f"table would move to {target * 1e3:g} mm, outside the travel limits "
+                   f"{s.table_travel_min * 1e3:g}..{s.table_travel_max * 1e3:g} mm (safety.table_travel_*)", *at)
+        return None
+    state = _state(step)
+    distance = abs(target - state.position)
+    state.position, state.moved = target, True
+    return max(0.3, distance / _speed(step)) if distance > 0 else 0.0
+
+
+def plan_home(step: PlanStep, args: NoArgs) -> Planned:
+    state = _state(step)
+    s = step.rig.safety
+    travel = abs(state.position) if state.homed else (s.table_travel_max - s.table_travel_min) / 2
+    state.position, state.homed = 0.0, True
+    return Planned(NoPlannedArgs(), travel / _speed(step) + 1.0, "home the table")
+
+
+def plan_step(step: PlanStep, args: Step) -> Planned | None:
+    state = _state(step)
+    height = args.height if args.height is not None else step.rig.geometry.tilt_step
+    direction = args.direction
+    if direction == "alternate":
+        direction = "up" if state.position <= 1e-12 else "down"
+    target = state.position + (height if direction == "up" else -height)
+    move = _move(step, target)
+    if move is None:
+        return None
+    return Planned(PlannedStep(direction=direction, height=height, settle=args.settle, target=target),
+                   move + args.settle, f"{direction} {height * 1e3:g} mm -> {target * 1e3:g} mm")
+
+
+def plan_move_to(step: PlanStep, args: MoveTo) -> Planned | None:
+    move = _move(step, args.position, "position")
+    if move is None:
+        return None
+    return Planned(PlannedMoveTo(position=args.position, settle=args.settle, target=args.position),
+                   move + args.settle, f"move to {args.position * 1e3:g} mm")
+
+
+def plan_stop(step: PlanStep, args: NoArgs) -> Planned:
+    return Planned(NoPlannedArgs(), 0.0, "stop")
+
+
+# ----------------------------------------------------------------------------- execution
+async def run_home(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
+    await ctx.call(a.instrument or "table", "home")
+
+
+async def _go(ctx: RunContext, a: Action, method: str, um: int, settle: float) -> None:
+    inst = a.instrument or "table"
+    await ctx.call(inst, method, um)
+    await ctx.call(inst, "wait_idle", max(10.0, 3 * a.duration))
+    await ctx.sleep(settle)
+
+
+async def run_step(ctx: RunContext, a: Action, args: PlannedStep) -> None:
+    um = int(round(args.height * 1e6)) * (1 if args.direction == "up" else -1)
+    await _go(ctx, a, "move_relative", um, args.settle)
+
+
+async def run_move_to(ctx: RunContext, a: Action, args: PlannedMoveTo) -> None:
+    await _go(ctx, a, "move_absolute", int(round(args.position * 1e6)), args.settle)
+
+
+async def run_stop(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
+    await ctx.call(a.instrument or "table", "stop")
+
+
+async def restore(ctx: RunContext, name: str, state: TableState) -> None:
+    """Home, then go back to where the plan had the table (the controller lost its position)."""
+    if not (state.homed or state.moved):
+        return
+    await ctx.call(name, "home")
+    if state.position:
+        await ctx.call(name, "move_absolute", int(round(state.position * 1e6)))
+        await ctx.call(name, "wait_idle", 60.0)
+
+
+# ----------------------------------------------------------------------------- safe state
+async def safe_state(table: Any, clock: Clock) -> str | None:
+    """Stop the table and read it back idle; None when confirmed, else what stands in the way."""
+    try:
+        async with asyncio.timeout(COMMAND_TIMEOUT_S):
+            await table.stop()
+    except Exception as exc:  # noqa: BLE001
+        return f"table stop failed: {exc}"
+
+    async def read() -> str | None:
+        return "read back busy (still moving)" if await table.is_busy() else None
+
+    try:
+        async with asyncio.timeout(SETTLE_S + MIN_READS * COMMAND_TIMEOUT_S):
+            return await settled(clock, read)
+    except Exception as exc:  # noqa: BLE001
+        return f"table stop sent, but its state could not be read back: {exc}"
+
+
+# ----------------------------------------------------------------------------- wiring
+def make_driver(name: str, cfg: TableConfig, url: str, clock: Clock) -> ZaberTable:
+    return ZaberTable(name, url, serial_settings(cfg), clock, device=cfg.device, axis=cfg.axis, timeout=cfg.timeout)
+
+
+def sim_settings(cfg: TableConfig, rig: RigConfig, kw: dict[str, Any]) -> None:
+    kw["table_device"], kw["table_axis"] = cfg.device, cfg.axis
+    if cfg.speed:
+        kw["table_speed_mm_s"] = cfg.speed * 1e3
+
+
+KIND = Kind(
+    name="step_table",
+    driver="zaber_ascii",
+    config=TableConfig,
+    make_driver=make_driver,
+    actions={
+        "home": ActionDef(NoArgs, NoPlannedArgs, plan_home, run_home, ("table_gauge",), "home the table"),
+        "step": ActionDef(Step, PlannedStep, plan_step, run_step, ("table_gauge",), "one table step"),
+        "move_to": ActionDef(MoveTo, PlannedMoveTo, plan_move_to, run_move_to, ("table_gauge",), "move to"),
+        "stop": ActionDef(NoArgs, NoPlannedArgs, plan_stop, run_stop, summary="stop the table"),
+    },
+    sim_role="table",
+    sim_settings=sim_settings,
+    initial_state=lambda rig, cfg: TableState(),
+    state_model=TableState,
+    restore=restore,
+    safe_state=SafeState(action="stop", unknown=TABLE_UNKNOWN, confirm=safe_state),
+)

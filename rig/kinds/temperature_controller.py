@@ -1,0 +1,274 @@
+"""The chamber's temperature controller (Modbus RTU, Eurotherm map by default): settings, actions,
+driver, simulator, expected setpoint and chamber temperature, and its safe state (heater off, read back)."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from typing import TYPE_CHECKING, Any, Literal
+
+from pydantic import Field
+
+from drivers.base import InstrumentLinkLost
+from drivers.clock import Clock
+from drivers.modbus_controller import ModbusTemperatureController
+from drivers.sim.world import ThermalParams
+from rig.config import (
+    InstrumentConfig,
+    PlausibleTemperature,
+    PositiveDuration,
+    PositiveTemperatureDifference,
+    RigConfig,
+    StepDuration,
+    Strict,
+)
+from rig.engine.errors import EngineError
+from rig.engine.safe_state import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
+from rig.kinds.base import (
+    ActionArgs,
+    ActionDef,
+    InstrumentState,
+    Kind,
+    NoArgs,
+    NoPlannedArgs,
+    Planned,
+    PlannedArgs,
+    PlanStep,
+    RunContext,
+    SafeState,
+    fmt_s,
+    serial_settings,
+)
+
+if TYPE_CHECKING:
+    from rig.procedure.plan import Action
+
+HEATER_UNKNOWN = "heater state unknown — check the rig"
+ZERO_OUTPUT_PCT = 0.05  # below one count of a x10-scaled output register
+DEFAULT_TIME_CONSTANT_S = 600.0
+
+
+class ModbusSettings(Strict):
+    """Modbus RTU addressing and retry policy."""
+
+    device_id: int = Field(1, ge=1, le=247)
+    timeout: PositiveDuration = 1.0
+    retries: int = Field(2, ge=0, le=10)
+
+
+class ControllerConfig(InstrumentConfig):
+    """A temperature controller of the rig file."""
+
+    kind: Literal["temperature_controller"] = "temperature_controller"
+    modbus: ModbusSettings | None = None
+    profile: str | None = None
+    time_constant: PositiveDuration | None = None
+
+
+# ----------------------------------------------------------------------------- arguments
+class Set(ActionArgs):
+    """Set the chamber setpoint and start regulating."""
+
+    setpoint: PlausibleTemperature
+
+
+class WaitStable(ActionArgs):
+    """Wait until controller and thermometer are within ``tolerance`` of the setpoint for ``hold``."""
+
+    tolerance: PositiveTemperatureDifference = 0.5
+    hold: StepDuration = 300.0
+    timeout: PositiveDuration = 4 * 3600.0
+
+
+class PlannedSet(PlannedArgs):
+    """A setpoint as planned (degC)."""
+
+    setpoint: float
+
+
+class PlannedWaitStable(PlannedArgs):
+    """A soak as planned: the setpoint it waits for is known (degC, K, s)."""
+
+    setpoint: float
+    tolerance: float
+    hold: float
+    timeout: float
+
+
+class ControllerState(InstrumentState):
+    """What the controller is expected to be doing."""
+
+    kind: Literal["temperature_controller"] = "temperature_controller"
+    setpoint: float | None = None  # regulating at; None = heater off
+    chamber: float  # degC the chamber is expected at (after the last soak)
+
+
+# ----------------------------------------------------------------------------- planning
+def _state(step: PlanStep) -> ControllerState:
+    assert isinstance(step.state, ControllerState)
+    return step.state
+
+
+def plan_set(step: PlanStep, args: Set) -> Planned | None:
+    s = step.rig.safety
+    if args.setpoint > s.max_chamber_temperature:
+        step.error(f"setpoint {args.setpoint:g} degC is above the maximum chamber temperature "
+                   f"{s.max_chamber_temperature:g} degC (safety.max_chamber_temperature)", "setpoint")
+        return None
+    if args.setpoint < s.min_chamber_temperature:
+        step.error(f"setpoint {args.setpoint:g} degC is below the minimum chamber temperature "
+                   f"{s.min_chamber_temperature:g} degC (safety.min_chamber_temperature)", "setpoint")
+        return None
+    _state(step).setpoint = args.setpoint
+    return Planned(PlannedSet(setpoint=args.setpoint), 0.0, f"setpoint {args.setpoint:g} degC")
+
+
+def plan_wait_stable(step: PlanStep, args: WaitStable) -> Planned:
+    state = _state(step)
+    target = state.setpoint if state.setpoint is not None else step.rig.site.ambient
+    cfg = step.config
+    tau = (cfg.time_constant if isinstance(cfg, ControllerConfig) else None) or DEFAULT_TIME_CONSTANT_S
+    gap = abs(target - state.chamber)
+    # first-order chamber: reaching the band takes tau*ln(gap/tolerance); the sensor lags about as much again
+    approach = 2.0 * tau * math.log(gap / args.tolerance) if gap > args.tolerance else 0.0
+    duration = min(args.timeout, approach + args.hold)
+    state.chamber = target
+    return Planned(PlannedWaitStable(setpoint=target, tolerance=args.tolerance, hold=args.hold, timeout=args.timeout),
+                   duration, f"stable at {target:g} ± {args.tolerance:g} K for {fmt_s(args.hold)}")
+
+
+def plan_off(step: PlanStep, args: NoArgs) -> Planned:
+    _state(step).setpoint = None
+    return Planned(NoPlannedArgs(), 0.0, "heater off")
+
+
+# ----------------------------------------------------------------------------- execution
+async def run_set(ctx: RunContext, a: Action, args: PlannedSet) -> None:
+    inst = a.instrument or "temperature"
+    await ctx.call(inst, "set_setpoint", args.setpoint)
+    await ctx.call(inst, "run")
+
+
+async def run_off(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
+    await ctx.call(a.instrument or "temperature", "heater_off")
+
+
+async def run_wait_stable(ctx: RunContext, a: Action, args: PlannedWaitStable) -> None:
+    sp, tol, hold, timeout = args.setpoint, args.tolerance, args.hold, args.timeout
+    inst = a.instrument or "temperature"
+    start = ctx.clock.now()
+    stable_since: float | None = None
+    poll = max(1.0, min(10.0, hold / 10.0))
+    while True:
+        await ctx.read_temperatures()
+        temps = ctx.temperatures_for(inst)
+        now = ctx.clock.now()
+        inside = bool(temps) and all(abs(t - sp) <= tol for t in temps)
+        stable_since = (stable_since or now) if inside else None
+        if stable_since is not None and now - stable_since >= hold:
+            ctx.journal.write("stable", setpoint=sp, tolerance=tol, after=now - start)
+            return
+        if now - start > timeout:
+            raise EngineError(
+                f"{a.source}: temperature not stable at {sp:g} ± {tol:g} K within {timeout / 3600:g} h "
+                f"(last: {', '.join(f'{t:.2f}' for t in temps)} degC)"
+            )
+        await ctx.sleep(poll)
+
+
+async def restore(ctx: RunContext, name: str, state: ControllerState) -> None:
+    """Regulate again at the setpoint the plan had reached (a restarted controller may be in hold)."""
+    if state.setpoint is not None:
+        await ctx.call(name, "set_setpoint", state.setpoint)
+        await ctx.call(name, "run")
+
+
+async def resoak_needed(ctx: RunContext, name: str, state: ControllerState, soak: Action) -> bool:
+    """Whether the chamber left the soak's band while the run was down."""
+    if state.setpoint is None:
+        return False
+    await ctx.read_temperatures()
+    temps = ctx.temperatures_for(name)
+    tol = getattr(soak.args, "tolerance", 0.5)
+    return not temps or any(abs(t - state.setpoint) > tol for t in temps)
+
+
+# ----------------------------------------------------------------------------- safe state
+async def safe_state(ctl: Any, clock: Clock) -> str | None:
+    """Switch the heater off and read it back (run register stopped, output 0 %)."""
+    try:
+        async with asyncio.timeout(COMMAND_TIMEOUT_S):
+            await ctl.heater_off()
+    except Exception as exc:  # noqa: BLE001 - any failure leaves the state unknown
+        return f"heater off failed: {exc}"
+
+    async def read() -> str | None:
+        running: bool | None = None
+        is_running = getattr(ctl, "is_running", None)
+        if is_running is not None:
+            try:
+                running = bool(await is_running())
+            except InstrumentLinkLost:
+                raise
+            except Exception:  # noqa: BLE001 - a profile whose run state is write-only: the output decides
+                running = None
+        output = float(await ctl.read_output())
+        if not running and abs(output) < ZERO_OUTPUT_PCT:
+            return None
+        state = "running" if running else "stopped" if running is False else "run state unreadable"
+        return f"read back {state}, output {output:g} %"
+
+    try:
+        async with asyncio.timeout(SETTLE_S + MIN_READS * COMMAND_TIMEOUT_S):
+            return await settled(clock, read)
+    except Exception as exc:  # noqa: BLE001
+        return f"heater off sent, but its state could not be read back: {exc}"
+
+
+async def heater_off(ctl: Any) -> None:
+    await ctl.heater_off()
+
+
+async def _read(ctl: Any) -> Any:
+    return await ctl.read_process_value()
+
+
+# ----------------------------------------------------------------------------- wiring
+def make_driver(name: str, cfg: ControllerConfig, url: str, clock: Clock) -> ModbusTemperatureController:
+    m = cfg.modbus
+    return ModbusTemperatureController(
+        name, url, serial_settings(cfg), clock, profile=cfg.profile or "eurotherm3200",
+        device_id=m.device_id if m else 1, timeout=m.timeout if m else 1.0, retries=m.retries if m else 2,
+    )
+
+
+def sim_settings(cfg: ControllerConfig, rig: RigConfig, kw: dict[str, Any]) -> None:
+    if cfg.profile:
+        kw["controller_profile"] = cfg.profile
+    if cfg.modbus is not None:
+        kw["controller_device_id"] = cfg.modbus.device_id
+    if cfg.time_constant:
+        kw["thermal"] = ThermalParams(ambient_c=rig.site.ambient, chamber_tau_s=cfg.time_constant)
+
+
+KIND = Kind(
+    name="temperature_controller",
+    driver="modbus_rtu",
+    config=ControllerConfig,
+    make_driver=make_driver,
+    actions={
+        "set": ActionDef(Set, PlannedSet, plan_set, run_set, summary="set the chamber setpoint"),
+        "wait_stable": ActionDef(WaitStable, PlannedWaitStable, plan_wait_stable, run_wait_stable,
+                                 ("multimeter",), "wait for a stable temperature"),
+        "off": ActionDef(NoArgs, NoPlannedArgs, plan_off, run_off, summary="heater off"),
+    },
+    sim_role="temperature",
+    sim_settings=sim_settings,
+    initial_state=lambda rig, cfg: ControllerState(chamber=rig.site.ambient),
+    state_model=ControllerState,
+    restore=restore,
+    resoak_needed=resoak_needed,
+    safe_state=SafeState(action="heater_off", unknown=HEATER_UNKNOWN, confirm=safe_state, keep_trying=True),
+    temperature=("controller", _read),
+    on_over_temperature=heater_off,
+)
