@@ -16,6 +16,7 @@ from typing import Any
 
 from rig.config import DEFAULT_SENSORS, REPO_ROOT, load_sensors
 from rig.engine.runstore import RunIndex
+from rig.procedure.plan import Plan
 from rig.procedure.schema import ProcedureFile
 from rig.run_files import check_resumable
 from rig.units import format_duration
@@ -168,7 +169,7 @@ def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
         "reason": (row["message"] or "") if row else "",
         "started": row["started"] if row else None, "ended": row["ended"] if row else None,
         "plan": {"procedure": plan.get("procedure"), "title": plan.get("title", ""),
-                 "parameters": plan.get("parameters", {}), "steps": len(actions),
+                 "parameters": plan.get("parameters", {}), "steps": Plan.model_validate(plan).last_index,
                  "duration_s": sum(float(a.get("duration", 0.0)) for a in actions)},
         "results": [{"name": r["name"], "channel": r["channel"], "value": r["value"],
                      "uncertainty": r["uncertainty"], "unit": r["unit"]} for r in results],

@@ -24,7 +24,7 @@ from rig.engine.progress import ProgressPrinter
 from rig.engine.runlock import RunLock, RunLocked
 from rig.engine.runstore import RunIndex
 from rig.engine.session import RunOutcome, last_completed, resume_run, start_run
-from rig.procedure.plan import Plan
+from rig.procedure.plan import Plan, PromptArgs
 from rig.run_files import check_resumable
 from rig.run_summary import print_summary
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark
@@ -48,8 +48,8 @@ def end_reason(outcome: RunOutcome) -> str:
 
 
 def _prompts(plan: Plan, after: int = 0) -> list[tuple[str, list[str]]]:
-    return [(a.args["message"], list(a.args["choices"])) for a in plan.actions
-            if a.kind == "prompt" and a.index > after]
+    return [(a.args.message, list(a.args.choices)) for a in plan.actions
+            if isinstance(a.args, PromptArgs) and a.index > after]
 
 
 def _operator(args: argparse.Namespace, prompts: list[tuple[str, list[str]]] | None = None, *,
@@ -212,8 +212,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
             raise DiagnosticError([err])
         plan = Plan.model_validate(_load_plan(run_dir / "procedure.yaml"))
         done = last_completed(run_dir)[0]
-        if done >= len(plan.actions):
-            print(f"run {run_dir.name} had already completed all {len(plan.actions)} steps: nothing to resume",
+        if plan.next_after(done) is None:
+            print(f"run {run_dir.name} had already completed all {plan.last_index} steps: nothing to resume",
                   file=sys.stderr)
             print(run_dir)
             return 0

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from rig.cli import main
+from rig.procedure.plan import Plan
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +72,10 @@ def test_show_gives_plan_status_reason_and_results(capsys, two_runs):
     d = _json(capsys, ["show", noise.name, "--runs-dir", str(two_runs), "--json"])
     from ruamel.yaml import YAML
 
-    steps = len(YAML(typ="safe").load((noise / "procedure.yaml").read_text())["actions"])  # the plan as run
+    # the plan as run, its steps numbered as `rig validate` numbers them (a labelled record is three)
+    plan = Plan.model_validate(YAML(typ="safe").load((noise / "procedure.yaml").read_text()))
+    steps = plan.last_index
+    assert steps > len(plan.actions)
     assert d["status"] == "completed" and d["plan"]["procedure"] == "self_noise" and d["plan"]["steps"] == steps
     assert d["plan"]["parameters"]["duration"] == "1min"
     assert any(r["name"].startswith("allan") for r in d["results"])

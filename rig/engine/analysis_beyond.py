@@ -62,9 +62,9 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
     def accel_tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
         from analysis.cross_axis import accelerometer_tilt_scale_factor
 
-        channel = action.args.get("channel") or "HNX"
+        channel = action.args.channel or "HNX"
         axis = "HJY" if channel == "HNX" else "HJX"
-        runs = tilt_runs(run_dir, segments, action.args.get("segments") or f"tilt/{axis}/*", ctx)
+        runs = tilt_runs(run_dir, segments, action.args.segments or f"tilt/{axis}/*", ctx)
         return accelerometer_tilt_scale_factor(runs, channel, ctx.gravity, g_tol=ctx.gravity_uncertainty,
                                                geometry=ctx.tilt), channel
 
@@ -72,10 +72,10 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
         from analysis.cross_axis import PERPENDICULAR
         from analysis.tilt_crosscheck import tilt_crosscheck
 
-        axis = action.args.get("channel") or "HJY"
+        axis = action.args.channel or "HJY"
         if axis not in PERPENDICULAR:
             raise AnalysisInputError(f"tilt-crosscheck: channel must be HJX or HJY, got {axis}")
-        runs = tilt_runs(run_dir, segments, action.args.get("segments") or f"tilt/{axis}/*", ctx)
+        runs = tilt_runs(run_dir, segments, action.args.segments or f"tilt/{axis}/*", ctx)
         acc = PERPENDICULAR[axis][0]
         res = tilt_crosscheck(runs, nominal[axis], nominal[acc], ctx.gravity, gyro_sf_rel_u=INVENTORY_REL_U,
                               accel_sf_rel_u=INVENTORY_REL_U, g_rel_u=ctx.gravity_uncertainty / ctx.gravity / 3**0.5)
@@ -90,7 +90,7 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
             measure_step_run,
         )
 
-        runs = tilt_runs(run_dir, segments, action.args.get("segments") or "tilt/*", ctx)
+        runs = tilt_runs(run_dir, segments, action.args.segments or "tilt/*", ctx)
         gyro = gyro_sensitivity_matrix(runs, nominal)
         measured: dict[str, float] = {}
         for ch in ("HNX", "HNY"):
@@ -113,7 +113,7 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
     def multiposition(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
         from analysis.earth_multiposition import earth_multiposition, group_positions
 
-        pattern = action.args.get("segments") or "earth-mp/*"
+        pattern = action.args.segments or "earth-mp/*"
         groups = group_positions(segments, pattern)
         data = [read_channel([run_dir], ch) for ch in GYROS]
         positions = [(o, [select_pieces(p, segs, pattern) for p in data]) for o, segs in groups]

@@ -19,16 +19,16 @@ from rig.config import CHANNELS, GYRO_CHANNELS, RigConfig, SensorInventory, Sens
 from rig.engine.analysis_beyond import METHODS as BEYOND_METHODS
 from rig.engine.analysis_beyond import make_method as make_beyond_method
 from rig.engine.runstore import RunIndex
-from rig.procedure.plan import Action
+from rig.procedure.plan import Action, AnalyzeArgs
 from rig.run_segments import load_segments, no_segments, segment_temperature
 
 
 def _tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
     from analysis.calibration_tilt import analyze_tilt
 
-    channel = action.args.get("channel", "HJY")
-    pattern = action.args.get("segments")  # as written: 'tilt/HJY/pos1' selects the whole position
-    angle = action.args.get("angle_rad")
+    channel = action.args.channel or "HJY"
+    pattern = action.args.segments  # as written: 'tilt/HJY/pos1' selects the whole position
+    angle = action.args.angle_rad
     res = analyze_tilt([run_dir], channel, segments=segments, pattern=pattern, geometry=ctx.tilt,
                        angle_rad=angle, angle_tol_rad=ctx.angle_tolerance(angle),
                        time_base_ppm=ctx.time_base_ppm, with_figure=False)
@@ -38,9 +38,9 @@ def _tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list
 def _step(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
     from analysis.calibration_step import analyze_step
 
-    channel = action.args.get("channel", "HNZ")
-    height = action.args.get("height") or ctx.accelerometer_step
-    pattern = action.args.get("segments")
+    channel = action.args.channel or "HNZ"
+    height = action.args.height or ctx.accelerometer_step
+    pattern = action.args.segments
     res = analyze_step([run_dir], channel, segments=segments, pattern=pattern, height_mm=height * 1e3,
                        height_tol_mm=ctx.gauge_tolerance * 1e3, time_base_ppm=ctx.time_base_ppm,
                        with_figure=False)
@@ -51,7 +51,7 @@ def _earth(action: Action, run_dir: Path, ctx: CalibrationContext, segments: lis
     from analysis.calibration_earth import analyze_earth_rotation
 
     res = analyze_earth_rotation([run_dir], ctx.latitude_deg, segments=segments,
-                                 pattern=action.args.get("segments") or "earth/*",
+                                 pattern=action.args.segments or "earth/*",
                                  latitude_tol_deg=ctx.latitude_tol_deg, with_figure=False)
     return res, "HJ*"
 
@@ -59,9 +59,9 @@ def _earth(action: Action, run_dir: Path, ctx: CalibrationContext, segments: lis
 def _gravity(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
     from analysis.calibration_earth import analyze_gravity
 
-    channel = action.args.get("channel", "HNZ")
+    channel = action.args.channel or "HNZ"
     res = analyze_gravity([run_dir], channel, ctx.gravity, segments=segments,
-                          pattern=action.args.get("segments") or "earth/*", g_tol=ctx.gravity_uncertainty,
+                          pattern=action.args.segments or "earth/*", g_tol=ctx.gravity_uncertainty,
                           with_figure=False)
     return res, channel
 
@@ -80,11 +80,11 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
             analyze_temperature,
         )
 
-        pattern = action.args.get("segments") or ("noise/*" if kind == "temperature" else None)
+        pattern = action.args.segments or ("noise/*" if kind == "temperature" else None)
         chosen = select_segments(segments, pattern) if pattern else None
         if pattern and not chosen:  # an empty selection must not mean "all data"
             raise no_segments([run_dir], [pattern], segments)
-        channels = [action.args["channel"]] if action.args.get("channel") else [
+        channels = [action.args.channel] if action.args.channel else [
             c for c in CHANNELS if sensor.is_connected(c)]
         results: dict[str, Any] = {}
         for c in channels:
@@ -134,9 +134,10 @@ def make_runner(
     """A function the engine calls (in a worker thread) for each ``analyze`` action."""
 
     def run(action: Action, run_dir: Path) -> dict[str, Any]:
-        method = action.args["method"]
-        name = action.args.get("name") or "-".join(
-            x for x in (method, action.args.get("channel"), _slug(action.args.get("segments"))) if x
+        assert isinstance(action.args, AnalyzeArgs)
+        method = action.args.method
+        name = action.args.name or "-".join(
+            x for x in (method, action.args.channel, _slug(action.args.segments)) if x
         )
         out_dir = run_dir / "results"
         out_dir.mkdir(exist_ok=True)
@@ -157,7 +158,7 @@ def make_runner(
         index.add_result(run_id, name, payload, sensor=sensor.serial, channel=channel, value=value,
                          uncertainty=expanded, unit=getattr(result, "unit", None))
         summary: dict[str, Any] = {"name": name, "channels": channel, "file": f"results/{name}.json",
-                                   "segments": action.args.get("segments")}
+                                   "segments": action.args.segments}
         if value is not None:
             unit = "counts/(rad/s)" if channel in GYRO_CHANNELS or channel == "HJ*" else "counts/(m/s^2)"
             summary.update(scale_factor=value, expanded_uncertainty=expanded, unit=unit)

@@ -27,8 +27,9 @@ from rig.engine.instruments import RigConnection
 from rig.engine.journal import Journal
 from rig.engine.operator import Operator
 from rig.engine.recorder import Recorder, station_code
+from rig.kinds.base import InstrumentState
 from rig.kinds.registry import KINDS
-from rig.procedure.plan import Action, Plan
+from rig.procedure.plan import Action, AnalyzeArgs, Plan, PromptArgs, RecordArgs, SegmentArgs, WaitArgs
 
 __all__ = ["AnalysisRunner", "Engine", "EngineError", "Progress", "RunAborted"]
 
@@ -109,13 +110,15 @@ class Engine:
         self._aborted = asyncio.Event()  # wakes a prompt waiting for its answer
         self._active_trips: set[str] = set()
         self._lost: dict[str, str] = {}
-        self._record_window: tuple[str, float] | None = None
         self._tasks: list[asyncio.Task[None]] = []
         self._t_start = clock.now()
         # machine seconds left after each step, summed once: a report must cost O(1) on a 100 000-step plan
-        self._left_after = [0.0] * (len(plan.actions) + 1)
+        self._left_after: dict[int, float] = {}  # action index -> machine seconds after it
+        left = 0.0
         for a in reversed(plan.actions):
-            self._left_after[a.index - 1] = self._left_after[a.index] + a.duration
+            self._left_after[a.index] = left
+            left += a.duration
+        self._planned = left
         self._operator_s = 0.0
         self._current: Action | None = None
         self._action_started = self._t_start
@@ -190,8 +193,8 @@ class Engine:
         now = self.clock.now()
         in_action = now - self._action_started
         eta = max(0.0, self._current.duration - in_action) + self._left_after[self._current.index]
-        self.on_progress(Progress(self._current.index, len(self.plan.actions), self._current,
-                                  now - self._t_start, eta, status, note, self._left_after[0], self._operator_s))
+        self.on_progress(Progress(self._current.index, self.plan.last_index, self._current,
+                                  now - self._t_start, eta, status, note, self._planned, self._operator_s))
 
     # ------------------------------------------------------------------ the run
     async def run(self) -> str:
@@ -462,54 +465,48 @@ class Engine:
     async def _execute(self, a: Action) -> None:
         kind = a.kind
         if kind == "wait":
-            await self.sleep(a.args["duration"])
+            assert isinstance(a.args, WaitArgs)
+            await self.sleep(a.args.duration)
         elif kind == "record":
             await self._record(a)
         elif kind == "segment_start":
-            if self._next_is_labelled_record(a):
-                return  # the record stamps its own window (see _record)
-            self.journal.write("segment_start", label=a.args["label"])
+            assert isinstance(a.args, SegmentArgs)
+            self.journal.write("segment_start", label=a.args.label)
         elif kind == "segment_end":
-            window = self._record_window
-            if window is not None and window[0] == a.args["label"]:
-                self._record_window = None
-                self.journal.write("segment_end", label=a.args["label"], ts=window[1])
-            else:
-                self.journal.write("segment_end", label=a.args["label"])
+            assert isinstance(a.args, SegmentArgs)
+            self.journal.write("segment_end", label=a.args.label)
         elif kind == "prompt":
             await self._prompt(a)
         elif kind == "analyze":
             await self._analyze(a)
         elif a.instrument is not None:
             spec = KINDS[self.conn.kinds[a.instrument]].actions[kind.split(".", 1)[1]]
-            await spec.run(self, a, spec.planned.model_validate(a.args))
+            await spec.run(self, a, a.args)
         else:  # pragma: no cover - the resolver emits no other kinds
             raise EngineError(f"unknown action kind {kind}")
-
-    def _next_is_labelled_record(self, a: Action) -> bool:
-        nxt = self.plan.actions[a.index] if a.index < len(self.plan.actions) else None
-        return nxt is not None and nxt.kind == "record" and nxt.args.get("label") == a.args["label"]
 
     async def _record(self, a: Action) -> None:
         # A labelled record is its segment: the window is stamped from the record's own start and
         # planned length, so segment edges carry no event-loop latency (which a fast simulated
         # clock multiplies); samples keep flowing to the archive throughout, pauses included.
-        label, duration = a.args.get("label"), a.args["duration"]
+        assert isinstance(a.args, RecordArgs)
+        label, duration = a.args.label, a.args.duration
         t0 = self.clock.now()
         if label:
             self.journal.write("segment_start", label=label, ts=t0)
         await self.sleep(duration)
         if label:
-            self._record_window = (label, t0 + duration)
+            self.journal.write("segment_end", label=label, ts=t0 + duration)
 
     async def _prompt(self, a: Action) -> None:
-        message, choices = a.args["message"], a.args["choices"]
+        assert isinstance(a.args, PromptArgs)
+        message, choices = a.args.message, list(a.args.choices)
         self.journal.write("prompt", message=message, choices=choices)
         answer = await self._ask(message, choices)
         self.journal.write("answer", message=message, answer=answer)
         if answer == "abort":
             raise RunAborted("operator answered 'abort'")
-        mount = a.args.get("mount")
+        mount = a.args.mount.model_dump() if a.args.mount is not None else None
         if mount:
             # the set-up the operator confirmed: a simulated rig puts its sensor there, a real one
             # only has it on record
@@ -533,18 +530,19 @@ class Engine:
         return ask.result()
 
     async def _analyze(self, a: Action) -> None:
+        assert isinstance(a.args, AnalyzeArgs)
         if self.recorder is not None:
             await self._data_until(self.clock.now())
             await self.recorder.flush()
         if self.analysis is None:
-            self.journal.write("analysis", method=a.args["method"], status="skipped", reason="no analysis runner")
+            self.journal.write("analysis", method=a.args.method, status="skipped", reason="no analysis runner")
             return
         try:
             summary = await offload(self.analysis, a, self.run_dir)
         except Exception as exc:  # noqa: BLE001 - an analysis failure must not stop data taking
-            self.journal.write("analysis", method=a.args["method"], status="failed", message=str(exc))
+            self.journal.write("analysis", method=a.args.method, status="failed", message=str(exc))
             return
-        self.journal.write("analysis", method=a.args["method"], status="ok", result=summary)
+        self.journal.write("analysis", method=a.args.method, status="ok", result=summary)
 
     async def _data_until(self, t: float) -> None:
         # Frames sampled before the segment ended can still be on their way (the link delivers them
@@ -560,36 +558,40 @@ class Engine:
 
     # ------------------------------------------------------------------ resume
     async def _restore_state(self) -> None:
-        """Bring the rig back to the state the plan had reached, with the steps' resume rules."""
-        done = [x for x in self.plan.actions if x.index <= self.start_after]
-        table_target = next((x.args.get("target") for x in reversed(done) if x.kind.endswith((".step", ".move_to"))),
-                            None)
-        homed = any(x.kind.endswith(".home") for x in done)
-        setpoint = None
-        for x in done:
-            if x.kind.endswith(".set"):
-                setpoint = x.args["setpoint"]
-            elif x.kind.endswith(".off"):
-                setpoint = None
-        self.journal.write("restore", table_target=table_target, setpoint=setpoint)
-        table = next((n for n, k in self.conn.kinds.items() if k == "step_table"), None)
-        if table and (homed or table_target is not None):
-            await self.call(table, "home")
-            if table_target:
-                await self.call(table, "move_absolute", int(round(table_target * 1e6)))
-                await self.call(table, "wait_idle", 60.0)
-        ctl = next((n for n, k in self.conn.kinds.items() if k == "temperature_controller"), None)
-        if ctl and setpoint is not None:
-            await self.call(ctl, "set_setpoint", setpoint)
-            await self.call(ctl, "run")
-            soak = next((x for x in reversed(done) if x.resume == "resoak"), None)
-            if soak is not None:
-                await self.read_temperatures()
-                temps = [t for t in (self.conditions.controller_c, self.conditions.thermometer_c) if t is not None]
-                tol = soak.args.get("tolerance", 0.5)
-                if not temps or any(abs(t - setpoint) > tol for t in temps):
-                    self.journal.write("resoak", index=soak.index, temperatures=temps, setpoint=setpoint)
-                    self._current = soak
-                    self._action_started = self.clock.now()
-                    await self._execute(soak)
+        """Bring the rig back to the state the plan had reached, with the steps' resume rules.
 
+        Each instrument goes back to the state the planner recorded after the last step done
+        with it; nothing is worked out again here.
+        """
+        done = [x for x in self.plan.actions if x.index <= self.start_after]
+        states = expected_states(done)
+        fields: dict[str, Any] = {"table_target": None, "setpoint": None}
+        for state in states.values():
+            fields.update(state.restore_fields())
+        self.journal.write("restore", table_target=fields["table_target"], setpoint=fields["setpoint"])
+        for name, state in states.items():
+            kind = KINDS.get(self.conn.kinds.get(name, ""))
+            if kind is not None and kind.restore is not None and name in self.conn.drivers:
+                await kind.restore(self, name, state)
+        soak = next((x for x in reversed(done) if x.resume == "resoak"), None)
+        if soak is None or soak.instrument not in states:
+            return
+        kind = KINDS.get(self.conn.kinds.get(soak.instrument, ""))
+        if kind is None or kind.resoak_needed is None:
+            return
+        off_band = await kind.resoak_needed(self, soak.instrument, states[soak.instrument], soak)
+        if off_band is not None:
+            temps, setpoint = off_band
+            self.journal.write("resoak", index=soak.index, temperatures=temps, setpoint=setpoint)
+            self._current = soak
+            self._action_started = self.clock.now()
+            await self._execute(soak)
+
+
+def expected_states(done: list[Action]) -> dict[str, InstrumentState]:
+    """Each instrument's expected state after the actions ``done``, as the planner recorded it."""
+    states: dict[str, InstrumentState] = {}
+    for a in done:
+        if a.instrument is not None and a.state is not None:
+            states[a.instrument] = a.state
+    return states

@@ -212,7 +212,7 @@ async def _start_locked(
         on_started(run_id, run_dir)
     Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync).write(
         "run_start", run_id=run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name,
-        simulated=rig.simulated, speed=speed, parameters=plan.parameters, actions=len(plan.actions))
+        simulated=rig.simulated, speed=speed, parameters=plan.parameters, actions=plan.last_index)
     with run_log(run_dir / "run.log"):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
                               run_dir=run_dir, index=index, operator=operator, on_progress=on_progress,
@@ -271,7 +271,8 @@ async def _resume_locked(
     # torn tails first: what gets appended next must start on a whole line and a whole record
     repairs = [r for r in [repair_journal(run_dir / "journal.jsonl")] if r is not None]
     done, last_ts, open_segments = last_completed(run_dir)
-    if done >= len(plan.actions):
+    next_action = plan.next_after(done)
+    if next_action is None:
         return RunOutcome(run_id, run_dir, "completed", "nothing left to run")
     repairs += repair_archive(run_dir / "data", run_dir)
     # simulated time must continue after what the crashed run already recorded
@@ -288,7 +289,6 @@ async def _resume_locked(
     for label in reversed(open_segments):
         journal.write("segment_end", label=label, ts=last_ts, closed_by="resume")
     journal.write("resume", after_index=done, crashed_at=last_ts, speed=speed, reopened_segments=open_segments)
-    next_action = plan.actions[done]
     for label in next_action.segments:
         journal.write("segment_start", label=label, reopened=True)
     journal.close()

@@ -52,6 +52,10 @@ class InstrumentState(BaseModel):
 
     kind: str
 
+    def restore_fields(self) -> dict[str, Any]:
+        """What the journal's ``restore`` event says of this state (``table_target``, ``setpoint``)."""
+        return {}
+
 
 @dataclass(frozen=True)
 class Planned:
@@ -136,7 +140,8 @@ class Kind:
     initial_state: Callable[[RigConfig, Any], InstrumentState] | None = None
     state_model: type[InstrumentState] | None = None
     restore: Callable[[RunContext, str, Any], Awaitable[None]] | None = None  # back to a state, on resume
-    resoak_needed: Callable[[RunContext, str, Any, Any], Awaitable[bool]] | None = None
+    # on resume, whether a soak must be done again: None, or (temperatures read, setpoint) when off its band
+    resoak_needed: Callable[[RunContext, str, Any, Any], Awaitable[tuple[list[float], float] | None]] | None = None
     safe_state: SafeState | None = None
     # a temperature it reads all through the run: ('controller' | 'thermometer', driver -> reading)
     temperature: tuple[str, Callable[[Any], Awaitable[Any]]] | None = None

@@ -84,6 +84,9 @@ class TableState(InstrumentState):
     homed: bool = False
     moved: bool = False  # a step or move was made since the start (resume homes and goes back)
 
+    def restore_fields(self) -> dict[str, Any]:
+        return {"table_target": self.position if self.moved else None}
+
 
 # ----------------------------------------------------------------------------- planning
 def _state(step: PlanStep) -> TableState:

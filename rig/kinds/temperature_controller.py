@@ -102,6 +102,9 @@ class ControllerState(InstrumentState):
     setpoint: float | None = None  # regulating at; None = heater off
     chamber: float  # degC the chamber is expected at (after the last soak)
 
+    def restore_fields(self) -> dict[str, Any]:
+        return {"setpoint": self.setpoint}
+
 
 # ----------------------------------------------------------------------------- planning
 def _state(step: PlanStep) -> ControllerState:
@@ -183,14 +186,18 @@ async def restore(ctx: RunContext, name: str, state: ControllerState) -> None:
         await ctx.call(name, "run")
 
 
-async def resoak_needed(ctx: RunContext, name: str, state: ControllerState, soak: Action) -> bool:
-    """Whether the chamber left the soak's band while the run was down."""
+async def resoak_needed(
+    ctx: RunContext, name: str, state: ControllerState, soak: Action
+) -> tuple[list[float], float] | None:
+    """Whether the chamber left the soak's band while the run was down: (readings, setpoint) if so."""
     if state.setpoint is None:
-        return False
+        return None
     await ctx.read_temperatures()
     temps = ctx.temperatures_for(name)
-    tol = getattr(soak.args, "tolerance", 0.5)
-    return not temps or any(abs(t - state.setpoint) > tol for t in temps)
+    tol = soak.args.tolerance if isinstance(soak.args, PlannedWaitStable) else 0.5
+    if not temps or any(abs(t - state.setpoint) > tol for t in temps):
+        return temps, state.setpoint
+    return None
 
 
 # ----------------------------------------------------------------------------- safe state

@@ -22,13 +22,21 @@ from rig.config import InstrumentConfig, RigConfig, SensorSpec, reference_due_ma
 from rig.kinds.base import InstrumentState, fmt_s
 from rig.kinds.registry import KINDS
 from rig.limits import Limits
-from rig.procedure.plan import Action, Plan
+from rig.procedure.plan import (
+    Action,
+    AnalyzeArgs,
+    MountArgs,
+    Plan,
+    PromptArgs,
+    RecordArgs,
+    SegmentArgs,
+    WaitArgs,
+)
 from rig.procedure.schema import (
     PLAIN_ACTIONS,
     RESUME_RULES,
     STEP_OPTIONS,
     Analyze,
-    Mount,
     ParameterSpec,
     ProcedureFile,
     Prompt,
@@ -107,9 +115,10 @@ class _Resolver:
             raise _Stop
 
     def emit(self, doc: SourceDoc, loc: Loc, kind: str, **kw: Any) -> None:
+        last = self.actions[-1] if self.actions else None
         self.actions.append(
             Action(
-                index=len(self.actions) + 1,
+                index=last.index + last.rows if last is not None else 1,
                 kind=kind,
                 source=str(doc.mark(loc)),
                 segments=list(self.segments),
@@ -303,7 +312,7 @@ class _Resolver:
         body = self.substitute(doc, loc, body, env)
         args = self.validate_args(Wait, doc, loc, body if isinstance(body, dict) else {"duration": body})
         if isinstance(args, Wait):
-            self.emit(doc, loc, "wait", args={"duration": args.duration}, duration=args.duration,
+            self.emit(doc, loc, "wait", args=WaitArgs(duration=args.duration), duration=args.duration,
                       description=f"wait {fmt_s(args.duration)}", resume=resume)
 
     def do_record(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
@@ -313,25 +322,20 @@ class _Resolver:
             return
         if "imu" not in requires:
             self.error(doc.mark(loc, key=True), "'record' needs the imu: add it to 'requires'")
-        if args.label:
-            self.emit(doc, loc, "segment_start", args={"label": args.label}, description=args.label)
-            self.segments.append(args.label)
-        self.emit(doc, loc, "record", args={"duration": args.duration, "label": args.label},
+        # a labelled record is one action: it opens and closes its own segment
+        self.emit(doc, loc, "record", args=RecordArgs(duration=args.duration, label=args.label),
                   duration=args.duration, description=f"record {fmt_s(args.duration)}", resume=resume)
-        if args.label:
-            self.segments.pop()
-            self.emit(doc, loc, "segment_end", args={"label": args.label}, description=args.label)
 
     def do_prompt(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
         body = self.substitute(doc, loc, body, env)
         args = self.validate_args(Prompt, doc, loc, body if isinstance(body, dict) else {"message": body})
         if not isinstance(args, Prompt):
             return
-        mount: dict[str, Any] | None = None
+        mount: MountArgs | None = None
         if args.mount is not None:
             self.check_channel(doc, (*loc, "mount", "axis"), args.mount.axis)
-            mount = _mount_dict(args.mount)
-        self.emit(doc, loc, "prompt", args={"message": args.message, "choices": args.choices, "mount": mount},
+            mount = MountArgs(**args.mount.model_dump())
+        self.emit(doc, loc, "prompt", args=PromptArgs(message=args.message, choices=args.choices, mount=mount),
                   description=f"{args.message} [{'/'.join(args.choices)}]", resume=resume)
 
     def do_segment(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
@@ -343,11 +347,11 @@ class _Resolver:
             self.error(doc.mark((*loc, k), key=True), f"unknown key '{k}'")
         label = self.substitute(doc, (*loc, "label"), body["label"], env)
         label = str(label)
-        self.emit(doc, loc, "segment_start", args={"label": label}, description=label)
+        self.emit(doc, loc, "segment_start", args=SegmentArgs(label=label), description=label)
         self.segments.append(label)
         self.walk(doc, (*loc, "steps"), body["steps"], env, requires)
         self.segments.pop()
-        self.emit(doc, loc, "segment_end", args={"label": label}, description=label)
+        self.emit(doc, loc, "segment_end", args=SegmentArgs(label=label), description=label)
 
     def do_repeat(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
         if not isinstance(body, dict) or "count" not in body or "steps" not in body:
@@ -403,7 +407,7 @@ class _Resolver:
         for j, ch in enumerate(args.channels or []):
             self.check_channel(doc, (*loc, "channels", j), ch)
         desc = args.method + (f" {args.channel}" if args.channel else "") + (f" on {args.segments}" if args.segments else "")
-        self.emit(doc, loc, "analyze", args=args.model_dump(exclude_none=True), duration=ANALYZE_SECONDS,
+        self.emit(doc, loc, "analyze", args=AnalyzeArgs(**args.model_dump()), duration=ANALYZE_SECONDS,
                   description=desc, resume=resume)
 
     def do_include(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
@@ -500,8 +504,10 @@ class _Resolver:
         planned = spec.plan(step, args)
         if planned is None:
             return
-        self.emit(doc, bloc, name, instrument=inst, args=planned.args.model_dump(), duration=planned.duration,
-                  description=planned.description, resume=resume)
+        state = self.states.get(inst)
+        self.emit(doc, bloc, name, instrument=inst, instrument_kind=kind.name, args=planned.args,
+                  duration=planned.duration, description=planned.description, resume=resume,
+                  state=state.model_copy() if state is not None else None)
 
     # --------------------------------------------------------------------------- references
     def check_references(self) -> None:
@@ -538,11 +544,6 @@ class _PlanStep:
 
     def error(self, message: str, *at: str | int) -> None:
         self.resolver.error(self.doc.mark((*self.loc, *at)), message)
-
-
-def _mount_dict(m: Mount) -> dict[str, Any]:
-    return {"setup": m.setup, "axis": m.axis, "position": m.position, "heading_deg": m.heading_deg,
-            "roll_deg": m.roll_deg}
 
 
 def _short(text: str, n: int = 80) -> str:

@@ -362,7 +362,7 @@ class SixcalApp(App[int]):
         ok = self.query_one("#proc-ok", Static)
         if self.plan is not None:
             prompts = sum(1 for a in self.plan.actions if a.is_operator)
-            ok.update(f"valid: {len(self.plan.actions)} steps, ETA {format_duration(self.plan.total_duration)}"
+            ok.update(f"valid: {self.plan.last_index} steps, ETA {format_duration(self.plan.total_duration)}"
                       f" machine time" + (f", {prompts} operator prompt(s)" if prompts else ""))
         else:
             ok.update("")
