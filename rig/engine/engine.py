@@ -1,33 +1,34 @@
-"""The engine: executes a Plan on the rig while recording the IMU, journalling everything.
+"""The engine's control loop: executes a Plan on the rig, action by action, journalling everything.
 
-Background tasks run for the whole plan: the recorder (IMU frames to the SDS archive), the
-readings (controller and thermometer into the journal at the configured interval) and the
-interlocks (judged every clock second). Actions only wait through ``sleep``/``_checkpoint``, so a
-pause, an abort or an interlock takes effect within a second of clock time. Whatever ends the run
-(completion, abort, Ctrl-C, an error), ``run`` brings the rig to a safe state: heater off, table
-stopped, buffered samples written, journal closed.
+Background tasks (rig/engine/watchers.py) run for the whole plan: the recorder, the readings and
+the interlocks. Actions only wait through ``sleep``/``_checkpoint``, so a pause, an abort or an
+interlock takes effect within a second of clock time. Whatever ends the run (completion, abort,
+Ctrl-C, an error), ``run`` brings the rig to a safe state (rig/engine/teardown.py): every heater
+off, every table stopped, buffered samples written, journal closed.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from drivers.base import InstrumentError, InstrumentLinkLost
+from drivers.base import InstrumentError
 from drivers.clock import Clock
 from drivers.virtual_time import VirtualTimeLoop, offload
 from rig.config import RigConfig, SensorSpec
-from rig.engine import interlocks, safe_state
+from rig.engine import interlocks
 from rig.engine.errors import EngineError, RunAborted
 from rig.engine.instruments import RigConnection
 from rig.engine.journal import Journal
 from rig.engine.operator import Operator
 from rig.engine.recorder import Recorder, station_code
-from rig.kinds.base import InstrumentState
+from rig.engine.resume import Resume
+from rig.engine.teardown import Teardown
+from rig.engine.watchers import Watchers
 from rig.kinds.registry import KINDS
 from rig.procedure.plan import Action, AnalyzeArgs, Plan, PromptArgs, RecordArgs, SegmentArgs, WaitArgs
 
@@ -59,8 +60,13 @@ class Progress:
 AnalysisRunner = Callable[[Action, Path], dict[str, Any]]
 
 
-class Engine:
-    """Runs one plan; construct, then ``await run()``."""
+class Engine(Watchers, Teardown, Resume):
+    """Runs one plan; construct, then ``await run()``.
+
+    The control loop is here; the background tasks are in :mod:`rig.engine.watchers`, the
+    teardown in :mod:`rig.engine.teardown`, restoring the rig on resume in :mod:`rig.engine.resume`,
+    and what each instrument action does in its kind's module (rig/kinds/).
+    """
 
     #: clock seconds between progress reports while a step waits; on uncapped virtual time a
     #: report a simulated second would be hundreds a real second, and cost a wake-up each
@@ -237,216 +243,6 @@ class Engine:
             await asyncio.shield(self._teardown())
         return self.status
 
-    async def _teardown(self) -> None:
-        # watchers first, so nothing reacts to the rig being switched off; the recorder last, so the
-        # samples taken while the rig goes safe are kept too
-        watchers = [t for t in self._tasks if t.get_name() != "recorder"]
-        await self._stop_tasks(watchers)
-        await self._safe_state()
-        await self._stop_tasks([t for t in self._tasks if t not in watchers])
-        if self.recorder is not None:
-            try:
-                await self.recorder.close()
-            except Exception as exc:  # noqa: BLE001 - the journal must still be closed
-                self.journal.write("error", message=f"recorder: {exc}")
-            self.journal.write("recording", frames=self.recorder.stats.frames, written=self.recorder.stats.written,
-                               dropped=self.recorder.stats.dropped, corrupted=self.recorder.stats.corrupted,
-                               gaps=self.recorder.stats.gaps)
-        self._declare_unsafe()
-
-    async def _stop_tasks(self, tasks: list[asyncio.Task[None]], timeout: float = 5.0) -> None:
-        """Cancel ``tasks`` and wait for them, but never forever: a driver that swallows the cancel
-        (inside a library retry loop) must not keep the run from closing its files."""
-        for t in tasks:
-            t.cancel()
-        if not tasks:
-            return
-        _, pending = await asyncio.wait(tasks, timeout=timeout)
-        for t in tasks:
-            if t.done() and not t.cancelled() and t.exception() is not None:
-                self.journal.write("error", message=f"{t.get_name()}: {t.exception()}")
-        if pending:
-            self.journal.write("error", message="did not stop in time: " + ", ".join(t.get_name() for t in pending))
-
-    async def _safe_state(self) -> None:
-        # every instrument of every kind that has a safe state, in the registry's order (heaters
-        # first); each is read back, and what cannot be confirmed makes the run 'unsafe'
-        for kind in KINDS.values():
-            safe = kind.safe_state
-            if safe is None:
-                continue
-            instances = self.conn.instances(kind.name)
-            for name, drv in instances:
-                problem = await safe.confirm(drv, self.clock)
-                if problem is None:
-                    self.journal.write("safe_state", instrument=name, action=safe.action, confirmed=True)
-                    continue
-                self.journal.write("error", message=f"{safe.unknown}: {problem}")
-                which = f"{name}: " if len(instances) > 1 else ""
-                self._unsafe[name] = f"{safe.unknown} ({which}{problem})"
-                if safe.keep_trying:
-                    self._retries[name] = asyncio.create_task(
-                        safe_state.keep_safe(safe.confirm, drv, self.clock, self.journal, instrument=name,
-                                             action=safe.action, unknown=safe.unknown),
-                        name=f"interlock-{name}-{safe.action}")
-
-    def _declare_unsafe(self) -> None:
-        if not self._unsafe:
-            return
-        if self.status != "unsafe":
-            self._ended_as = (self.status, getattr(self, "error", "") or "")
-        status, error = self._ended_as
-        self.status = "unsafe"
-        self.error = "; ".join(self._unsafe.values()) + f" [the procedure itself ended {status}{': ' + error if error else ''}]"
-
-    async def finish_retrying(self, grace: float) -> str:
-        """Give unconfirmed safe states (heaters off) up to ``grace`` more clock seconds of retries, then
-        stop them.
-
-        Called as the run closes, while the links are still open. Retries that get every one
-        confirmed give the run back the status its procedure ended with; returns the status.
-        """
-        tasks, self._retries = self._retries, {}
-        if not tasks:
-            return self.status
-        deadline = self.clock.now() + grace
-        while not all(t.done() for t in tasks.values()) and self.clock.now() < deadline:
-            await self.clock.sleep(min(1.0, deadline - self.clock.now()))
-        confirmed = [n for n, t in tasks.items() if t.done() and not t.cancelled() and t.exception() is None]
-        for name in confirmed:
-            self._unsafe.pop(name, None)
-        if confirmed:
-            self.status, self.error = self._ended_as
-            self._declare_unsafe()  # another instrument may still be unknown
-        pending = [t for t in tasks.values() if not t.done()]
-        for t in pending:
-            t.cancel()
-        if pending:
-            await asyncio.wait(pending, timeout=5.0)
-        return self.status
-
-    # ------------------------------------------------------------------ background
-    def _start_background(self) -> None:
-        if self.recorder is not None and self.conn.imu is not None:
-            self.conditions.imu_expected = True
-            self.conditions.last_imu_frame = self.clock.now()
-            self._tasks.append(asyncio.create_task(self._record_loop(), name="recorder"))
-        self._tasks.append(asyncio.create_task(self._readings_loop(), name="readings"))
-        self._tasks.append(asyncio.create_task(self._interlock_loop(), name="interlocks"))
-
-    async def _record_loop(self) -> None:
-        assert self.recorder is not None and self.conn.imu is not None
-        rec = self.recorder
-        while True:
-            try:
-                async for batch in self.conn.imu.batches():
-                    rec.add(batch)
-                    self.conditions.last_imu_frame = self.clock.now()
-                    self._mark_alive("imu")
-                    if rec.due():
-                        await rec.flush()
-            except InstrumentLinkLost as exc:
-                self._mark_lost("imu", exc)
-                self.journal.write("error", message=str(exc))
-                await self.clock.sleep(1.0)
-            except InstrumentError as exc:
-                self.journal.write("error", message=str(exc))
-                await rec.flush()
-                await self.clock.sleep(0.5)
-
-    async def _readings_loop(self) -> None:
-        interval = self.rig.recording.reading_interval
-        while True:
-            await self.read_temperatures()
-            if self.recorder is not None and self.recorder.stats.last_temperatures:
-                fog, acc, board = (self.recorder.stats.last_temperatures + [None] * 3)[:3]
-                self.journal.write("reading", instrument="imu", quantity="temperature", value=fog,
-                                   accelerometer=acc, board=board, unit="degC")
-            await self.clock.sleep(interval)
-
-    async def read_temperatures(self) -> None:
-        """Read every instrument whose kind reads a temperature (controllers, thermometers), once.
-
-        The interlocks judge the hottest controller and the hottest thermometer.
-        """
-        for kind in KINDS.values():
-            if kind.temperature is None:
-                continue
-            role, read = kind.temperature
-            for name, drv in self.conn.instances(kind.name):
-                value = await self._reading(name, lambda drv=drv, read=read: read(drv))
-                if value is not None:
-                    self.temperatures[name] = (role, value)
-        controllers = [v for r, v in self.temperatures.values() if r == "controller"]
-        thermometers = [v for r, v in self.temperatures.values() if r == "thermometer"]
-        if controllers:
-            self.conditions.controller_c = max(controllers)
-        if thermometers:
-            self.conditions.thermometer_c = max(thermometers)
-
-    def temperatures_for(self, instrument: str) -> list[float]:
-        """The latest readings that judge ``instrument``'s chamber: its own and every thermometer's."""
-        own = [v for n, (_, v) in self.temperatures.items() if n == instrument]
-        return own + [v for n, (r, v) in self.temperatures.items() if r == "thermometer" and n != instrument]
-
-    async def _reading(self, name: str, read: Callable[[], Awaitable[Any]]) -> float | None:
-        """One temperature reading into the journal (°C), or None with the failure handled."""
-        try:
-            value = await read()
-        except InstrumentLinkLost as exc:
-            self._mark_lost(name, exc)
-            return None
-        except InstrumentError as exc:
-            self.journal.write("error", message=str(exc))
-            return None
-        celsius = float(getattr(value, "celsius", value))
-        self._mark_alive(name)
-        self.journal.write("reading", instrument=name, quantity="temperature", value=celsius, unit="degC")
-        return celsius
-
-    def _mark_lost(self, role: str, exc: Exception) -> None:
-        # an instrument counts as lost until it answers again; the interlock clears with it
-        self._lost[role] = str(exc)
-        self.conditions.lost_instrument = next(iter(self._lost.values()))
-
-    def _mark_alive(self, role: str) -> None:
-        if self._lost.pop(role, None) is not None:
-            self.conditions.lost_instrument = next(iter(self._lost.values()), None)
-
-    async def _interlock_loop(self) -> None:
-        while True:
-            await self.clock.sleep(1.0)
-            self.conditions.now = self.clock.now()
-            trips = interlocks.check(self.rig.safety, self.conditions)
-            names = {t.name for t in trips}
-            for trip in trips:
-                if trip.name not in self._active_trips:
-                    self._active_trips.add(trip.name)
-                    await self._trip(trip)
-            cleared = self._active_trips - names
-            for name in cleared:
-                self._active_trips.discard(name)
-                self.journal.write("interlock_clear", name=name)
-            if cleared and self.paused and not self._active_trips and self.unattended and self._abort_reason is None:
-                self.request_resume()
-
-    async def _trip(self, trip: interlocks.Trip) -> None:
-        self.journal.write("interlock", name=trip.name, message=trip.message, reaction=trip.reaction)
-        if trip.name == "over_temperature":
-            for kind in KINDS.values():  # every heater of the rig, not the first one found
-                if kind.on_over_temperature is None:
-                    continue
-                for name, drv in self.conn.instances(kind.name):
-                    try:
-                        await kind.on_over_temperature(drv)
-                        self.journal.write("safe_state", instrument=name, action="heater_off", reason=trip.name)
-                    except InstrumentError as exc:
-                        self.journal.write("error", message=f"heater off failed: {exc}")
-        if trip.reaction == "abort":
-            self.request_abort(f"interlock {trip.name}: {trip.message}", by="interlock")
-        else:
-            self.request_pause(f"interlock {trip.name}: {trip.message}")
-
     # ------------------------------------------------------------------ actions
     async def call(self, instrument: str, method: str, *args: Any) -> Any:
         """Call ``method`` of an instrument's driver, journalled with its reply or error."""
@@ -555,43 +351,3 @@ class Engine:
             if latest is not None and latest >= t:
                 return
             await self.clock.sleep(0.1)
-
-    # ------------------------------------------------------------------ resume
-    async def _restore_state(self) -> None:
-        """Bring the rig back to the state the plan had reached, with the steps' resume rules.
-
-        Each instrument goes back to the state the planner recorded after the last step done
-        with it; nothing is worked out again here.
-        """
-        done = [x for x in self.plan.actions if x.index <= self.start_after]
-        states = expected_states(done)
-        fields: dict[str, Any] = {"table_target": None, "setpoint": None}
-        for state in states.values():
-            fields.update(state.restore_fields())
-        self.journal.write("restore", table_target=fields["table_target"], setpoint=fields["setpoint"])
-        for name, state in states.items():
-            kind = KINDS.get(self.conn.kinds.get(name, ""))
-            if kind is not None and kind.restore is not None and name in self.conn.drivers:
-                await kind.restore(self, name, state)
-        soak = next((x for x in reversed(done) if x.resume == "resoak"), None)
-        if soak is None or soak.instrument not in states:
-            return
-        kind = KINDS.get(self.conn.kinds.get(soak.instrument, ""))
-        if kind is None or kind.resoak_needed is None:
-            return
-        off_band = await kind.resoak_needed(self, soak.instrument, states[soak.instrument], soak)
-        if off_band is not None:
-            temps, setpoint = off_band
-            self.journal.write("resoak", index=soak.index, temperatures=temps, setpoint=setpoint)
-            self._current = soak
-            self._action_started = self.clock.now()
-            await self._execute(soak)
-
-
-def expected_states(done: list[Action]) -> dict[str, InstrumentState]:
-    """Each instrument's expected state after the actions ``done``, as the planner recorded it."""
-    states: dict[str, InstrumentState] = {}
-    for a in done:
-        if a.instrument is not None and a.state is not None:
-            states[a.instrument] = a.state
-    return states

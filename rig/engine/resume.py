@@ -1,0 +1,71 @@
+"""Resuming a run in the same engine: the rig brought back to the state the plan had reached.
+
+Each instrument goes back to the state its kind's planner recorded in the plan after the last
+action done with it (nothing is worked out again here), then a step marked ``resume: resoak`` is
+repeated if its instrument says the run's absence left it out of its band.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from rig.kinds.base import InstrumentState
+from rig.kinds.registry import KINDS
+
+if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from rig.engine.instruments import RigConnection
+    from rig.engine.journal import Journal
+    from rig.procedure.plan import Action, Plan
+
+
+class Resume:
+    """Restoring the rig on resume (a part of :class:`rig.engine.engine.Engine`)."""
+
+    plan: Plan
+    clock: Clock
+    conn: RigConnection
+    journal: Journal
+    start_after: int
+    _current: Action | None
+    _action_started: float
+    # and the control loop's call, read_temperatures, temperatures_for, _execute
+
+    async def _restore_state(self) -> None:
+        """Bring the rig back to the state the plan had reached, with the steps' resume rules.
+
+        Each instrument goes back to the state the planner recorded after the last step done
+        with it; nothing is worked out again here.
+        """
+        done = [x for x in self.plan.actions if x.index <= self.start_after]
+        states = expected_states(done)
+        fields: dict[str, Any] = {"table_target": None, "setpoint": None}
+        for state in states.values():
+            fields.update(state.restore_fields())
+        self.journal.write("restore", table_target=fields["table_target"], setpoint=fields["setpoint"])
+        for name, state in states.items():
+            kind = KINDS.get(self.conn.kinds.get(name, ""))
+            if kind is not None and kind.restore is not None and name in self.conn.drivers:
+                await kind.restore(self, name, state)
+        soak = next((x for x in reversed(done) if x.resume == "resoak"), None)
+        if soak is None or soak.instrument not in states:
+            return
+        kind = KINDS.get(self.conn.kinds.get(soak.instrument, ""))
+        if kind is None or kind.resoak_needed is None:
+            return
+        off_band = await kind.resoak_needed(self, soak.instrument, states[soak.instrument], soak)
+        if off_band is not None:
+            temps, setpoint = off_band
+            self.journal.write("resoak", index=soak.index, temperatures=temps, setpoint=setpoint)
+            self._current = soak
+            self._action_started = self.clock.now()
+            await self._execute(soak)
+
+
+def expected_states(done: list[Action]) -> dict[str, InstrumentState]:
+    """Each instrument's expected state after the actions ``done``, as the planner recorded it."""
+    states: dict[str, InstrumentState] = {}
+    for a in done:
+        if a.instrument is not None and a.state is not None:
+            states[a.instrument] = a.state
+    return states

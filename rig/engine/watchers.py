@@ -1,0 +1,159 @@
+"""What runs beside the procedure for the whole run: the recorder (IMU frames to the archive), the
+readings (every temperature-reading instrument into the journal at the configured interval) and the
+interlocks (judged every clock second, and what a trip does)."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Awaitable, Callable
+from typing import TYPE_CHECKING, Any
+
+from drivers.base import InstrumentError, InstrumentLinkLost
+from rig.engine import interlocks
+from rig.kinds.registry import KINDS
+
+if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from rig.config import RigConfig
+    from rig.engine.instruments import RigConnection
+    from rig.engine.journal import Journal
+    from rig.engine.recorder import Recorder
+
+
+class Watchers:
+    """The engine's background tasks (a part of :class:`rig.engine.engine.Engine`, whose state it shares)."""
+
+    rig: RigConfig
+    clock: Clock
+    conn: RigConnection
+    journal: Journal
+    recorder: Recorder | None
+    conditions: interlocks.Conditions
+    unattended: bool
+    temperatures: dict[str, tuple[str, float]]
+    _tasks: list[asyncio.Task[None]]
+    _lost: dict[str, str]
+    _active_trips: set[str]
+    _abort_reason: str | None
+    # and the control loop's paused, request_pause, request_resume, request_abort
+
+    def _start_background(self) -> None:
+        if self.recorder is not None and self.conn.imu is not None:
+            self.conditions.imu_expected = True
+            self.conditions.last_imu_frame = self.clock.now()
+            self._tasks.append(asyncio.create_task(self._record_loop(), name="recorder"))
+        self._tasks.append(asyncio.create_task(self._readings_loop(), name="readings"))
+        self._tasks.append(asyncio.create_task(self._interlock_loop(), name="interlocks"))
+
+    async def _record_loop(self) -> None:
+        assert self.recorder is not None and self.conn.imu is not None
+        rec = self.recorder
+        while True:
+            try:
+                async for batch in self.conn.imu.batches():
+                    rec.add(batch)
+                    self.conditions.last_imu_frame = self.clock.now()
+                    self._mark_alive("imu")
+                    if rec.due():
+                        await rec.flush()
+            except InstrumentLinkLost as exc:
+                self._mark_lost("imu", exc)
+                self.journal.write("error", message=str(exc))
+                await self.clock.sleep(1.0)
+            except InstrumentError as exc:
+                self.journal.write("error", message=str(exc))
+                await rec.flush()
+                await self.clock.sleep(0.5)
+
+    async def _readings_loop(self) -> None:
+        interval = self.rig.recording.reading_interval
+        while True:
+            await self.read_temperatures()
+            if self.recorder is not None and self.recorder.stats.last_temperatures:
+                fog, acc, board = (self.recorder.stats.last_temperatures + [None] * 3)[:3]
+                self.journal.write("reading", instrument="imu", quantity="temperature", value=fog,
+                                   accelerometer=acc, board=board, unit="degC")
+            await self.clock.sleep(interval)
+
+    async def read_temperatures(self) -> None:
+        """Read every instrument whose kind reads a temperature (controllers, thermometers), once.
+
+        The interlocks judge the hottest controller and the hottest thermometer.
+        """
+        for kind in KINDS.values():
+            if kind.temperature is None:
+                continue
+            role, read = kind.temperature
+            for name, drv in self.conn.instances(kind.name):
+                value = await self._reading(name, lambda drv=drv, read=read: read(drv))
+                if value is not None:
+                    self.temperatures[name] = (role, value)
+        controllers = [v for r, v in self.temperatures.values() if r == "controller"]
+        thermometers = [v for r, v in self.temperatures.values() if r == "thermometer"]
+        if controllers:
+            self.conditions.controller_c = max(controllers)
+        if thermometers:
+            self.conditions.thermometer_c = max(thermometers)
+
+    def temperatures_for(self, instrument: str) -> list[float]:
+        """The latest readings that judge ``instrument``'s chamber: its own and every thermometer's."""
+        own = [v for n, (_, v) in self.temperatures.items() if n == instrument]
+        return own + [v for n, (r, v) in self.temperatures.items() if r == "thermometer" and n != instrument]
+
+    async def _reading(self, name: str, read: Callable[[], Awaitable[Any]]) -> float | None:
+        """One temperature reading into the journal (°C), or None with the failure handled."""
+        try:
+            value = await read()
+        except InstrumentLinkLost as exc:
+            self._mark_lost(name, exc)
+            return None
+        except InstrumentError as exc:
+            self.journal.write("error", message=str(exc))
+            return None
+        celsius = float(getattr(value, "celsius", value))
+        self._mark_alive(name)
+        self.journal.write("reading", instrument=name, quantity="temperature", value=celsius, unit="degC")
+        return celsius
+
+    def _mark_lost(self, role: str, exc: Exception) -> None:
+        # an instrument counts as lost until it answers again; the interlock clears with it
+        self._lost[role] = str(exc)
+        self.conditions.lost_instrument = next(iter(self._lost.values()))
+
+    def _mark_alive(self, role: str) -> None:
+        if self._lost.pop(role, None) is not None:
+            self.conditions.lost_instrument = next(iter(self._lost.values()), None)
+
+    async def _interlock_loop(self) -> None:
+        while True:
+            await self.clock.sleep(1.0)
+            self.conditions.now = self.clock.now()
+            trips = interlocks.check(self.rig.safety, self.conditions)
+            names = {t.name for t in trips}
+            for trip in trips:
+                if trip.name not in self._active_trips:
+                    self._active_trips.add(trip.name)
+                    await self._trip(trip)
+            cleared = self._active_trips - names
+            for name in cleared:
+                self._active_trips.discard(name)
+                self.journal.write("interlock_clear", name=name)
+            if cleared and self.paused and not self._active_trips and self.unattended and self._abort_reason is None:
+                self.request_resume()
+
+    async def _trip(self, trip: interlocks.Trip) -> None:
+        self.journal.write("interlock", name=trip.name, message=trip.message, reaction=trip.reaction)
+        if trip.name == "over_temperature":
+            for kind in KINDS.values():  # every heater of the rig, not the first one found
+                if kind.on_over_temperature is None:
+                    continue
+                for name, drv in self.conn.instances(kind.name):
+                    try:
+                        await kind.on_over_temperature(drv)
+                        self.journal.write("safe_state", instrument=name, action="heater_off", reason=trip.name)
+                    except InstrumentError as exc:
+                        self.journal.write("error", message=f"heater off failed: {exc}")
+        if trip.reaction == "abort":
+            self.request_abort(f"interlock {trip.name}: {trip.message}", by="interlock")
+        else:
+            self.request_pause(f"interlock {trip.name}: {trip.message}")
