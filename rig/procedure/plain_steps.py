@@ -1,0 +1,60 @@
+"""The plain actions of a procedure (``wait``, ``record``, ``prompt``, ``analyze``): arguments validated
+and turned into plan actions with their durations."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rig.kinds.base import fmt_s
+from rig.procedure.parameters import Parameters
+from rig.procedure.plan import AnalyzeArgs, MountArgs, PromptArgs, RecordArgs, WaitArgs
+from rig.procedure.schema import Analyze, Prompt, Record, Wait
+from rig.yaml_source import Loc, SourceDoc
+
+ANALYZE_SECONDS = 10.0
+
+
+class PlainSteps(Parameters):
+    """The plain actions of a resolution."""
+
+    def do_wait(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
+        body = self.substitute(doc, loc, body, env)
+        args = self.validate_args(Wait, doc, loc, body if isinstance(body, dict) else {"duration": body})
+        if isinstance(args, Wait):
+            self.emit(doc, loc, "wait", args=WaitArgs(duration=args.duration), duration=args.duration,
+                      description=f"wait {fmt_s(args.duration)}", resume=resume)
+
+    def do_record(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
+        body = self.substitute(doc, loc, body, env)
+        args = self.validate_args(Record, doc, loc, body if isinstance(body, dict) else {"duration": body})
+        if not isinstance(args, Record):
+            return
+        if "imu" not in requires:
+            self.error(doc.mark(loc, key=True), "'record' needs the imu: add it to 'requires'")
+        # a labelled record is one action: it opens and closes its own segment
+        self.emit(doc, loc, "record", args=RecordArgs(duration=args.duration, label=args.label),
+                  duration=args.duration, description=f"record {fmt_s(args.duration)}", resume=resume)
+
+    def do_prompt(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
+        body = self.substitute(doc, loc, body, env)
+        args = self.validate_args(Prompt, doc, loc, body if isinstance(body, dict) else {"message": body})
+        if not isinstance(args, Prompt):
+            return
+        mount: MountArgs | None = None
+        if args.mount is not None:
+            self.check_channel(doc, (*loc, "mount", "axis"), args.mount.axis)
+            mount = MountArgs(**args.mount.model_dump())
+        self.emit(doc, loc, "prompt", args=PromptArgs(message=args.message, choices=args.choices, mount=mount),
+                  description=f"{args.message} [{'/'.join(args.choices)}]", resume=resume)
+
+    def do_analyze(self, doc: SourceDoc, loc: Loc, body: Any, env: dict, requires: set, resume: str) -> None:
+        body = self.substitute(doc, loc, body, env)
+        args = self.validate_args(Analyze, doc, loc, body if isinstance(body, dict) else {"method": body})
+        if not isinstance(args, Analyze):
+            return
+        self.check_channel(doc, (*loc, "channel"), args.channel)
+        for j, ch in enumerate(args.channels or []):
+            self.check_channel(doc, (*loc, "channels", j), ch)
+        desc = args.method + (f" {args.channel}" if args.channel else "") + (f" on {args.segments}" if args.segments else "")
+        self.emit(doc, loc, "analyze", args=AnalyzeArgs(**args.model_dump()), duration=ANALYZE_SECONDS,
+                  description=desc, resume=resume)
