@@ -263,3 +263,24 @@ async def test_over_temperature_on_one_controller_switches_every_heater_off(tmp_
     assert tripped == {"temperature", "oven"}
     readings = {e["instrument"] for e in events if e["event"] == "reading"}
     assert readings == {"temperature", "oven"}  # both are watched, each under its own name
+
+
+# ----------------------------------------------------------------------------- rig files
+def test_each_instrument_entry_is_checked_against_its_own_kind(write):
+    p = write("rig.yaml", """
+        name: bad
+        site: {name: x, latitude_deg: 48, longitude_deg: 11, height_m: 500, gravity: 9.8 m/s^2}
+        instruments:
+          imu: {kind: imu, driver: ixblue_imu50, url: /dev/null, sample_rate: 100}
+          table: {kind: step_table, driver: zaber_ascii, url: /dev/null, profile: eurotherm3200}
+          oven: {kind: climate_chamber, driver: x, url: /dev/null}
+          ctl: {kind: temperature_controller, driver: metrahit, url: /dev/null}
+        """)
+    with pytest.raises(DiagnosticError) as exc:
+        load_rig_doc(p)
+    text = str(exc.value)
+    lines = p.read_text().splitlines()
+    assert f"{p}:4:{lines[3].index('100') + 1}: instruments.imu.sample_rate: missing unit" in text
+    assert f"{p}:5:{lines[4].index('profile') + 1}: unknown key 'profile'" in text  # a controller's, not a table's
+    assert "unknown instrument kind 'climate_chamber' (kinds: temperature_controller, step_table, imu, thermometer)" in text
+    assert "a temperature_controller uses driver 'modbus_rtu', not 'metrahit'" in text

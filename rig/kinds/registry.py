@@ -1,4 +1,4 @@
-"""The instrument kinds the rig knows: one line per kind.
+"""The instrument kinds the rig knows: each a module of this package exporting ``KIND``, listed below.
 
 The order is the teardown order too: the heater goes off before the table is stopped.
 """
@@ -7,9 +7,17 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
+from importlib import import_module
 
-from rig.kinds import imu, step_table, temperature_controller, thermometer
 from rig.kinds.base import Kind
+
+#: the modules of rig/kinds/ that define a kind, one per line (adding a kind: its module and a line here)
+KIND_MODULES = (
+    "temperature_controller",
+    "step_table",
+    "imu",
+    "thermometer",
+)
 
 KINDS: dict[str, Kind] = {}
 
@@ -37,9 +45,7 @@ def kind_of(name: str) -> Kind:
     return KINDS[name]
 
 
-register(temperature_controller.KIND)
-register(step_table.KIND)
-register(imu.KIND)
-register(thermometer.KIND)
+for _module in KIND_MODULES:
+    register(import_module(f"rig.kinds.{_module}").KIND)
 
 __all__ = ["KINDS", "kind_of", "register", "registered"]
