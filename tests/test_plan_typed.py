@@ -13,6 +13,7 @@ from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
 from rig.engine.journal import read_journal
 from rig.engine.operator import ScriptedOperator
+from rig.engine.resume import expected_states
 from rig.engine.session import resume_run, start_run
 from rig.kinds.step_table import PlannedStep, TableState
 from rig.kinds.temperature_controller import ControllerState, PlannedWaitStable
@@ -88,11 +89,20 @@ def test_a_plan_written_with_three_actions_per_labelled_record_still_loads_as_on
         {"index": 3, "kind": "record", "args": {"duration": 10.0, "label": "L"}, "duration": 10.0, "source": "p:2:1"},
         {"index": 4, "kind": "segment_end", "args": {"label": "L"}, "source": "p:2:1"},
         {"index": 5, "kind": "wait", "args": {"duration": 1.0}, "duration": 1.0, "source": "p:3:1"},
+        {"index": 6, "kind": "temperature.set", "instrument": "temperature", "args": {"setpoint": 30.0},
+         "source": "p:4:1"},
+        {"index": 7, "kind": "temperature.off", "instrument": "temperature", "source": "p:5:1"},
+        {"index": 8, "kind": "temperature.set", "instrument": "temperature", "args": {"setpoint": 40.0},
+         "source": "p:6:1"},
     ]}
     plan = Plan.model_validate(old)
-    assert [(a.index, a.kind) for a in plan.actions] == [(1, "table.step"), (2, "record"), (5, "wait")]
+    assert [(a.index, a.kind) for a in plan.actions][:3] == [(1, "table.step"), (2, "record"), (5, "wait")]
     assert isinstance(plan.actions[0].args, PlannedStep) and plan.actions[0].instrument_kind == "step_table"
-    assert plan.last_index == 5
+    assert plan.last_index == 8
+    # such a plan kept no states: its arguments give them, so resuming it still restores the rig
+    assert expected_states([a for a in plan.actions if a.index <= 7]) == {
+        "table": TableState(position=0.001, moved=True), "temperature": ControllerState(setpoint=None, chamber=15.0)}
+    assert expected_states(plan.actions)["temperature"].setpoint == 40.0
 
 
 def test_a_labelled_record_stamps_its_own_segment(tmp_path):

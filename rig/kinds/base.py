@@ -139,6 +139,8 @@ class Kind:
     sim_settings: Callable[[Any, RigConfig, dict[str, Any]], None] | None = None  # into SimulatedRig kwargs
     initial_state: Callable[[RigConfig, Any], InstrumentState] | None = None
     state_model: type[InstrumentState] | None = None
+    # a plan written before plans kept states: (state before or None, action name, planned args) -> state after
+    legacy_state: Callable[[Any, str, Any], InstrumentState | None] | None = None
     restore: Callable[[RunContext, str, Any], Awaitable[None]] | None = None  # back to a state, on resume
     # on resume, whether a soak must be done again: None, or (temperatures read, setpoint) when off its band
     resoak_needed: Callable[[RunContext, str, Any, Any], Awaitable[tuple[list[float], float] | None]] | None = None

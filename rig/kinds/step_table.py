@@ -181,6 +181,16 @@ async def restore(ctx: RunContext, name: str, state: TableState) -> None:
         await ctx.call(name, "wait_idle", 60.0)
 
 
+def legacy_state(before: TableState | None, action: str, args: PlannedArgs) -> TableState | None:
+    """The state after an action of a plan written before plans kept states (its arguments tell it)."""
+    state = before.model_copy() if before is not None else TableState()
+    if action == "home":
+        state.position, state.homed = 0.0, True
+    elif isinstance(args, PlannedStep | PlannedMoveTo):
+        state.position, state.moved = args.target, True
+    return state
+
+
 # ----------------------------------------------------------------------------- safe state
 async def safe_state(table: Any, clock: Clock) -> str | None:
     """Stop the table and read it back idle; None when confirmed, else what stands in the way."""
@@ -226,6 +236,7 @@ KIND = Kind(
     sim_settings=sim_settings,
     initial_state=lambda rig, cfg: TableState(),
     state_model=TableState,
+    legacy_state=legacy_state,
     restore=restore,
     safe_state=SafeState(action="stop", unknown=TABLE_UNKNOWN, confirm=safe_state),
 )

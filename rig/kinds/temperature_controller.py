@@ -200,6 +200,19 @@ async def resoak_needed(
     return None
 
 
+def legacy_state(before: ControllerState | None, action: str, args: PlannedArgs) -> ControllerState | None:
+    """The state after an action of a plan written before plans kept states (its arguments tell it;
+    the chamber temperature before the first soak is not known then, and resume does not need it)."""
+    state = before.model_copy() if before is not None else ControllerState(chamber=15.0)
+    if isinstance(args, PlannedSet):
+        state.setpoint = args.setpoint
+    elif action == "off":
+        state.setpoint = None
+    elif isinstance(args, PlannedWaitStable):
+        state.chamber = args.setpoint
+    return state
+
+
 # ----------------------------------------------------------------------------- safe state
 async def safe_state(ctl: Any, clock: Clock) -> str | None:
     """Switch the heater off and read it back (run register stopped, output 0 %)."""
@@ -273,6 +286,7 @@ KIND = Kind(
     sim_settings=sim_settings,
     initial_state=lambda rig, cfg: ControllerState(chamber=rig.site.ambient),
     state_model=ControllerState,
+    legacy_state=legacy_state,
     restore=restore,
     resoak_needed=resoak_needed,
     safe_state=SafeState(action="heater_off", unknown=HEATER_UNKNOWN, confirm=safe_state, keep_trying=True),

@@ -189,6 +189,22 @@ class Plan(BaseModel):
             data = {**data, "actions": _merge_labelled_records(data["actions"])}
         return data
 
+    @model_validator(mode="after")
+    def _legacy_states(self) -> Plan:
+        # a plan written before actions kept their instrument's expected state: derived once here
+        # from the planned arguments, so that resuming such a run still restores the rig
+        if any(a.state is not None for a in self.actions):
+            return self
+        states: dict[str, InstrumentState] = {}
+        for a in self.actions:
+            k = KINDS.get(a.instrument_kind or "")
+            if a.instrument is None or k is None or k.legacy_state is None:
+                continue
+            state = k.legacy_state(states.get(a.instrument), a.kind.partition(".")[2], a.args)
+            if state is not None:
+                states[a.instrument] = a.state = state
+        return self
+
     @property
     def total_duration(self) -> float:
         """Expected duration of the whole plan (operator time not counted)."""
