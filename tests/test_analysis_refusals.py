@@ -86,7 +86,7 @@ def test_numbered_labels_are_folded():
 def test_the_engines_noise_step_refuses_a_pattern_that_matches_nothing(tmp_path):
     import json
 
-    from test_engine_e2e import plan_for, run
+    from tests.engine_runs import plan_for, run
 
     plan = plan_for(tmp_path, """
         procedure: mislabelled

@@ -3,20 +3,19 @@
 from __future__ import annotations
 
 import json
-import textwrap
 
 import numpy as np
 import obspy
 import pytest
 
 from drivers.virtual_time import run_virtual
-from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
+from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG
 from rig.engine.journal import read_journal
 from rig.engine.operator import ScriptedOperator
 from rig.engine.runstore import RunIndex
 from rig.engine.session import start_run
-from rig.procedure import load_plan
 from rig.run_segments import load_segments
+from tests.engine_runs import plan_for, run
 
 
 def read_archive(run_dir, cha):
@@ -26,17 +25,8 @@ def read_archive(run_dir, cha):
     return st
 
 
-def plan_for(tmp_path, text, rig=DEFAULT_SIM_RIG, sensor="0083"):
-    p = tmp_path / "proc.yaml"
-    p.write_text(textwrap.dedent(text).lstrip())
-    cfg, doc = load_rig_doc(rig)
-    return load_plan(p, cfg, rig_doc=doc, sensor=load_sensors(DEFAULT_SENSORS).get(sensor))
 
 
-def run(plan, tmp_path, rig=DEFAULT_SIM_RIG, **kw):
-    return run_virtual(start_run(plan, rig_path=rig, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
-                                 runs_dir=tmp_path / "runs", operator=ScriptedOperator(),
-                                 unattended=True, **kw))
 
 
 def test_procedure_with_steps_setpoint_and_recording(tmp_path):

@@ -2,15 +2,9 @@
 
 from __future__ import annotations
 
-import asyncio
-
-from test_engine_e2e import plan_for
-
-from drivers.virtual_time import run_virtual
-from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG
+from rig.config import DEFAULT_SIM_RIG
 from rig.engine.journal import read_journal
-from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
+from tests.engine_runs import go, plan_for
 
 
 def rig_with(tmp_path, **replace):
@@ -23,13 +17,6 @@ def rig_with(tmp_path, **replace):
     return p
 
 
-def go(plan, rig, tmp_path, hook):
-    def on_engine(engine):
-        asyncio.get_running_loop().create_task(hook(engine))
-
-    return run_virtual(start_run(plan, rig_path=rig, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
-                                 runs_dir=tmp_path / "runs", operator=ScriptedOperator(),
-                                 unattended=True, on_engine=on_engine))
 
 
 def test_over_temperature_trips_and_switches_the_heater_off(tmp_path):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from test_engine_e2e import plan_for, run
+from tests.engine_runs import plan_for, run
 
 
 def test_tilt_table_two_positions_recovers_the_true_scale_factor(tmp_path):

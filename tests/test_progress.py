@@ -6,9 +6,6 @@ import asyncio
 import io
 import json
 
-from test_engine_e2e import plan_for
-from test_engine_interlocks import go
-
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SIM_RIG
 from rig.engine.engine import Progress
@@ -16,6 +13,7 @@ from rig.engine.operator import ScriptedOperator
 from rig.engine.progress import ProgressPrinter
 from rig.engine.session import resume_run
 from rig.procedure.plan import Action
+from tests.engine_runs import go, plan_for
 
 
 def _progress(elapsed: float, eta: float, planned: float, index: int = 3, kind: str = "record") -> Progress:

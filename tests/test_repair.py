@@ -24,7 +24,7 @@ from rig.engine.operator import ScriptedOperator
 from rig.engine.recorder import Recorder
 from rig.engine.repair import repair_archive, repair_journal
 from rig.procedure import load_plan
-from tests.test_recorder import frames
+from tests.recorder_frames import frames
 
 T0 = 1_765_000_000.0
 

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import asyncio
 
-from test_engine_e2e import plan_for
-from test_engine_interlocks import go
-
 from rig.cli import main
 from rig.cli_run import exit_code
 from rig.config import DEFAULT_SIM_RIG
 from rig.engine.journal import read_journal
 from rig.engine.runstore import RunIndex
+from tests.engine_runs import go, plan_for
 
 PROMPT_LAST = """
     procedure: ask
