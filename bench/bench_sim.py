@@ -23,6 +23,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from rig.engine.events import RunEnd
+from rig.engine.journal import read_journal
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -40,9 +43,9 @@ def run(procedure: str, sets: list[str], runs_dir: Path) -> tuple[float, float, 
     run_dir = dirs[-1] if dirs else None
     if run_dir is None:
         return wall, 0.0, f"exit {res.returncode}: {res.stderr[-500:]}"
-    events = [json.loads(line) for line in (run_dir / "journal.jsonl").read_text().splitlines()]
-    simulated = events[-1]["ts"] - events[0]["ts"]
-    status = next((e["status"] for e in reversed(events) if e["event"] == "run_end"), "unknown")
+    events = list(read_journal(run_dir))
+    simulated = events[-1].ts - events[0].ts
+    status = next((e.status for e in reversed(events) if isinstance(e, RunEnd)), "unknown")
     return wall, simulated, status
 
 

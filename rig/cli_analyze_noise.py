@@ -14,7 +14,6 @@ import argparse
 import json
 import math
 import sys
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -44,6 +43,7 @@ from analysis.temperature_dependence import PAPER_SEGMENT_SECONDS as TEMPERATURE
 from rig.cli_guard import guarded
 from rig.cli_types import positive_number
 from rig.config import load_sensors
+from rig.engine.progress import FractionProgress
 from rig.run_segments import is_run_dir, load_segments, no_segments, segment_temperature
 
 DEFAULT_PATTERN = "noise/*"
@@ -52,33 +52,6 @@ INT32_FULL_SCALE = 2**31 - 1  # the recorder's clip level in counts
 
 def _note(msg: str) -> None:
     print(msg, file=sys.stderr)
-
-
-class _Progress:
-    """Fraction-done reports turned into an ETA line on stderr, at most once a second, after 2 s."""
-
-    def __init__(self, what: str) -> None:
-        self.what = what
-        self.t0 = time.monotonic()
-        self.last = 0.0
-        self.shown = False
-        self.tty = sys.stderr.isatty()
-
-    def __call__(self, fraction: float) -> None:
-        now = time.monotonic()
-        elapsed = now - self.t0
-        if elapsed < 2.0 or now - self.last < 1.0 or fraction <= 0:
-            return
-        self.last = now
-        eta = elapsed * (1.0 - fraction) / fraction
-        end = "\r" if self.tty else "\n"
-        print(f"{self.what}: {100 * min(fraction, 1.0):5.1f} % done, ETA {eta:5.0f} s", end=end,
-              file=sys.stderr, flush=True)
-        self.shown = True
-
-    def done(self) -> None:
-        if self.shown and self.tty:
-            print(file=sys.stderr)
 
 
 # ----------------------------------------------------------------------------------------- input
@@ -178,7 +151,7 @@ def allan_json(res: AllanResult, nt: NoiseTypes) -> dict[str, Any]:
 def _run_allan(args: argparse.Namespace) -> int:
     pieces = _load(args.files, args.channel, args.segment)
     unit = _unit(args.channel, args.scale)
-    prog = _Progress(f"allan {args.channel}")
+    prog = FractionProgress(f"allan {args.channel}")
     res = allan_deviation([p.data for p in pieces], pieces[0].sampling_rate, taus=_parse_taus(args.taus),
                           data_type=args.data_type, scale=args.scale or 1.0, unit=unit, progress=prog)
     prog.done()
@@ -207,7 +180,7 @@ def _lowpass(text: str) -> float | None:
 
 
 def _psd_of(args: argparse.Namespace, pieces: list[Piece], segment_seconds: float) -> PsdResult:
-    prog = _Progress(f"psd {args.channel}")
+    prog = FractionProgress(f"psd {args.channel}")
     res = welch_psd([p.data for p in pieces], pieces[0].sampling_rate, segment_seconds=segment_seconds,
                     overlap=args.overlap, lowpass_hz=_lowpass(args.lowpass), scale=args.scale or 1.0,
                     unit=_unit(args.channel, args.scale), progress=prog)

@@ -150,7 +150,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         outcome = _run_on_loop(start_run(
             plan, rig_path=rig_path, sensors_path=args.sensors, sensor_serial=args.sensor,
-            runs_dir=args.runs_dir, operator=operator, speed=args.speed, on_progress=printer,
+            runs_dir=args.runs_dir, operator=operator, speed=args.speed, observers=[printer],
             on_started=started, on_engine=_install_signals, unattended=isinstance(operator, ScriptedOperator),
             seed=args.seed,
         ), simulated=simulated, speed=args.speed)
@@ -233,7 +233,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
         return 2
     printer = ProgressPrinter()
     try:
-        outcome = _run_on_loop(resume_run(run_dir, operator=operator, speed=args.speed, on_progress=printer,
+        outcome = _run_on_loop(resume_run(run_dir, operator=operator, speed=args.speed, observers=[printer],
                                           on_engine=_install_signals,
                                           unattended=isinstance(operator, ScriptedOperator)),
                                simulated=simulated, speed=args.speed)
@@ -290,7 +290,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
         try:
             outcome = _run_on_loop(start_run(
                 plan, rig_path=rig_path, sensors_path=args.sensors, sensor_serial=e["sensor"],
-                runs_dir=args.runs_dir, operator=operator, speed=ns.speed, on_progress=printer,
+                runs_dir=args.runs_dir, operator=operator, speed=ns.speed, observers=[printer],
                 on_engine=_install_signals, unattended=isinstance(operator, ScriptedOperator),
             ), simulated=simulated, speed=ns.speed)
         except KeyboardInterrupt:

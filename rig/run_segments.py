@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.io import AnalysisInputError, Segment
+from rig.engine.events import Reading, SegmentEnd, SegmentStart
 from rig.engine.journal import read_journal
 
 
@@ -26,25 +27,19 @@ def load_segments(run_dir: str | Path) -> list[Segment]:
     open_: dict[str, float] = {}
     out: list[Segment] = []
     for ev in read_journal(run_dir):
-        kind = ev.get("event")
-        if kind == "segment_start":
-            open_[ev["label"]] = float(ev["ts"])
-        elif kind == "segment_end" and ev.get("label") in open_:
-            out.append(Segment(label=ev["label"], start=open_.pop(ev["label"]), end=float(ev["ts"])))
+        if isinstance(ev, SegmentStart):
+            open_[ev.label] = ev.ts
+        elif isinstance(ev, SegmentEnd) and ev.label in open_:
+            out.append(Segment(label=ev.label, start=open_.pop(ev.label), end=ev.ts))
     out.sort(key=lambda s: s.start)
     return out
 
 
 def journal_readings(run_dir: str | Path, instrument: str, quantity: str = "temperature") -> list[tuple[float, float]]:
     """(ts, value) of the journal's reading lines of one instrument."""
-    out: list[tuple[float, float]] = []
-    for ev in read_journal(run_dir):
-        if ev.get("event") == "reading" and ev.get("instrument") == instrument and ev.get("quantity", quantity) == quantity:
-            try:
-                out.append((float(ev["ts"]), float(ev["value"])))
-            except (KeyError, TypeError, ValueError):
-                continue
-    return out
+    return [(ev.ts, ev.value) for ev in read_journal(run_dir)
+            if isinstance(ev, Reading) and ev.instrument == instrument and ev.quantity == quantity
+            and ev.value is not None]
 
 
 def segment_temperature(

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from rig.engine.events import Abort, Analysis, Answer, Interlock, Pause, Prompt, Resume, RunEnd, RunStart
 from rig.engine.journal import read_journal
 
 
@@ -28,7 +29,7 @@ class _Journal:
     procedure: str = ""
     sensor: str = ""
     simulated: bool = False
-    analyses: list[dict[str, Any]] = field(default_factory=list)
+    analyses: list[Analysis] = field(default_factory=list)
     trips: list[str] = field(default_factory=list)
     deviations: list[str] = field(default_factory=list)
 
@@ -37,27 +38,27 @@ def _read(run_dir: Path) -> _Journal:
     j = _Journal()
     choices: dict[str, list[str]] = {}
     for ev in read_journal(run_dir):
-        kind, ts = ev.get("event"), ev.get("ts")
-        when = str(ev.get("utc", ""))[:19]
-        if kind == "run_start":
-            j.start = j.start if j.start is not None else float(ts)
-            j.procedure, j.sensor, j.simulated = str(ev.get("procedure", "")), str(ev.get("sensor", "")), bool(ev.get("simulated"))
-        elif kind == "run_end":
-            j.end, j.status, j.message = float(ts), str(ev.get("status", "")), str(ev.get("message", ""))
-        elif kind == "analysis":
-            j.analyses.append(ev)
-        elif kind == "interlock":
-            j.trips.append(f"{when} {ev.get('name')}: {ev.get('message')} (reaction {ev.get('reaction')})")
-        elif kind == "prompt":
-            choices[str(ev.get("message"))] = list(ev.get("choices") or [])
-        elif kind == "answer":
-            offered = choices.get(str(ev.get("message")), [])
-            if offered and ev.get("answer") != offered[0]:
-                j.deviations.append(f"{when} answered {ev.get('answer')!r} (not {offered[0]!r}) to: {ev.get('message')}")
-        elif kind in ("pause", "abort"):
-            j.deviations.append(f"{when} {kind}: {ev.get('reason') or ev.get('message') or ''}".rstrip(": "))
-        elif kind == "resume":
-            j.deviations.append(f"{when} resumed after the process stopped")
+        when = ev.utc[:19]
+        match ev:
+            case RunStart():
+                j.start = j.start if j.start is not None else ev.ts
+                j.procedure, j.sensor, j.simulated = ev.procedure, ev.sensor, ev.simulated
+            case RunEnd():
+                j.end, j.status, j.message = ev.ts, ev.status, ev.message
+            case Analysis():
+                j.analyses.append(ev)
+            case Interlock():
+                j.trips.append(f"{when} {ev.name}: {ev.message} (reaction {ev.reaction})")
+            case Prompt():
+                choices[ev.message] = list(ev.choices)
+            case Answer():
+                offered = choices.get(ev.message, [])
+                if offered and ev.answer != offered[0]:
+                    j.deviations.append(f"{when} answered {ev.answer!r} (not {offered[0]!r}) to: {ev.message}")
+            case Pause() | Abort():
+                j.deviations.append(f"{when} {ev.event}: {ev.reason}".rstrip(": "))
+            case Resume():
+                j.deviations.append(f"{when} resumed after the process stopped")
     return j
 
 
@@ -101,12 +102,12 @@ def _fmt(value: float, expanded: float | None) -> str:
     return f"{value:.{digits}f} ± {expanded:.{digits}f}"
 
 
-def _result_line(run_dir: Path, ev: dict[str, Any], limits: Any) -> str:
-    res = ev.get("result") or {}
-    name = str(res.get("name") or ev.get("method"))
-    if ev.get("status") != "ok":
-        return f"  {name:<34} {ev.get('status', '').upper()}: {ev.get('message') or res.get('reason') or ''}"
-    if ev.get("method") == "certificate":
+def _result_line(run_dir: Path, ev: Analysis, limits: Any) -> str:
+    res = ev.result or {}
+    name = str(res.get("name") or ev.method)
+    if ev.status != "ok":
+        return f"  {name:<34} {ev.status.upper()}: {ev.message or ev.reason or res.get('reason') or ''}"
+    if ev.method == "certificate":
         v = res.get("verdicts") or {}
         return (f"  {'certificate':<34} {res.get('number')}: {v.get('pass', 0)} PASS, {v.get('marginal', 0)} "
                 f"MARGINAL, {v.get('fail', 0)} FAIL")
@@ -149,8 +150,8 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     lines += [f"  {d}" for d in j.deviations]
     pdf = None
     for ev in j.analyses:
-        files = (ev.get("result") or {}).get("files") or {}
-        if ev.get("method") == "certificate" and ev.get("status") == "ok" and files.get("pdf"):
+        files = (ev.result or {}).get("files") or {}
+        if ev.method == "certificate" and ev.status == "ok" and files.get("pdf"):
             pdf = run_dir / str(files["pdf"])
     return lines, pdf
 

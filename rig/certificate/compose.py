@@ -52,6 +52,7 @@ from rig.certificate.model import (
     TemperatureCurve,
 )
 from rig.config import CHANNELS, GYRO_CHANNELS, load_sensors
+from rig.engine.events import Analysis, JournalEvent, Reading, RunEnd, RunStart
 from rig.engine.journal import read_journal
 from rig.engine.recorder import station_code
 from rig.history import History, HistoryEntry, drift_values
@@ -70,7 +71,7 @@ class CertificateInputError(AnalysisInputError):
 class _Run:
     path: Path
     meta: dict[str, Any]
-    events: list[dict[str, Any]]
+    events: list[JournalEvent]
     plan: dict[str, Any]
 
     @property
@@ -81,11 +82,13 @@ class _Run:
         """(method, result file) of every analysis the engine wrote, in order."""
         out = []
         for ev in self.events:
-            res = ev.get("result") or {}
-            if ev.get("event") == "analysis" and ev.get("status") == "ok" and res.get("file"):
+            if not isinstance(ev, Analysis):
+                continue
+            res = ev.result or {}
+            if ev.status == "ok" and res.get("file"):
                 if str(res.get("segments") or "").startswith("temperature/"):
                     continue  # the sweep's scale factor against temperature, not the basement calibration
-                out.append((str(ev["method"]), self.path / str(res["file"])))
+                out.append((ev.method, self.path / str(res["file"])))
         return out
 
 
@@ -380,15 +383,15 @@ def _procedure(run: _Run, repo: Path) -> ProcedureRun:
     dev = [f"{k} = {v} (default {defaults[k]})" for k, v in params.items()
            if k in defaults and not _same(defaults[k], v)]
     # a certificate made by the procedure's own last step sees its run before run_end
-    status = next((str(e.get("status")) for e in reversed(run.events) if e.get("event") == "run_end"), "in progress")
+    status = next((e.status for e in reversed(run.events) if isinstance(e, RunEnd)), "in progress")
     return ProcedureRun(run_id=run.run_id, procedure=str(run.plan.get("procedure")), title=str(run.plan.get("title", "")),
                         revision=str(run.plan.get("revision", "")), status=status, parameters=params, deviations=dev,
                         sha256=sha256_file(run.path / "procedure.yaml"))
 
 
 def _environment(runs: list[_Run]) -> Environment:
-    vals = [float(e["value"]) for r in runs for e in r.events
-            if e.get("event") == "reading" and e.get("instrument") == "multimeter" and e.get("value") is not None]
+    vals = [e.value for r in runs for e in r.events
+            if isinstance(e, Reading) and e.instrument == "multimeter" and e.value is not None]
     if not vals:
         return Environment(source="multimeter (no readings in these runs)", n_readings=0, mean=None, minimum=None,
                            maximum=None)
@@ -397,8 +400,8 @@ def _environment(runs: list[_Run]) -> Environment:
 
 
 def _times(runs: list[_Run]) -> tuple[str, str]:
-    starts = [e["utc"] for r in runs for e in r.events if e.get("event") == "run_start"]
-    ends = [e["utc"] for r in runs for e in r.events if e.get("utc")]
+    starts = [e.utc for r in runs for e in r.events if isinstance(e, RunStart)]
+    ends = [e.utc for r in runs for e in r.events]
     return min(starts or ends), max(ends)
 
 
@@ -466,7 +469,7 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
     elif len(serials) > 1:
         raise CertificateInputError(f"the runs are of several sensors ({', '.join(serials)}): give --sensor")
     serial = str(runs[0].meta["sensor"])
-    runs.sort(key=lambda r: next((e["ts"] for e in r.events if e.get("event") == "run_start"), 0.0))
+    runs.sort(key=lambda r: next((e.ts for e in r.events if isinstance(e, RunStart)), 0.0))
     ctx = CalibrationContext.of_run(runs[0].path)
     inventory = load_sensors(runs[0].path / "sensors.yaml")
     spec = inventory.get(serial)

@@ -81,14 +81,12 @@ class Engine:
         journal: Journal,
         operator: Operator,
         sensor: SensorSpec | None = None,
-        on_progress: Callable[[Progress], None] | None = None,
         analysis: AnalysisRunner | None = None,
         start_after: int = 0,
         unattended: bool = False,
     ) -> None:
         self.plan, self.rig, self.conn, self.clock = plan, rig, conn, clock
         self.run_dir, self.journal, self.operator, self.sensor = run_dir, journal, operator, sensor
-        self.on_progress = on_progress
         self.analysis = analysis
         self.start_after = start_after
         self.unattended = unattended
@@ -187,12 +185,13 @@ class Engine:
             self._report("running")
 
     def _report(self, status: str, note: str = "") -> None:
-        if self.on_progress is None or self._current is None:
+        # progress goes to the journal's observers (rig.engine.observer); none listening, none built
+        if not self.journal.observed or self._current is None:
             return
         now = self.clock.now()
         in_action = now - self._action_started
         eta = max(0.0, self._current.duration - in_action) + self._left_after[self._current.index]
-        self.on_progress(Progress(self._current.index, len(self.plan.actions), self._current,
+        self.journal.progress(Progress(self._current.index, len(self.plan.actions), self._current,
                                   now - self._t_start, eta, status, note, self._left_after[0], self._operator_s))
 
     # ------------------------------------------------------------------ the run

@@ -1,26 +1,83 @@
-"""Progress on the terminal: current step, percentage and ETA of the plan's machine time.
+"""The one progress display on a terminal, and the two things that feed it.
 
-The percentage counts the plan's expected machine time (waits for the operator move it not at
-all, and a resumed run continues where it stopped); operator time is shown apart. On a terminal a
-live bar (rich) is redrawn; otherwise (a log, CI, ``make``) a line is written when a new tenth of
-the plan is reached, when the status changes, at a step that starts after ``heartbeat`` clock
-seconds without a line, and at least every ``heartbeat`` clock seconds during a long step.
+:class:`ProgressDisplay` is the display: a live bar (rich) redrawn on a terminal, plain lines on
+anything else (a log, CI, ``make``). Everything that shows progress goes through it:
 
-The engine calls the printer often (every simulated 10 s on uncapped virtual time, i.e. hundreds
-of times a real second), so a call that prints nothing does only a few comparisons.
+- :class:`ProgressPrinter`, a :class:`~rig.engine.observer.RunObserver` of a run (``rig run``,
+  ``rig resume``, ``rig batch``): step, percentage and ETA of the plan's machine time. The percentage
+  counts the plan's expected machine time (waits for the operator move it not at all, and a resumed
+  run continues where it stopped); operator time is shown apart. Without a terminal a line is written
+  when a new tenth of the plan is reached, when the status changes, at a step that starts after
+  ``heartbeat`` clock seconds without a line, and at least every ``heartbeat`` clock seconds during a
+  long step. The engine reports often (every simulated 10 s on uncapped virtual time, i.e. hundreds
+  of times a real second), so a report that prints nothing does only a few comparisons.
+- :class:`FractionProgress`, the fraction-done callback of a long computation (``rig analyze allan``,
+  ``psd``): percentage and ETA from the process's own run time, after 2 s, at most once a second.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from typing import TYPE_CHECKING, Any, TextIO
 
-from rig.engine.engine import Progress
+from rig.engine.events import JournalEvent, Prompt, RunEnd
 from rig.units import format_duration
 
 if TYPE_CHECKING:
     from rich.progress import Progress as RichProgress
     from rich.progress import TaskID
+
+    from rig.engine.engine import Progress
+
+
+class ProgressDisplay:
+    """A live bar on a terminal (``live``, default: ``stream`` is a terminal), else plain lines."""
+
+    def __init__(self, stream: TextIO | None = None, *, live: bool | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.live = self.stream.isatty() if live is None else live
+        self._bar: RichProgress | None = None
+        self._task: TaskID | None = None
+
+    def update(self, fraction: float, description: str, eta: str, extra: str = "") -> None:
+        """Redraw the live bar (``fraction`` 0..1)."""
+        if self._bar is None:
+            self._start()
+        assert self._bar is not None and self._task is not None
+        self._bar.update(self._task, completed=min(1.0, max(0.0, fraction)) * 1000.0, description=description,
+                         eta=eta, extra=extra)
+
+    def line(self, text: str) -> None:
+        """Write one line (below a live bar, which goes on being redrawn)."""
+        if self._bar is not None:
+            self._bar.console.print(text, markup=False, highlight=False)
+            return
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def _start(self) -> None:
+        from rich.console import Console
+        from rich.progress import BarColumn, TaskProgressColumn, TextColumn
+        from rich.progress import Progress as RichProgress
+
+        console: Any = Console(file=self.stream)
+        self._bar = RichProgress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
+                                 TextColumn("ETA {task.fields[eta]}{task.fields[extra]}"),
+                                 console=console, transient=False)
+        self._task = self._bar.add_task("", total=1000.0, eta="", extra="")
+        self._bar.start()
+
+    @property
+    def drawing(self) -> bool:
+        """True while the live bar is shown."""
+        return self._bar is not None
+
+    def done(self) -> None:
+        """End the live bar (it is drawn again at the next ``update``); nothing to do for lines."""
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar, self._task = None, None
 
 
 def _state(p: Progress) -> str:
@@ -41,20 +98,32 @@ def progress_line(p: Progress) -> str:
 
 
 class ProgressPrinter:
-    """A live bar on a terminal; on anything else a line per tenth, status change or ``heartbeat``."""
+    """A run's progress on the display: a live bar on a terminal, else a line per tenth, status
+    change or ``heartbeat``. A run observer: subscribe it (``start_run(observers=[printer])``)."""
 
-    def __init__(self, stream: TextIO = sys.stderr, *, heartbeat: float = 60.0, live: bool | None = None) -> None:
-        self.stream = stream
-        self.tty = stream.isatty() if live is None else live
+    def __init__(self, stream: TextIO | None = None, *, heartbeat: float = 60.0, live: bool | None = None) -> None:
+        self.display = ProgressDisplay(stream, live=live)
         self.heartbeat = heartbeat
         self._index = -1
         self._decile = -1
         self._state = ""
         self._last_line_at: float | None = None  # clock (elapsed) seconds of the last line written
-        self._bar: RichProgress | None = None
-        self._task: TaskID | None = None
 
-    def __call__(self, p: Progress) -> None:
+    @property
+    def tty(self) -> bool:
+        """True when the live bar is used."""
+        return self.display.live
+
+    @property
+    def _bar(self) -> Any:  # for tests: the live bar, while it is drawn
+        return self.display._bar
+
+    def on_event(self, event: JournalEvent) -> None:
+        # the prompt is asked on this terminal: stop redrawing over it; the run's end ends the bar
+        if isinstance(event, Prompt | RunEnd):
+            self.display.done()
+
+    def on_progress(self, p: Progress) -> None:
         if self.tty:
             self._live(p)
             return
@@ -66,42 +135,49 @@ class ProgressPrinter:
         if (quiet is None or decile != self._decile or state != self._state
                 or quiet >= self.heartbeat or (new_step and quiet >= self.heartbeat / 6)):
             self._decile, self._state, self._last_line_at = decile, state, p.elapsed
-            self.stream.write(progress_line(p) + "\n")
-            self.stream.flush()
+            self.display.line(progress_line(p))
+
+    __call__ = on_progress
 
     def _live(self, p: Progress) -> None:
         if p.action.kind == "prompt":
-            # the prompt is asked on this terminal: stop redrawing over it
-            self._stop()
-            self.stream.write(progress_line(p) + "\n")
-            self.stream.flush()
+            self.display.done()
+            self.display.line(progress_line(p))
             return
-        if self._bar is None:
-            self._start()
-        assert self._bar is not None and self._task is not None
         extra = f" operator {format_duration(p.operator)}" if p.operator >= 1.0 else ""
         state = "" if p.status == "running" else f" ({p.status})"
-        self._bar.update(self._task, completed=p.fraction * 1000.0,
-                         description=f"[{p.index}/{p.total}] {p.action.kind}{state}",
-                         eta=format_duration(p.eta), extra=extra)
-
-    def _start(self) -> None:
-        from rich.console import Console
-        from rich.progress import BarColumn, TaskProgressColumn, TextColumn
-        from rich.progress import Progress as RichProgress
-
-        console: Any = Console(file=self.stream)
-        self._bar = RichProgress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
-                                 TextColumn("ETA {task.fields[eta]}{task.fields[extra]}"),
-                                 console=console, transient=False)
-        self._task = self._bar.add_task("", total=1000.0, eta="", extra="")
-        self._bar.start()
-
-    def _stop(self) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-            self._bar, self._task = None, None
+        self.display.update(p.fraction, f"[{p.index}/{p.total}] {p.action.kind}{state}", format_duration(p.eta),
+                            extra)
 
     def done(self) -> None:
         """End the live bar (nothing to do for plain lines)."""
-        self._stop()
+        self.display.done()
+
+
+class FractionProgress:
+    """Fraction-done reports of a computation (``progress(f)``, 0..1) on the display, with an ETA
+    from its run time: nothing in the first 2 s, then at most once a second."""
+
+    def __init__(self, what: str, stream: TextIO | None = None, *, live: bool | None = None,
+                 now: Any = time.monotonic) -> None:
+        self.what = what
+        self.display = ProgressDisplay(stream, live=live)
+        self._now = now  # real time: an analysis of recorded data runs on no rig clock
+        self.t0 = now()
+        self.last = 0.0
+
+    def __call__(self, fraction: float) -> None:
+        now = self._now()
+        elapsed = now - self.t0
+        if elapsed < 2.0 or now - self.last < 1.0 or fraction <= 0:
+            return
+        self.last = now
+        eta = elapsed * (1.0 - min(fraction, 1.0)) / fraction
+        if self.display.live:
+            self.display.update(fraction, self.what, format_duration(eta))
+        else:
+            self.display.line(f"{self.what}: {100 * min(fraction, 1.0):5.1f} % done, ETA {format_duration(eta)}")
+
+    def done(self) -> None:
+        """End the live bar."""
+        self.display.done()

@@ -10,7 +10,7 @@ from __future__ import annotations
 import asyncio
 import json
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -20,9 +20,11 @@ from drivers.clock import Clock, RealClock, VirtualClock
 from drivers.virtual_time import is_virtual
 from rig.config import RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
 from rig.engine import safe_state
-from rig.engine.engine import Engine, Progress
+from rig.engine.engine import Engine
+from rig.engine.events import ActionEnd, SegmentEnd, SegmentStart
 from rig.engine.instruments import open_rig
 from rig.engine.journal import Journal, read_journal
+from rig.engine.observer import RunObserver
 from rig.engine.operator import Operator
 from rig.engine.repair import repair_archive, repair_journal
 from rig.engine.run_log import run_log
@@ -82,7 +84,7 @@ async def _execute(
     run_dir: Path,
     index: RunIndex,
     operator: Operator,
-    on_progress: Callable[[Progress], None] | None,
+    observers: Sequence[RunObserver],
     start_after: int,
     unattended: bool,
     on_engine: Callable[[Engine], None] | None = None,
@@ -90,7 +92,7 @@ async def _execute(
 ) -> RunOutcome:
     from rig.engine.analysis_steps import make_runner
 
-    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync)
+    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
     needed = sorted({a.instrument for a in plan.actions if a.instrument} | set(plan.requires))
     status, message, aborted_by = "failed", "", None
     try:
@@ -104,7 +106,7 @@ async def _execute(
         engine: Engine | None = None
         try:
             engine = Engine(plan=plan, rig=rig, conn=conn, clock=clock, run_dir=run_dir, journal=journal,
-                            operator=operator, sensor=sensor, on_progress=on_progress,
+                            operator=operator, sensor=sensor,
                             analysis=make_runner(rig=rig, inventory=inventory, sensor=sensor, index=index,
                                                  run_id=run_id),
                             start_after=start_after, unattended=unattended)
@@ -141,7 +143,7 @@ async def start_run(
     runs_dir: Path,
     operator: Operator,
     speed: float | None = None,
-    on_progress: Callable[[Progress], None] | None = None,
+    observers: Sequence[RunObserver] = (),
     on_started: Callable[[str, Path], None] | None = None,
     on_engine: Callable[[Engine], None] | None = None,
     unattended: bool = False,
@@ -171,7 +173,7 @@ async def start_run(
     with RunLock(run_dir, "run"):
         return await _start_locked(plan, run_id=run_id, run_dir=run_dir, rig=rig, rig_path=rig_path,
                                    sensors_path=sensors_path, inventory=inventory, sensor=sensor, clock=clock,
-                                   runs_dir=runs_dir, operator=operator, speed=speed, on_progress=on_progress,
+                                   runs_dir=runs_dir, operator=operator, speed=speed, observers=observers,
                                    on_started=on_started, on_engine=on_engine, unattended=unattended, seed=seed,
                                    started=started)
 
@@ -190,7 +192,7 @@ async def _start_locked(
     runs_dir: Path,
     operator: Operator,
     speed: float,
-    on_progress: Callable[[Progress], None] | None,
+    observers: Sequence[RunObserver],
     on_started: Callable[[str, Path], None] | None,
     on_engine: Callable[[Engine], None] | None,
     unattended: bool,
@@ -210,12 +212,13 @@ async def _start_locked(
                   started=started, directory=run_dir)
     if on_started is not None:
         on_started(run_id, run_dir)
-    Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync).write(
-        "run_start", run_id=run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name,
-        simulated=rig.simulated, speed=speed, parameters=plan.parameters, actions=len(plan.actions))
+    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
+    journal.write("run_start", run_id=run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name,
+                  simulated=rig.simulated, speed=speed, parameters=plan.parameters, actions=len(plan.actions))
+    journal.close()
     with run_log(run_dir / "run.log"):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
-                              run_dir=run_dir, index=index, operator=operator, on_progress=on_progress,
+                              run_dir=run_dir, index=index, operator=operator, observers=observers,
                               start_after=0, unattended=unattended, on_engine=on_engine, seed=seed)
 
 
@@ -224,14 +227,13 @@ def last_completed(run_dir: Path) -> tuple[int, float, list[str]]:
     done, last_ts = 0, 0.0
     open_: list[str] = []
     for ev in read_journal(run_dir):
-        last_ts = max(last_ts, float(ev.get("ts", 0.0)))
-        kind = ev.get("event")
-        if kind == "action_end":
-            done = max(done, int(ev["index"]))
-        elif kind == "segment_start":
-            open_.append(ev["label"])
-        elif kind == "segment_end" and ev.get("label") in open_:
-            open_.remove(ev["label"])
+        last_ts = max(last_ts, ev.ts)
+        if isinstance(ev, ActionEnd):
+            done = max(done, ev.index)
+        elif isinstance(ev, SegmentStart):
+            open_.append(ev.label)
+        elif isinstance(ev, SegmentEnd) and ev.label in open_:
+            open_.remove(ev.label)
     return done, last_ts, open_
 
 
@@ -240,7 +242,7 @@ async def resume_run(
     *,
     operator: Operator,
     speed: float | None = None,
-    on_progress: Callable[[Progress], None] | None = None,
+    observers: Sequence[RunObserver] = (),
     on_engine: Callable[[Engine], None] | None = None,
     unattended: bool = False,
 ) -> RunOutcome:
@@ -249,7 +251,7 @@ async def resume_run(
     Raises :class:`RunLocked` if another process still holds the run.
     """
     with RunLock(run_dir, "resume"):
-        return await _resume_locked(run_dir, operator=operator, speed=speed, on_progress=on_progress,
+        return await _resume_locked(run_dir, operator=operator, speed=speed, observers=observers,
                                     on_engine=on_engine, unattended=unattended)
 
 
@@ -258,7 +260,7 @@ async def _resume_locked(
     *,
     operator: Operator,
     speed: float | None,
-    on_progress: Callable[[Progress], None] | None,
+    observers: Sequence[RunObserver],
     on_engine: Callable[[Engine], None] | None,
     unattended: bool,
 ) -> RunOutcome:
@@ -281,7 +283,7 @@ async def _resume_locked(
         index.add_run(run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name,
                       simulated=rig.simulated, started=clock.utcnow(), directory=run_dir)
     index.set_status(run_id, "running")
-    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync)
+    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
     for r in repairs:
         journal.write("repair", **r)
     # segments open at the crash are closed where the data stopped and reopened now
@@ -294,6 +296,6 @@ async def _resume_locked(
     journal.close()
     with run_log(run_dir / "run.log"):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
-                              run_dir=run_dir, index=index, operator=operator, on_progress=on_progress,
+                              run_dir=run_dir, index=index, operator=operator, observers=observers,
                               start_after=done, unattended=unattended, on_engine=on_engine,
                               seed=int(meta.get("seed", 0)) + 1)

@@ -35,6 +35,26 @@ from textual.widgets import (
 )
 
 from rig.config import load_rig
+from rig.engine.events import (
+    Abort,
+    ActionStart,
+    Analysis,
+    Answer,
+    Continue,
+    Error,
+    Interlock,
+    InterlockClear,
+    JournalEvent,
+    Pause,
+    Prompt,
+    Recording,
+    Repair,
+    Resume,
+    RunEnd,
+    SafeState,
+    SegmentStart,
+    Stable,
+)
 from rig.engine.runstore import RunIndex
 from rig.engine.session import RunOutcome
 from rig.procedure import Plan
@@ -46,8 +66,9 @@ from rig.units import format_duration
 from rig.yaml_source import Diagnostic, DiagnosticError
 
 # journal events the run log shows, and how (the rest are counted, not shown: commands are many)
-SHOWN = {"action_start", "prompt", "answer", "pause", "continue", "interlock", "interlock_clear", "error",
-         "abort", "safe_state", "run_end", "analysis", "stable", "segment_start", "resume", "repair", "recording"}
+SHOWN: tuple[type[JournalEvent], ...] = (
+    ActionStart, Prompt, Answer, Pause, Continue, Interlock, InterlockClear, Error, Abort, SafeState, RunEnd,
+    Analysis, Stable, SegmentStart, Resume, Repair, Recording)
 RESUMABLE = {"running", "paused"}  # an index status left behind by a process that died
 
 
@@ -91,52 +112,51 @@ class TuiConfig:
     seed: int = 0
 
 
-def describe(rec: dict[str, Any]) -> Text:
-    """One journal record as a log line, in plain words; trips and failures in red."""
-    ev = rec.get("event", "")
-    t = rec.get("utc", "")[11:19]
+def describe(ev: JournalEvent) -> Text:
+    """One journal event as a log line, in plain words; trips and failures in red."""
+    t = ev.utc[11:19]
     style = ""
-    if ev == "action_start":
-        msg = f"step {rec.get('index')}: {rec.get('description') or rec.get('kind')}"
-    elif ev == "prompt":
-        msg, style = f"asks: {rec.get('message')}", "yellow"
-    elif ev == "answer":
-        msg = f"answered: {rec.get('answer')}"
-    elif ev == "pause":
-        msg, style = f"PAUSED ({rec.get('reason')})", "yellow"
-    elif ev == "continue":
-        msg = "continued"
-    elif ev == "interlock":
-        msg, style = f"INTERLOCK {rec.get('name')}: {rec.get('message')} -> {rec.get('reaction')}", "bold red"
-    elif ev == "interlock_clear":
-        msg, style = f"interlock {rec.get('name')} cleared", "green"
-    elif ev == "error":
-        msg, style = f"ERROR: {rec.get('message')}", "bold red"
-    elif ev == "abort":
-        msg, style = f"ABORTED: {rec.get('reason')}", "bold red"
-    elif ev == "safe_state":
-        what = {"heater_off": "heater off", "stop": "table stopped"}.get(rec.get("action", ""), rec.get("action"))
-        msg, style = f"safe state: {what} (confirmed)", "green"
-    elif ev == "run_end":
-        status = rec.get("status")
-        msg = f"run {status}" + (f": {rec.get('message')}" if rec.get("message") else "")
-        style = "bold green" if status == "completed" else "bold red"
-    elif ev == "analysis":
-        res = rec.get("result") or {}
-        sf = res.get("scale_factor")
-        msg = f"analysis {rec.get('method')}: {rec.get('status')}" + (
-            f" - {res.get('channels')} {sf:.1f} +/- {res.get('expanded_uncertainty') or 0:.1f} {res.get('unit')}"
-            if sf is not None else "")
-        if rec.get("status") == "failed":
-            msg, style = msg + f" ({rec.get('message')})", "red"
-    elif ev == "stable":
-        msg = f"temperature stable at {rec.get('setpoint')} degC"
-    elif ev == "segment_start":
-        msg = f"recording {rec.get('label')}"
-    elif ev == "recording":
-        msg = f"recorded {rec.get('frames')} frames, {rec.get('dropped')} dropped"
-    else:
-        msg = ev
+    match ev:
+        case ActionStart():
+            msg = f"step {ev.index}: {ev.description or ev.kind}"
+        case Prompt():
+            msg, style = f"asks: {ev.message}", "yellow"
+        case Answer():
+            msg = f"answered: {ev.answer}"
+        case Pause():
+            msg, style = f"PAUSED ({ev.reason})", "yellow"
+        case Continue():
+            msg = "continued"
+        case Interlock():
+            msg, style = f"INTERLOCK {ev.name}: {ev.message} -> {ev.reaction}", "bold red"
+        case InterlockClear():
+            msg, style = f"interlock {ev.name} cleared", "green"
+        case Error():
+            msg, style = f"ERROR: {ev.message}", "bold red"
+        case Abort():
+            msg, style = f"ABORTED: {ev.reason}", "bold red"
+        case SafeState():
+            what = {"heater_off": "heater off", "stop": "table stopped"}.get(ev.action, ev.action)
+            msg, style = f"safe state: {what} (confirmed)", "green"
+        case RunEnd():
+            msg = f"run {ev.status}" + (f": {ev.message}" if ev.message else "")
+            style = "bold green" if ev.status == "completed" else "bold red"
+        case Analysis():
+            res = ev.result or {}
+            sf = res.get("scale_factor")
+            msg = f"analysis {ev.method}: {ev.status}" + (
+                f" - {res.get('channels')} {sf:.1f} +/- {res.get('expanded_uncertainty') or 0:.1f} {res.get('unit')}"
+                if sf is not None else "")
+            if ev.status == "failed":
+                msg, style = msg + f" ({ev.message})", "red"
+        case Stable():
+            msg = f"temperature stable at {ev.setpoint} degC"
+        case SegmentStart():
+            msg = f"recording {ev.label}"
+        case Recording():
+            msg = f"recorded {ev.frames} frames, {ev.dropped} dropped"
+        case _:
+            msg = ev.event
     return Text(f"{t} {msg}", style=style)
 
 
@@ -219,7 +239,7 @@ class SixcalApp(App[int]):
         self.run_dir: Path | None = None
         self.run_plan: Plan | None = None
         self.status_text = "no run"
-        self.events: list[dict[str, Any]] = []  # every journal record shown to the app, for tests too
+        self.events: list[JournalEvent] = []  # every journal event shown to the app, for tests too
         self.prompt_open = False
         self.quitting = False
         self.bridge = RunBridge(post=self._post, on_event=self._on_event, on_outcome=self._on_outcome,
@@ -440,27 +460,26 @@ class SixcalApp(App[int]):
         self.status_text = f"running {run_id}"
         self.reload_history()
 
-    def _on_event(self, rec: dict[str, Any]) -> None:
-        self.events.append(rec)
-        ev = rec.get("event")
-        if ev == "action_start":
-            self._last_step = int(rec.get("index", 0))
+    def _on_event(self, ev: JournalEvent) -> None:
+        self.events.append(ev)
+        if isinstance(ev, ActionStart):
+            self._last_step = ev.index
             steps = self.query_one("#steps", DataTable)
             if 0 < self._last_step <= steps.row_count:
                 steps.move_cursor(row=self._last_step - 1)
-        if ev == "abort":
-            self.end_reason = str(rec.get("reason") or "")
+        if isinstance(ev, Abort):
+            self.end_reason = ev.reason
             self.status_text = f"aborted ({self.end_reason}): bringing the rig to its safe state..."
-        elif ev == "pause":
-            self.status_text = f"paused ({rec.get('reason')}); press c to continue"
-        elif ev == "continue":
+        elif isinstance(ev, Pause):
+            self.status_text = f"paused ({ev.reason}); press c to continue"
+        elif isinstance(ev, Continue):
             self.status_text = f"running {self.run_id or ''}"
-        if ev in ("interlock",):
-            self.status_text = f"INTERLOCK {rec.get('name')}: {rec.get('message')}"
-            self.notify(f"interlock {rec.get('name')}: {rec.get('message')}", severity="error", timeout=10)
-        if ev in SHOWN:
-            self.query_one("#journal", RichLog).write(describe(rec))
-        if ev in ("pause", "continue", "abort"):
+        if isinstance(ev, Interlock):
+            self.status_text = f"INTERLOCK {ev.name}: {ev.message}"
+            self.notify(f"interlock {ev.name}: {ev.message}", severity="error", timeout=10)
+        if isinstance(ev, SHOWN):
+            self.query_one("#journal", RichLog).write(describe(ev))
+        if isinstance(ev, Pause | Continue | Abort):
             self.call_after_refresh(self._update_buttons)
 
     def _show_prompt(self, message: str, choices: list[str], fut: concurrent.futures.Future[str]) -> None:

@@ -22,6 +22,7 @@ from typing import Any
 
 from drivers.virtual_time import VirtualTimeLoop, run_virtual
 from rig.engine.engine import Engine, Progress, RunAborted
+from rig.engine.events import Command, JournalEvent, Reading, SafeState
 from rig.engine.session import RunOutcome, resume_run, start_run
 from rig.procedure import Plan
 
@@ -88,7 +89,7 @@ class RunBridge:
     MONITOR_INTERVAL = 1.0  # clock seconds between rig-panel samples
     FRAME_RATE_HOLD_S = 30.0  # clock seconds without a frame before the panel shows 0 Hz
 
-    def __init__(self, *, post: Callable[..., Any], on_event: Callable[[dict[str, Any]], None],
+    def __init__(self, *, post: Callable[..., Any], on_event: Callable[[JournalEvent], None],
                  on_outcome: Callable[[RunOutcome | None, str], None],
                  show_prompt: Callable[[str, list[str], concurrent.futures.Future[str]], None],
                  on_started: Callable[[str, Path], None] | None = None,
@@ -117,12 +118,12 @@ class RunBridge:
         """Run ``plan`` on the worker thread."""
         self._launch(lambda: start_run(
             plan, rig_path=rig_path, sensors_path=sensors_path, sensor_serial=sensor, runs_dir=runs_dir,
-            operator=self.operator, speed=speed, on_progress=self._progress, on_started=self._started,
+            operator=self.operator, speed=speed, observers=[self], on_started=self._started,
             on_engine=self._engine_ready, unattended=False, seed=seed), simulated, speed)
 
     def resume(self, run_dir: Path, *, simulated: bool, speed: float | None) -> None:
         """Continue an interrupted run on the worker thread."""
-        self._launch(lambda: resume_run(run_dir, operator=self.operator, speed=speed, on_progress=self._progress,
+        self._launch(lambda: resume_run(run_dir, operator=self.operator, speed=speed, observers=[self],
                                         on_engine=self._engine_ready, unattended=False), simulated, speed)
 
     def _launch(self, make: Callable[[], Any], simulated: bool, speed: float | None) -> None:
@@ -158,30 +159,31 @@ class RunBridge:
         if self._on_started is not None:
             self._post(self._on_started, run_id, run_dir)
 
-    def _progress(self, p: Progress) -> None:
+    # the bridge is a run observer (rig.engine.observer): events and progress come on the engine thread
+    def on_progress(self, p: Progress) -> None:
+        """Keep the latest report for the app to sample."""
         self.progress = p
 
     def _engine_ready(self, engine: Engine) -> None:
         self.engine = engine
         self.live.connected = {name: "connected" for name in engine.conn.drivers}
-        engine.journal.subscribe(self._journal_record)
         asyncio.get_running_loop().create_task(self._monitor(engine), name="tui-monitor")
 
-    def _journal_record(self, rec: dict[str, Any]) -> None:
-        ev = rec.get("event")
-        if ev == "reading":
-            self._take_reading(rec)
+    def on_event(self, ev: JournalEvent) -> None:
+        """A journal event: readings update the live panel, the rest go to the app."""
+        if isinstance(ev, Reading):
+            self._take_reading(ev)
             return  # readings reach the app through LiveState, not one message each
-        if ev == "command" and rec.get("method") == "set_setpoint" and rec.get("args"):
-            self.live.setpoint_c = float(rec["args"][0])
-        elif ev == "safe_state" and rec.get("action") == "heater_off":
+        if isinstance(ev, Command) and ev.method == "set_setpoint" and ev.args:
+            self.live.setpoint_c = float(ev.args[0])
+        elif isinstance(ev, SafeState) and ev.action == "heater_off":
             self.live.output_pct, self.live.heater_running = 0.0, False
-        elif ev == "safe_state" and rec.get("action") == "stop":
+        elif isinstance(ev, SafeState) and ev.action == "stop":
             self.live.table_busy = False
-        self._post(self._on_event, rec)
+        self._post(self._on_event, ev)
 
-    def _take_reading(self, rec: dict[str, Any]) -> None:
-        inst, value = rec.get("instrument"), rec.get("value")
+    def _take_reading(self, ev: Reading) -> None:
+        inst, value = ev.instrument, ev.value
         if value is None:
             return
         if inst == "temperature":

@@ -1,0 +1,367 @@
+"""The journal's events: one pydantic model per event type, and the one list of them (``EVENTS``).
+
+Every line of ``journal.jsonl`` is one of these models: ``ts`` (clock time, UNIX s), ``utc`` (ISO text
+of ``ts``, never the wall clock: a simulated run repeats to the bit) and ``event`` (the type's name),
+then the type's own fields. :func:`make_event` builds one for writing and is strict: an unknown event
+name, an unknown field, a missing or mistyped field is an error (:class:`JournalEventError`), so a
+misspelt field fails the test that writes it. :func:`parse_event` reads one line back and is lenient
+where the past requires it:
+
+- a field this version does not know (written by an older or newer version) is kept in
+  ``model_extra`` and written back unchanged, but no reader looks at it;
+- an event type this version does not know becomes an :class:`UnknownEvent` (name and fields kept),
+  which readers skip.
+
+The fields are those the previous, dict-based journal wrote, so journals of earlier runs read as they
+are (``tests/data/journal-v1.jsonl`` is one).
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+
+class JournalEventError(ValueError):
+    """An event does not match its model (at write time), or a line is not an event (at read time)."""
+
+
+class JournalEvent(BaseModel):
+    """What every journal line has."""
+
+    # extra='allow' is for reading lines of other versions; writing refuses extras (see make_event)
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+    ts: float
+    utc: str
+    event: str
+
+    @property
+    def extra(self) -> dict[str, Any]:
+        """Fields of another version of the journal that this one does not know (kept, not used)."""
+        return dict(self.model_extra or {})
+
+
+# ----------------------------------------------------------------------------------- the run
+class RunStart(JournalEvent):
+    """A run directory was created and the run begins."""
+
+    event: Literal["run_start"] = "run_start"
+    run_id: str
+    procedure: str
+    sensor: str
+    rig: str
+    simulated: bool
+    speed: float | None = None
+    parameters: dict[str, Any] = Field(default_factory=dict)
+    actions: int
+
+
+class Connected(JournalEvent):
+    """The instruments the plan needs are connected (name -> URL)."""
+
+    event: Literal["connected"] = "connected"
+    instruments: dict[str, str]
+
+
+class RunEnd(JournalEvent):
+    """The run is over and the rig safe: completed, aborted, failed or unsafe."""
+
+    event: Literal["run_end"] = "run_end"
+    status: str
+    message: str = ""
+
+
+class Resume(JournalEvent):
+    """``rig resume`` continues the run after action ``after_index``."""
+
+    event: Literal["resume"] = "resume"
+    after_index: int
+    crashed_at: float
+    speed: float | None = None
+    reopened_segments: list[str] = Field(default_factory=list)
+
+
+class Repair(JournalEvent):
+    """What ``rig resume`` cut back before appending (see :mod:`rig.engine.repair`)."""
+
+    event: Literal["repair"] = "repair"
+    what: Literal["archive_tail", "archive_trim", "journal_tail"]
+    file: str
+    action: str | None = None  # journal_tail: what was done with the torn line
+    at_byte: int | None = None
+    bytes: int | None = None
+    side_file: str | None = None
+    from_bytes: int | None = None  # archive_*: the file's length before and after
+    to_bytes: int | None = None
+    records_kept: int | None = None
+    first_bad_byte: int | None = None
+    samples_dropped: int | None = None
+    common_end: float | None = None
+
+
+class Restore(JournalEvent):
+    """A resumed run brings the rig back to the state its plan had reached."""
+
+    event: Literal["restore"] = "restore"
+    table_target: float | None = None
+    setpoint: float | None = None
+
+
+class Resoak(JournalEvent):
+    """A resumed run soaks again: the temperature left its band while the process was down."""
+
+    event: Literal["resoak"] = "resoak"
+    index: int
+    temperatures: list[float]
+    setpoint: float
+
+
+# ----------------------------------------------------------------------------------- steps
+class ActionStart(JournalEvent):
+    """A plan step begins."""
+
+    event: Literal["action_start"] = "action_start"
+    index: int
+    kind: str
+    source: str = ""
+    description: str = ""
+
+
+class ActionEnd(JournalEvent):
+    """A plan step is done (resume continues after the last one)."""
+
+    event: Literal["action_end"] = "action_end"
+    index: int
+    kind: str
+
+
+class SegmentStart(JournalEvent):
+    """A labelled time window opens (``ts`` is its start)."""
+
+    event: Literal["segment_start"] = "segment_start"
+    label: str
+    reopened: bool = False  # opened again by a resume
+
+
+class SegmentEnd(JournalEvent):
+    """A labelled time window closes (``ts`` is its end)."""
+
+    event: Literal["segment_end"] = "segment_end"
+    label: str
+    closed_by: str | None = None  # 'resume': closed where the data of a crashed run stopped
+
+
+class Command(JournalEvent):
+    """A driver call of a step, with its reply or its error."""
+
+    event: Literal["command"] = "command"
+    instrument: str
+    method: str
+    args: list[Any] = Field(default_factory=list)
+    reply: Any = None
+    error: str | None = None
+
+
+class Reading(JournalEvent):
+    """A reading of an instrument (the IMU's adds its accelerometer and board temperatures)."""
+
+    event: Literal["reading"] = "reading"
+    instrument: str | None
+    quantity: str
+    value: float | None
+    unit: str
+    accelerometer: float | None = None
+    board: float | None = None
+
+
+class Stable(JournalEvent):
+    """The temperature held inside its band long enough."""
+
+    event: Literal["stable"] = "stable"
+    setpoint: float
+    tolerance: float
+    after: float
+
+
+class ImuCheck(JournalEvent):
+    """The IMU delivers frames."""
+
+    event: Literal["imu_check"] = "imu_check"
+    frames: int
+
+
+class Recording(JournalEvent):
+    """The recorder's account at the end of the run."""
+
+    event: Literal["recording"] = "recording"
+    frames: int
+    written: int
+    dropped: int
+    corrupted: int
+    gaps: int
+
+
+# ----------------------------------------------------------------------------------- the operator
+class Prompt(JournalEvent):
+    """The operator is asked."""
+
+    event: Literal["prompt"] = "prompt"
+    message: str
+    choices: list[str]
+
+
+class Answer(JournalEvent):
+    """The operator answered."""
+
+    event: Literal["answer"] = "answer"
+    message: str
+    answer: str
+
+
+class Setup(JournalEvent):
+    """The set-up the operator confirmed (``simulated``: a simulated rig mounted its sensor so)."""
+
+    event: Literal["setup"] = "setup"
+    simulated: bool
+    setup: str
+    axis: str
+    position: int
+    heading_deg: float | None = None
+    roll_deg: float = 0.0
+
+
+class Pause(JournalEvent):
+    """The procedure is held (the recorder keeps recording)."""
+
+    event: Literal["pause"] = "pause"
+    reason: str
+
+
+class Continue(JournalEvent):
+    """The procedure continues after a pause."""
+
+    event: Literal["continue"] = "continue"
+
+
+class Abort(JournalEvent):
+    """The run ends early (``by``: operator or interlock)."""
+
+    event: Literal["abort"] = "abort"
+    reason: str
+    by: str
+    index: int | None = None
+
+
+# ----------------------------------------------------------------------------------- safety
+class Interlock(JournalEvent):
+    """An interlock tripped."""
+
+    event: Literal["interlock"] = "interlock"
+    name: str  # the interlock's
+    message: str
+    reaction: str
+
+
+class InterlockClear(JournalEvent):
+    """A tripped interlock's condition is gone."""
+
+    event: Literal["interlock_clear"] = "interlock_clear"
+    name: str  # the interlock's
+
+
+class SafeState(JournalEvent):
+    """An instrument was brought to its safe state (``confirmed``: read back)."""
+
+    event: Literal["safe_state"] = "safe_state"
+    instrument: str
+    action: str
+    confirmed: bool | None = None
+    reason: str | None = None  # the interlock that asked for it
+    retry: int | None = None  # the retry that confirmed it
+
+
+class Error(JournalEvent):
+    """Something failed (a step, a reading, a link, the teardown)."""
+
+    event: Literal["error"] = "error"
+    message: str
+    index: int | None = None
+    source: str | None = None
+
+
+# ----------------------------------------------------------------------------------- results
+class Analysis(JournalEvent):
+    """An analysis step's outcome: ``ok`` with its summary (``result``), ``failed`` or ``skipped``."""
+
+    event: Literal["analysis"] = "analysis"
+    method: str
+    status: Literal["ok", "failed", "skipped"]
+    result: dict[str, Any] | None = None
+    message: str | None = None
+    reason: str | None = None
+
+
+class UnknownEvent(JournalEvent):
+    """A line of an event type this version does not know (another version wrote it): kept, not used."""
+
+
+
+#: the one list of event types; a new event is a model above and a line here
+EVENT_TYPES: tuple[type[JournalEvent], ...] = (
+    RunStart, Connected, RunEnd, Resume, Repair, Restore, Resoak,
+    ActionStart, ActionEnd, SegmentStart, SegmentEnd, Command, Reading, Stable, ImuCheck, Recording,
+    Prompt, Answer, Setup, Pause, Continue, Abort,
+    Interlock, InterlockClear, SafeState, Error,
+    Analysis,
+)
+EVENTS: dict[str, type[JournalEvent]] = {t.model_fields["event"].default: t for t in EVENT_TYPES}
+
+#: the union for typing and schemas (``TypeAdapter(Event)``), discriminated by the event name
+Event = Annotated[
+    RunStart | Connected | RunEnd | Resume | Repair | Restore | Resoak | ActionStart | ActionEnd | SegmentStart
+    | SegmentEnd | Command | Reading | Stable | ImuCheck | Recording | Prompt | Answer | Setup | Pause | Continue
+    | Abort | Interlock | InterlockClear | SafeState | Error | Analysis,
+    Field(discriminator="event"),
+]
+
+
+def utc_text(ts: float) -> str:
+    """The ``utc`` field of ``ts`` (derived from the clock time, so it repeats with it)."""
+    return datetime.fromtimestamp(ts, tz=UTC).isoformat()
+
+
+def _problems(exc: ValidationError) -> str:
+    return "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'event'}: {e['msg']}" for e in exc.errors())
+
+
+def make_event(event: str, ts: float, **fields: Any) -> JournalEvent:
+    """The model of a new event, checked strictly: unknown name, unknown or wrong field -> error."""
+    model = EVENTS.get(event)
+    if model is None:
+        raise JournalEventError(f"unknown journal event {event!r} (known: {', '.join(sorted(EVENTS))})")
+    unknown = sorted(set(fields) - set(model.model_fields))
+    if unknown:
+        known = ", ".join(f for f in model.model_fields if f not in ("ts", "utc", "event")) or "none"
+        raise JournalEventError(f"journal event {event!r}: unknown field(s) {', '.join(unknown)} (its fields: {known})")
+    try:
+        return model.model_validate({"ts": ts, "utc": utc_text(ts), "event": event, **fields})
+    except ValidationError as exc:
+        raise JournalEventError(f"journal event {event!r}: {_problems(exc)}") from None
+
+
+def parse_event(record: dict[str, Any]) -> JournalEvent:
+    """A journal line's record as its model; an event type of another version as :class:`UnknownEvent`."""
+    model = EVENTS.get(str(record.get("event", "")), UnknownEvent)
+    try:
+        return model.model_validate(record)
+    except ValidationError as exc:
+        raise JournalEventError(_problems(exc)) from None
+
+
+def event_record(ev: JournalEvent) -> dict[str, Any]:
+    """What a journal line holds: the fields given when the event was made (defaults not written, so
+    a line is as short as before) and any field of another version it was read with."""
+    return ev.model_dump(exclude_unset=True)
