@@ -16,7 +16,6 @@ start-up (about 2 s of imports). Simulated time is read back from the run's jour
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 import tempfile

@@ -20,6 +20,7 @@ from rig.certificate.model import Certificate
 from rig.cli import main
 from rig.cli_certificate import issue_certificate
 from rig.config import DEFAULT_SENSORS, REPO_ROOT, load_sensors
+from rig.engine.events import Analysis
 from rig.engine.journal import read_journal
 from rig.history import History, HistoryEntry
 
@@ -41,19 +42,19 @@ def issued(campaign, tmp_path_factory) -> tuple[Certificate, dict[str, Path]]:
 
 
 def _segment(run: Path, label: str) -> tuple[float, float]:
-    ev = {e["event"]: e["ts"] for e in read_journal(run) if e.get("label") == label
-          and e.get("event") in ("segment_start", "segment_end")}
+    ev = {e.event: e.ts for e in read_journal(run) if getattr(e, "label", None) == label
+          and e.event in ("segment_start", "segment_end")}
     return ev["segment_start"], ev["segment_end"]
 
 
 def test_the_engine_step_makes_a_certificate(campaign):
-    ev = [e for e in read_journal(campaign) if e.get("event") == "analysis" and e.get("method") == "certificate"]
-    assert len(ev) == 1 and ev[0]["status"] == "ok", ev
-    files = ev[0]["result"]["files"]
+    ev = [e for e in read_journal(campaign) if isinstance(e, Analysis) and e.method == "certificate"]
+    assert len(ev) == 1 and ev[0].status == "ok", ev
+    files = ev[0].result["files"]
     for kind in ("pdf", "json", "xml"):
         assert (campaign / files[kind]).stat().st_size > 1000
     cert = Certificate.model_validate_json((campaign / files["json"]).read_text())
-    assert cert.number == ev[0]["result"]["number"]
+    assert cert.number == ev[0].result["number"]
 
 
 def test_pdf_text_has_serial_number_on_every_page_results_and_verdicts(issued):

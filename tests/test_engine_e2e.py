@@ -62,11 +62,11 @@ def test_procedure_with_steps_setpoint_and_recording(tmp_path):
     out = run(plan, tmp_path)
     assert out.status == "completed", out.message
     events = list(read_journal(out.run_dir))
-    kinds = [e["event"] for e in events]
+    kinds = [e.event for e in events]
     assert kinds[0] == "run_start" and kinds[-1] == "run_end"
     assert kinds.count("action_end") == len(plan.actions)
-    assert any(e["event"] == "reading" and e["instrument"] == "multimeter" for e in events)
-    assert any(e["event"] == "command" and e["method"] == "move_relative" and e["args"] == [1000] for e in events)
+    assert any(e.event == "reading" and e.instrument == "multimeter" for e in events)
+    assert any(e.event == "command" and e.method == "move_relative" and e.args == [1000] for e in events)
     assert (out.run_dir / "procedure.yaml").is_file() and (out.run_dir / "rig.yaml").is_file()
     assert RunIndex(out.run_dir.parent / "index.sqlite").run(out.run_id)["status"] == "completed"
 
@@ -107,6 +107,6 @@ def test_prompt_abort_stops_safely(tmp_path):
                                 operator=ScriptedOperator(["abort"])))
     assert out.status == "aborted"
     events = list(read_journal(out.run_dir))
-    assert any(e["event"] == "safe_state" and e["action"] == "heater_off" for e in events)
-    assert any(e["event"] == "answer" and e["answer"] == "abort" for e in events)
+    assert any(e.event == "safe_state" and e.action == "heater_off" for e in events)
+    assert any(e.event == "answer" and e.answer == "abort" for e in events)
     assert json.loads((out.run_dir / "run.json").read_text())["sensor"] == "0083"

@@ -52,11 +52,11 @@ def test_over_temperature_trips_and_switches_the_heater_off(tmp_path):
     out = go(plan, rig, tmp_path, runaway)
     assert out.status == "aborted"
     events = list(read_journal(out.run_dir))
-    trip = next(e for e in events if e["event"] == "interlock")
-    assert trip["name"] == "over_temperature" and trip["reaction"] == "abort"
-    assert any(e["event"] == "safe_state" and e.get("reason") == "over_temperature" for e in events)
+    trip = next(e for e in events if e.event == "interlock")
+    assert trip.name == "over_temperature" and trip.reaction == "abort"
+    assert any(e.event == "safe_state" and getattr(e, "reason", None) == "over_temperature" for e in events)
     assert world["w"].controller.running is False  # heater off at the controller
-    hot = [e["value"] for e in events if e["event"] == "reading" and e["instrument"] == "temperature"]
+    hot = [e.value for e in events if e.event == "reading" and e.instrument == "temperature"]
     assert max(hot) > 30.0
 
 
@@ -74,8 +74,8 @@ def test_stalled_imu_aborts_as_configured(tmp_path):
 
     out = go(plan, DEFAULT_SIM_RIG, tmp_path, stall)
     assert out.status == "aborted"
-    trip = next(e for e in read_journal(out.run_dir) if e["event"] == "interlock")
-    assert trip["name"] == "imu_stall" and trip["reaction"] == "abort"
+    trip = next(e for e in read_journal(out.run_dir) if e.event == "interlock")
+    assert trip.name == "imu_stall" and trip.reaction == "abort"
 
 
 def test_stalled_imu_pauses_then_continues(tmp_path):
@@ -97,7 +97,7 @@ def test_stalled_imu_pauses_then_continues(tmp_path):
 
     out = go(plan, rig, tmp_path, stall)
     assert out.status == "completed", out.message
-    kinds = [e["event"] for e in read_journal(out.run_dir)]
+    kinds = [e.event for e in read_journal(out.run_dir)]
     assert "interlock" in kinds and "pause" in kinds and "continue" in kinds
     assert kinds.index("pause") < kinds.index("continue") < kinds.index("run_end")
 
@@ -123,9 +123,9 @@ def test_disagreement_pauses_until_the_probes_agree_again(tmp_path):
     out = go(plan, DEFAULT_SIM_RIG, tmp_path, probe_slips)
     assert out.status == "completed", out.message
     events = list(read_journal(out.run_dir))
-    trip = next(e for e in events if e["event"] == "interlock")
-    assert trip["name"] == "disagreement" and trip["reaction"] == "pause"
-    kinds = [e["event"] for e in events]
+    trip = next(e for e in events if e.event == "interlock")
+    assert trip.name == "disagreement" and trip.reaction == "pause"
+    kinds = [e.event for e in events]
     assert kinds.index("pause") < kinds.index("interlock_clear") <= kinds.index("continue")
 
 
@@ -148,6 +148,6 @@ def test_lost_instrument_pauses_and_continues_when_it_is_back(tmp_path):
     out = go(plan, DEFAULT_SIM_RIG, tmp_path, unplug)
     assert out.status == "completed", out.message
     events = list(read_journal(out.run_dir))
-    trip = next(e for e in events if e["event"] == "interlock")
-    assert trip["name"] == "instrument_lost" and "temperature" in trip["message"]
-    assert any(e["event"] == "interlock_clear" and e["name"] == "instrument_lost" for e in events)
+    trip = next(e for e in events if e.event == "interlock")
+    assert trip.name == "instrument_lost" and "temperature" in trip.message
+    assert any(e.event == "interlock_clear" and e.name == "instrument_lost" for e in events)

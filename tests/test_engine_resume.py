@@ -75,9 +75,9 @@ def test_sigkill_then_resume_keeps_every_sample(tmp_path):
         assert np.array_equal(np.asarray(tr.data[: old.stats.npts]), old.data)  # every earlier sample kept
         assert tr.stats.npts > old.stats.npts
     events = list(read_journal(run_dir))
-    resume = [e for e in events if e["event"] == "resume"]
-    assert len(resume) == 1 and resume[0]["reopened_segments"] == ["noise/ambient"]
-    assert events[-1]["event"] == "run_end" and events[-1]["status"] == "completed"
+    resume = [e for e in events if e.event == "resume"]
+    assert len(resume) == 1 and resume[0].reopened_segments == ["noise/ambient"]
+    assert events[-1].event == "run_end" and events[-1].status == "completed"
     assert RunIndex(runs / "index.sqlite").run(run_dir.name)["status"] == "completed"
     assert json.loads((run_dir / "run.json").read_text())["run_id"] == run_dir.name
 
@@ -98,12 +98,12 @@ def test_ctrl_c_aborts_into_a_safe_state_and_keeps_the_data(tmp_path):
     run_dir = next(p for p in runs.iterdir() if p.is_dir())
     assert out.decode().strip().endswith(run_dir.name)
     events = list(read_journal(run_dir))
-    kinds = [e["event"] for e in events]
+    kinds = [e.event for e in events]
     assert "abort" in kinds and kinds[-1] == "run_end"
-    assert any(e["event"] == "safe_state" and e["action"] == "heater_off" for e in events)
-    recording = next(e for e in events if e["event"] == "recording")
-    assert recording["written"] == recording["frames"] > 0  # everything received was written
-    assert sum(tr.stats.npts for tr in archive(run_dir)["HNZ"]) == recording["written"]
+    assert any(e.event == "safe_state" and e.action == "heater_off" for e in events)
+    recording = next(e for e in events if e.event == "recording")
+    assert recording.written == recording.frames > 0  # everything received was written
+    assert sum(tr.stats.npts for tr in archive(run_dir)["HNZ"]) == recording.written
     assert RunIndex(runs / "index.sqlite").run(run_dir.name)["status"] == "aborted"
 
 
@@ -129,12 +129,12 @@ def test_resume_resoaks_when_the_temperature_left_its_band(tmp_path):
                          cwd=REPO_ROOT, capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     events = list(read_journal(run_dir))
-    resume_at = next(i for i, e in enumerate(events) if e["event"] == "resume")
+    resume_at = next(i for i, e in enumerate(events) if e.event == "resume")
     after = events[resume_at:]
-    resoak = next(e for e in after if e["event"] == "resoak")
-    assert resoak["setpoint"] == 25.0 and max(resoak["temperatures"]) < 24.0
-    stable_after = [e for e in after if e["event"] == "stable"]
+    resoak = next(e for e in after if e.event == "resoak")
+    assert resoak.setpoint == 25.0 and max(resoak.temperatures) < 24.0
+    stable_after = [e for e in after if e.event == "stable"]
     assert stable_after, "soaked again before continuing"
-    first_record = next(e for e in after if e["event"] == "action_start" and e["kind"] == "record")
+    first_record = next(e for e in after if e.event == "action_start" and e.kind == "record")
     assert after.index(stable_after[0]) < after.index(first_record)
-    assert events[-1]["event"] == "run_end" and events[-1]["status"] == "completed"
+    assert events[-1].event == "run_end" and events[-1].status == "completed"

@@ -86,8 +86,8 @@ async def test_a_confirmed_safe_state_completes(tmp_path):
     clock, ctl = VirtualClock(start=T0), Controller("works")
     engine = make_engine(tmp_path, ctl, clock)
     assert await engine.run() == "completed"
-    safe = [e for e in read_journal(tmp_path) if e["event"] == "safe_state"]
-    assert [(e["instrument"], e["confirmed"]) for e in safe] == [("temperature", True), ("table", True)]
+    safe = [e for e in read_journal(tmp_path) if e.event == "safe_state"]
+    assert [(e.instrument, e.confirmed) for e in safe] == [("temperature", True), ("table", True)]
 
 
 @pytest.mark.parametrize("mode", ["lost", "ignores"])
@@ -109,7 +109,7 @@ async def test_an_unconfirmed_heater_makes_the_run_unsafe_and_is_retried_until_t
     assert status == final == "unsafe"
     assert engine.error.startswith(HEATER_UNKNOWN) and "procedure itself ended completed" in engine.error
     assert retried >= 3
-    errors = [e["message"] for e in read_journal(tmp_path) if e["event"] == "error"]
+    errors = [e.message for e in read_journal(tmp_path) if e.event == "error"]
     assert any("retry 3" in m for m in errors)
     if mode == "ignores":
         assert any("read back running" in m for m in errors)
@@ -124,8 +124,8 @@ async def test_a_retry_that_gets_through_gives_the_run_its_status_back(tmp_path)
         return status, await engine.finish_retrying(60.0)
 
     assert await go() == ("unsafe", "completed")  # unknown when the procedure ended, then confirmed
-    late = [e for e in read_journal(tmp_path) if e["event"] == "safe_state" and e.get("retry")]
-    assert late and late[0]["confirmed"] is True and late[0]["retry"] == 2
+    late = [e for e in read_journal(tmp_path) if e.event == "safe_state" and getattr(e, "retry", None)]
+    assert late and late[0].confirmed is True and late[0].retry == 2
     assert not ctl.running and engine.error == ""
 
 
@@ -147,8 +147,8 @@ async def test_unsafe_run_exits_4_and_says_so_on_the_terminal_and_in_the_index(t
     assert f"run {outcome.run_id} unsafe: {HEATER_UNKNOWN}" in capsys.readouterr().err
     row = RunIndex(tmp_path / "runs" / "index.sqlite").run(outcome.run_id)
     assert row["status"] == "unsafe" and HEATER_UNKNOWN in row["message"]
-    end = [e for e in read_journal(outcome.run_dir) if e["event"] == "run_end"]
-    assert end[-1]["status"] == "unsafe"
+    end = [e for e in read_journal(outcome.run_dir) if e.event == "run_end"]
+    assert end[-1].status == "unsafe"
 
 
 async def test_a_read_back_slower_than_the_settle_window_still_gets_a_second_look(tmp_path):

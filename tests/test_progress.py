@@ -12,6 +12,7 @@ from test_engine_interlocks import go
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SIM_RIG
 from rig.engine.engine import Progress
+from rig.engine.observer import Callbacks
 from rig.engine.operator import ScriptedOperator
 from rig.engine.progress import ProgressPrinter
 from rig.engine.session import resume_run
@@ -42,7 +43,7 @@ def test_operator_time_does_not_count_toward_the_percentage(tmp_path):
 
     async def hook(engine):
         engine.operator = Slow()
-        engine.on_progress = seen.append
+        engine.journal.subscribe(Callbacks(progress=seen.append))
 
     out = go(plan, DEFAULT_SIM_RIG, tmp_path, hook)
     assert out.status == "completed"
@@ -105,7 +106,7 @@ def test_resume_continues_the_count(tmp_path):
             break
     journal.write_text("\n".join(kept) + "\n")
     seen: list[Progress] = []
-    resumed = run_virtual(resume_run(out.run_dir, operator=ScriptedOperator(), on_progress=seen.append,
+    resumed = run_virtual(resume_run(out.run_dir, operator=ScriptedOperator(), observers=[Callbacks(progress=seen.append)],
                                      unattended=True))
     assert resumed.status == "completed"
     assert 0.45 < seen[0].fraction < 0.55 and seen[0].index == 2

@@ -120,7 +120,7 @@ def test_torn_journal_line_is_set_aside_and_the_journal_continues_on_a_fresh_lin
     j = Journal(path, clock)
     j.write("segment_end", label="noise/ambient", closed_by="resume")
     j.close()
-    events = [e["event"] for e in read_journal(path)]
+    events = [e.event for e in read_journal(path)]
     assert events == ["segment_start", "segment_end"]  # the resume's event is not glued to the fragment
 
     with open(path, "ab") as fh:  # a second torn line later gets its own side file
@@ -135,7 +135,7 @@ def test_a_whole_last_line_missing_only_its_newline_is_kept(tmp_path):
     fix = repair_journal(path)
     assert fix is not None and "side_file" not in fix
     assert path.read_bytes().endswith(b'"b"}\n')
-    assert [e["event"] for e in read_journal(path)] == ["a", "b"]
+    assert [e.event for e in read_journal(path)] == ["a", "b"]
 
 
 def test_rig_analyze_refuses_a_torn_archive_with_file_and_byte(tmp_path):
@@ -183,13 +183,13 @@ def test_resume_repairs_before_appending_and_journals_the_repairs(tmp_path, monk
     assert len(calls) == 2
     check_whole(hjz)
     events = list(read_journal(run_dir))
-    repairs = [e for e in events if e["event"] == "repair"]
-    assert {r["what"] for r in repairs} >= {"journal_tail", "archive_tail"}
+    repairs = [e for e in events if e.event == "repair"]
+    assert {r.what for r in repairs} >= {"journal_tail", "archive_tail"}
     assert (run_dir / "journal.torn-1.jsonl").read_bytes() == b'{"ts": 17650'
-    kinds = [e["event"] for e in events]
+    kinds = [e.event for e in events]
     # the resume's own events follow the repairs on whole lines
     assert kinds.index("resume") > max(i for i, k in enumerate(kinds) if k == "repair")
-    assert any(e["event"] == "segment_end" and e.get("closed_by") == "resume" for e in events)
+    assert any(e.event == "segment_end" and getattr(e, "closed_by", None) == "resume" for e in events)
     assert json.loads((run_dir / "journal.jsonl").read_text().splitlines()[-1])["event"] == "resume"
 
 

@@ -43,8 +43,8 @@ def test_an_interlock_abort_gives_its_reason_in_outcome_index_and_exit_status(tm
     row = RunIndex(tmp_path / "runs" / "index.sqlite").run(out.run_id)
     assert row is not None and row["status"] == "aborted" and row["message"] == out.message  # was empty
     assert exit_code(out) == 3  # was 130, as for Ctrl-C
-    abort = next(e for e in read_journal(out.run_dir) if e["event"] == "abort")
-    assert abort["by"] == "interlock"
+    abort = next(e for e in read_journal(out.run_dir) if e.event == "abort")
+    assert abort.by == "interlock"
 
 
 def test_an_abort_trip_while_the_operator_is_asked_ends_the_run(tmp_path):
@@ -63,8 +63,8 @@ def test_an_abort_trip_while_the_operator_is_asked_ends_the_run(tmp_path):
     out = go(plan, DEFAULT_SIM_RIG, tmp_path, hook)
     assert out.status == "aborted" and out.aborted_by == "interlock"
     events = list(read_journal(out.run_dir))
-    assert not any(e["event"] == "answer" for e in events)
-    assert events[-1]["event"] == "run_end" and events[-1]["ts"] - events[0]["ts"] < 600.0
+    assert not any(e.event == "answer" for e in events)
+    assert events[-1].event == "run_end" and events[-1].ts - events[0].ts < 600.0
 
 
 def test_an_abort_requested_during_the_last_step_is_not_a_completed_run(tmp_path):
