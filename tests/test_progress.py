@@ -14,7 +14,7 @@ from rig.config import DEFAULT_SIM_RIG
 from rig.engine.engine import Progress
 from rig.engine.observer import Callbacks
 from rig.engine.operator import ScriptedOperator
-from rig.engine.progress import ProgressPrinter
+from rig.engine.progress import FractionProgress, ProgressPrinter
 from rig.engine.session import resume_run
 from rig.procedure.plan import Action
 
@@ -59,7 +59,7 @@ def test_without_a_terminal_a_line_every_tenth_and_every_minute():
     printer = ProgressPrinter(out, live=False)
     planned = 7200.0
     for t in range(0, 7200, 10):  # the engine reports every 10 simulated seconds
-        printer(_progress(float(t), planned - t, planned))
+        printer.on_progress(_progress(float(t), planned - t, planned))
     lines = out.getvalue().splitlines()
     elapsed = [int(h) * 3600 + int(m) * 60 + int(s) for h, m, s in
                (line.split("elapsed ")[1].split()[0].split(":") for line in lines)]
@@ -71,19 +71,19 @@ def test_without_a_terminal_a_line_every_tenth_and_every_minute():
 def test_a_cheap_call_prints_nothing_between_lines():
     out = io.StringIO()
     printer = ProgressPrinter(out, live=False)
-    printer(_progress(0.0, 7200.0, 7200.0))
+    printer.on_progress(_progress(0.0, 7200.0, 7200.0))
     n = len(out.getvalue())
-    printer(_progress(10.0, 7190.0, 7200.0))
+    printer.on_progress(_progress(10.0, 7190.0, 7200.0))
     assert len(out.getvalue()) == n
 
 
 def test_the_live_bar_stops_for_a_prompt():
     out = io.StringIO()
     printer = ProgressPrinter(out, live=True)
-    printer(_progress(0.0, 100.0, 200.0))
-    assert printer._bar is not None
-    printer(_progress(100.0, 100.0, 200.0, index=4, kind="prompt"))
-    assert printer._bar is None and "waiting for the operator" in out.getvalue()
+    printer.on_progress(_progress(0.0, 100.0, 200.0))
+    assert printer.display.drawing
+    printer.on_progress(_progress(100.0, 100.0, 200.0, index=4, kind="prompt"))
+    assert not printer.display.drawing and "waiting for the operator" in out.getvalue()
     printer.done()
 
 
@@ -110,3 +110,38 @@ def test_resume_continues_the_count(tmp_path):
                                      unattended=True))
     assert resumed.status == "completed"
     assert 0.45 < seen[0].fraction < 0.55 and seen[0].index == 2
+
+
+def test_the_live_bar_ends_with_the_run_and_stops_for_a_prompt_event():
+    from rig.engine.events import make_event
+
+    out = io.StringIO()
+    printer = ProgressPrinter(out, live=True)
+    printer.on_progress(_progress(0.0, 100.0, 200.0))
+    printer.on_event(make_event("prompt", 1.0, message="turn it", choices=["done"]))
+    assert not printer.display.drawing  # the question is asked on this terminal, not under a redrawn bar
+    printer.on_progress(_progress(10.0, 90.0, 200.0))
+    assert printer.display.drawing
+    printer.on_event(make_event("run_end", 2.0, status="completed"))
+    assert not printer.display.drawing
+
+
+def test_an_analysis_shows_its_progress_on_the_same_display():
+    # the analysis CLI's fraction-done callback draws on the one display: lines without a terminal
+    t = [100.0]
+    out = io.StringIO()
+    prog = FractionProgress("allan HJX", out, live=False, now=lambda: t[0])
+    for step in range(1, 41):  # 0.25 s apart: 10 s in all
+        t[0] += 0.25
+        prog(step / 40)
+    lines = out.getvalue().splitlines()
+    assert lines and all(line.startswith("allan HJX: ") for line in lines)
+    assert 7 <= len(lines) <= 9  # nothing in the first 2 s, then at most one a second
+    assert lines[-1].endswith("ETA 0:00:00") and "100.0 % done" in lines[-1]
+    live = io.StringIO()
+    bar = FractionProgress("psd HJX", live, live=True, now=lambda: t[0])
+    t[0] += 3.0
+    bar(0.5)
+    assert bar.display.drawing
+    bar.done()
+    assert not bar.display.drawing and "psd HJX" in live.getvalue()

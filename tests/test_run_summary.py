@@ -22,8 +22,8 @@ def test_summary_lists_results_trips_deviations_and_paths(tmp_path):
     cert = {"name": "certificate", "number": "SXC-2026-000009", "files": {"pdf": "certificate-0083-SXC.pdf"},
             "verdicts": {"pass": 3, "marginal": 1, "fail": 0}}
     _journal(run, [
-        {"ts": 100.0, "utc": "2026-12-15T00:00:00", "event": "run_start", "procedure": "x", "sensor": "0083",
-         "simulated": True},
+        {"ts": 100.0, "utc": "2026-12-15T00:00:00", "event": "run_start", "run_id": run.name, "procedure": "x",
+         "sensor": "0083", "rig": "sim", "simulated": True, "speed": None, "parameters": {}, "actions": 9},
         {"ts": 110.0, "utc": "2026-12-15T00:00:10", "event": "prompt", "message": "Mount it", "choices": ["ready", "skip"]},
         {"ts": 111.0, "utc": "2026-12-15T00:00:11", "event": "answer", "message": "Mount it", "answer": "skip"},
         {"ts": 200.0, "utc": "2026-12-15T00:01:40", "event": "interlock", "name": "imu_stall",
@@ -55,7 +55,8 @@ def test_summary_lists_results_trips_deviations_and_paths(tmp_path):
 
 def test_a_run_that_never_ended_says_so(tmp_path):
     run = tmp_path / "r"
-    _journal(run, [{"ts": 1.0, "event": "run_start", "procedure": "x", "sensor": "0083"}])
+    _journal(run, [{"ts": 1.0, "event": "run_start", "run_id": "r", "procedure": "x", "sensor": "0083", "rig": "sim",
+                    "simulated": False, "speed": None, "parameters": {}, "actions": 1}])
     lines, pdf = summary_lines(run)
     assert "took unknown (no run_end)" in lines[1] and "results: none" in lines and pdf is None
 

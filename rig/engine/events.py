@@ -21,7 +21,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 
 class JournalEventError(ValueError):
@@ -37,6 +37,14 @@ class JournalEvent(BaseModel):
     ts: float
     utc: str
     event: str
+
+    @model_validator(mode="before")
+    @classmethod
+    def _utc_of_ts(cls, data: Any) -> Any:
+        # every version wrote utc; a hand-made line without it gets it from ts rather than failing
+        if isinstance(data, dict) and "utc" not in data and isinstance(data.get("ts"), int | float):
+            data = {**data, "utc": utc_text(float(data["ts"]))}
+        return data
 
     @property
     def extra(self) -> dict[str, Any]:
@@ -170,9 +178,9 @@ class Reading(JournalEvent):
 
     event: Literal["reading"] = "reading"
     instrument: str | None
-    quantity: str
+    quantity: str = "temperature"
     value: float | None
-    unit: str
+    unit: str = "degC"
     accelerometer: float | None = None
     board: float | None = None
 

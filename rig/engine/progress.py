@@ -114,10 +114,6 @@ class ProgressPrinter:
         """True when the live bar is used."""
         return self.display.live
 
-    @property
-    def _bar(self) -> Any:  # for tests: the live bar, while it is drawn
-        return self.display._bar
-
     def on_event(self, event: JournalEvent) -> None:
         # the prompt is asked on this terminal: stop redrawing over it; the run's end ends the bar
         if isinstance(event, Prompt | RunEnd):
@@ -136,8 +132,6 @@ class ProgressPrinter:
                 or quiet >= self.heartbeat or (new_step and quiet >= self.heartbeat / 6)):
             self._decile, self._state, self._last_line_at = decile, state, p.elapsed
             self.display.line(progress_line(p))
-
-    __call__ = on_progress
 
     def _live(self, p: Progress) -> None:
         if p.action.kind == "prompt":

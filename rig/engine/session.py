@@ -152,7 +152,8 @@ async def start_run(
 ) -> RunOutcome:
     """Create the run directory and execute ``plan``.
 
-    ``speed`` is recorded in ``run.json`` (the cap a simulated run ran at; the caller's loop
+    ``observers`` (the progress display, the TUI: :class:`~rig.engine.observer.RunObserver`) receive
+    every journal event and progress report of the run. ``speed`` is recorded in ``run.json`` (the cap a simulated run ran at; the caller's loop
     applies it). ``start_time`` (UNIX seconds) sets a simulated run's clock, for runs that must
     repeat to the bit; default the wall time.
     """
