@@ -9,6 +9,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from pydantic import TypeAdapter
 
 from drivers.clock import ManualClock
 from drivers.virtual_time import run_virtual
@@ -17,6 +18,7 @@ from rig.engine.engine import Progress
 from rig.engine.events import (
     EVENTS,
     Analysis,
+    Event,
     Interlock,
     JournalEvent,
     JournalEventError,
@@ -123,6 +125,9 @@ def test_a_journal_of_the_previous_version_still_reads(tmp_path):
     assert isinstance(events[-3], SegmentEnd) and events[-3].label == "noise/35C"  # its known fields are used
     # unknown fields and types are kept: written back, a line is what it was
     assert [json.loads(line) for line in lines] == [event_record(e) for e in events]
+    union = TypeAdapter(Event)  # the discriminated union of the same list reads the same models
+    assert [union.validate_python(json.loads(line)) for line, e in zip(lines, events, strict=True)
+            if not isinstance(e, UnknownEvent)] == known
     setup = next(e for e in events if isinstance(e, Setup))
     assert setup.simulated and setup.axis == "HJY" and setup.position == 1
 

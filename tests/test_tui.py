@@ -56,6 +56,17 @@ async def wait_for(pilot, condition, what: str, polls: int = 6000) -> None:
     raise AssertionError(f"gave up waiting for {what}")
 
 
+async def choose(pilot, app: SixcalApp, selector: str) -> None:
+    """Click a prompt's button until the prompt is answered: a click that lands while the modal is still
+    being laid out (a loaded machine) hits nothing, and the run would wait for an answer for ever."""
+    for _ in range(400):
+        if not isinstance(app.screen, PromptScreen):
+            return
+        await pilot.click(selector)
+        await pilot.pause(0.05)
+    raise AssertionError(f"the prompt did not take the click on {selector}")
+
+
 def _events(app: SixcalApp) -> list[str]:
     return [e.event for e in app.events]
 
@@ -101,7 +112,7 @@ async def test_run_prompt_pause_continue_abort_reaches_safe_state(tmp_path):
         await pilot.press("s")
         await wait_for(pilot, lambda: isinstance(app.screen, PromptScreen) and bool(app.screen.query("#choice-0")), "the operator prompt")
         assert "Mount sensor 0083" in app.screen.message
-        await pilot.click("#choice-0")  # "ready"
+        await choose(pilot, app, "#choice-0")  # "ready"
         await wait_for(pilot, lambda: "answer" in _events(app) and "action_start" in _events(app)
                        and app.bridge.engine is not None and app.bridge.engine.completed_index >= 3,
                        "the run to reach the long wait")
@@ -150,7 +161,7 @@ async def test_quit_during_a_run_asks_then_aborts_safely(tmp_path):
         app.query_one("#proc-list", DataTable).focus()
         await pilot.press("s")
         await wait_for(pilot, lambda: isinstance(app.screen, PromptScreen) and bool(app.screen.query("#choice-0")), "the operator prompt")
-        await pilot.click("#choice-0")
+        await choose(pilot, app, "#choice-0")
         await wait_for(pilot, lambda: app.bridge.engine is not None and app.bridge.engine.completed_index >= 3,
                        "the long wait")
         await pilot.press("q")
@@ -174,7 +185,7 @@ async def test_abort_while_the_prompt_is_open(tmp_path):
         app.query_one("#proc-list", DataTable).focus()
         await pilot.press("s")
         await wait_for(pilot, lambda: isinstance(app.screen, PromptScreen) and bool(app.screen.query("#choice-0")), "the operator prompt")
-        await pilot.click("#choice-1")  # "abort"
+        await choose(pilot, app, "#choice-1")  # "abort"
         await wait_for(pilot, lambda: not app.bridge.active and "run_end" in _events(app), "the run's end")
         assert next(e for e in app.events if e.event == "run_end").status == "aborted"
         assert "operator answered 'abort'" in app.status_text
@@ -255,7 +266,7 @@ async def test_history_resumes_an_interrupted_run(tmp_path, interrupted_run):
         assert isinstance(app.screen, PromptScreen), (app.status_text, app.events[-3:], app.bridge.active)
         assert app.screen.message == "Check the bridge"
         await wait_for(pilot, lambda: bool(app.screen.query("#choice-0")), "the prompt's buttons")
-        await pilot.click("#choice-0")
+        await choose(pilot, app, "#choice-0")
         await wait_for(pilot, lambda: not app.bridge.active and "run_end" in _events(app), "the run's end")
         assert next(e for e in app.events if e.event == "run_end").status == "completed"
         await pilot.pause()
@@ -266,15 +277,18 @@ async def test_history_resumes_an_interrupted_run(tmp_path, interrupted_run):
 
 
 def test_journal_lines_in_plain_words():
+    from datetime import UTC, datetime
+
+    from rig.engine.events import make_event
     from rig.engine.session import RunOutcome
     from rig.tui.app import describe, plain_outcome
 
-    trip = describe({"event": "interlock", "utc": "2026-12-15T07:00:01+00:00", "name": "over_temperature",
-                     "message": "chamber 61.0 degC > 58 degC", "reaction": "abort"})
+    t0 = datetime(2026, 12, 15, 7, 0, 1, tzinfo=UTC).timestamp()
+    trip = describe(make_event("interlock", t0, name="over_temperature", message="chamber 61.0 degC > 58 degC",
+                               reaction="abort"))
     assert trip.plain == "07:00:01 INTERLOCK over_temperature: chamber 61.0 degC > 58 degC -> abort"
     assert "red" in str(trip.style)
-    safe = describe({"event": "safe_state", "utc": "2026-12-15T07:00:02+00:00", "instrument": "temperature",
-                     "action": "heater_off", "confirmed": True})
+    safe = describe(make_event("safe_state", t0 + 1, instrument="temperature", action="heater_off", confirmed=True))
     assert safe.plain.endswith("safe state: heater off (confirmed)")
     failed = RunOutcome("r", Path("r"), "failed", "procedures/x.yaml:3:5: temperature not stable at 45 ± 0.5 K")
     assert plain_outcome(failed, "") == "Run failed: procedures/x.yaml:3:5: temperature not stable at 45 ± 0.5 K"

@@ -19,7 +19,7 @@ are (``tests/data/journal-v1.jsonl`` is one).
 from __future__ import annotations
 
 from datetime import UTC, datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -327,13 +327,8 @@ EVENT_TYPES: tuple[type[JournalEvent], ...] = (
 )
 EVENTS: dict[str, type[JournalEvent]] = {t.model_fields["event"].default: t for t in EVENT_TYPES}
 
-#: the union for typing and schemas (``TypeAdapter(Event)``), discriminated by the event name
-Event = Annotated[
-    RunStart | Connected | RunEnd | Resume | Repair | Restore | Resoak | ActionStart | ActionEnd | SegmentStart
-    | SegmentEnd | Command | Reading | Stable | ImuCheck | Recording | Prompt | Answer | Setup | Pause | Continue
-    | Abort | Interlock | InterlockClear | SafeState | Error | Analysis,
-    Field(discriminator="event"),
-]
+#: the union of the list, for schemas (``TypeAdapter(Event)``), discriminated by the event name
+Event = Annotated[Union[EVENT_TYPES], Field(discriminator="event")]  # noqa: UP007 - built from the list
 
 
 def utc_text(ts: float) -> str:
