@@ -15,7 +15,6 @@ import argparse
 import json
 import math
 import sys
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -29,33 +28,6 @@ from rig.run_segments import describe_labels, is_run_dir, load_segments, no_segm
 def note(msg: str) -> None:
     """A message for the operator: stderr, so that stdout stays one JSON object with ``--json``."""
     print(msg, file=sys.stderr)
-
-
-class Progress:
-    """Fraction-done reports turned into an ETA line on stderr, at most once a second, after 2 s."""
-
-    def __init__(self, what: str) -> None:
-        self.what = what
-        self.t0 = time.monotonic()
-        self.last = 0.0
-        self.shown = False
-        self.tty = sys.stderr.isatty()
-
-    def __call__(self, fraction: float) -> None:
-        now = time.monotonic()
-        elapsed = now - self.t0
-        if elapsed < 2.0 or now - self.last < 1.0 or fraction <= 0:
-            return
-        self.last = now
-        eta = elapsed * (1.0 - fraction) / fraction
-        end = "\r" if self.tty else "\n"
-        print(f"{self.what}: {100 * min(fraction, 1.0):5.1f} % done, ETA {eta:5.0f} s", end=end,
-              file=sys.stderr, flush=True)
-        self.shown = True
-
-    def done(self) -> None:
-        if self.shown and self.tty:
-            print(file=sys.stderr)
 
 
 # ----------------------------------------------------------------------------------------- input

@@ -40,7 +40,6 @@ from analysis.self_noise import (
 from analysis.temperature_dependence import PAPER_CENTRES
 from analysis.temperature_dependence import PAPER_SEGMENT_SECONDS as TEMPERATURE_SEGMENT_SECONDS
 from rig.cli_analyze_common import (
-    Progress,
     add_inputs,
     note,
     parse_floats,
@@ -53,6 +52,7 @@ from rig.cli_analyze_common import (
 )
 from rig.cli_guard import guarded
 from rig.cli_types import positive_number
+from rig.engine.progress import FractionProgress
 from rig.run_segments import is_run_dir, segment_temperature
 
 DEFAULT_PATTERN = "noise/*"
@@ -83,7 +83,7 @@ def allan_json(res: AllanResult, nt: NoiseTypes) -> dict[str, Any]:
 def _run_allan(args: argparse.Namespace) -> int:
     pieces = _load(args.files, args.channel, args.segment)
     unit = channel_unit(args.channel, args.scale)
-    prog = Progress(f"allan {args.channel}")
+    prog = FractionProgress(f"allan {args.channel}")
     res = allan_deviation([p.data for p in pieces], pieces[0].sampling_rate, taus=parse_taus(args.taus),
                           data_type=args.data_type, scale=args.scale or 1.0, unit=unit, progress=prog)
     prog.done()
@@ -108,7 +108,7 @@ def _run_allan(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------- psd
 def _psd_of(args: argparse.Namespace, pieces: list[Piece], segment_seconds: float) -> PsdResult:
-    prog = Progress(f"psd {args.channel}")
+    prog = FractionProgress(f"psd {args.channel}")
     res = welch_psd([p.data for p in pieces], pieces[0].sampling_rate, segment_seconds=segment_seconds,
                     overlap=args.overlap, lowpass_hz=parse_lowpass(args.lowpass), scale=args.scale or 1.0,
                     unit=channel_unit(args.channel, args.scale), progress=prog)

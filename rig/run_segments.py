@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from analysis.io import AnalysisInputError, Segment
+from rig.engine.events import Reading, SegmentEnd, SegmentStart
 from rig.engine.journal import read_journal
 
 
@@ -58,11 +59,10 @@ def _load_segments(run_dir: str | Path) -> list[Segment]:
     open_: dict[str, float] = {}
     out: list[Segment] = []
     for ev in read_journal(run_dir):
-        kind = ev.get("event")
-        if kind == "segment_start":
-            open_[ev["label"]] = float(ev["ts"])
-        elif kind == "segment_end" and ev.get("label") in open_:
-            out.append(Segment(label=ev["label"], start=open_.pop(ev["label"]), end=float(ev["ts"])))
+        if isinstance(ev, SegmentStart):
+            open_[ev.label] = ev.ts
+        elif isinstance(ev, SegmentEnd) and ev.label in open_:
+            out.append(Segment(label=ev.label, start=open_.pop(ev.label), end=ev.ts))
     out.sort(key=lambda s: s.start)
     return out
 
@@ -74,14 +74,9 @@ def journal_readings(run_dir: str | Path, instrument: str, quantity: str = "temp
 
 
 def _journal_readings(run_dir: str | Path, instrument: str, quantity: str) -> list[tuple[float, float]]:
-    out: list[tuple[float, float]] = []
-    for ev in read_journal(run_dir):
-        if ev.get("event") == "reading" and ev.get("instrument") == instrument and ev.get("quantity", quantity) == quantity:
-            try:
-                out.append((float(ev["ts"]), float(ev["value"])))
-            except (KeyError, TypeError, ValueError):
-                continue
-    return out
+    return [(ev.ts, ev.value) for ev in read_journal(run_dir)
+            if isinstance(ev, Reading) and ev.instrument == instrument and ev.quantity == quantity
+            and ev.value is not None]
 
 
 def segment_temperature(

@@ -16,7 +16,7 @@ pytest.importorskip("textual")
 from textual.widgets import Button, DataTable, Input, Static  # noqa: E402
 
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG  # noqa: E402
-from rig.engine.journal import Journal, read_journal  # noqa: E402
+from rig.engine.journal import read_journal  # noqa: E402
 from rig.tui.app import SixcalApp, TuiConfig  # noqa: E402
 from rig.tui.screens import ConfirmScreen, HelpScreen, PromptScreen  # noqa: E402
 
@@ -56,22 +56,19 @@ async def wait_for(pilot, condition, what: str, polls: int = 6000) -> None:
     raise AssertionError(f"gave up waiting for {what}")
 
 
+async def choose(pilot, app: SixcalApp, selector: str) -> None:
+    """Click a prompt's button until the prompt is answered: a click that lands while the modal is still
+    being laid out (a loaded machine) hits nothing, and the run would wait for an answer for ever."""
+    for _ in range(400):
+        if not isinstance(app.screen, PromptScreen):
+            return
+        await pilot.click(selector)
+        await pilot.pause(0.05)
+    raise AssertionError(f"the prompt did not take the click on {selector}")
+
+
 def _events(app: SixcalApp) -> list[str]:
-    return [e.get("event") for e in app.events]
-
-
-def test_journal_subscribers_get_every_record(tmp_path):
-    from drivers.clock import ManualClock
-
-    seen: list[dict] = []
-    j = Journal(tmp_path / "journal.jsonl", ManualClock(1_700_000_000.0), fsync=False)
-    j.subscribe(seen.append)
-    j.subscribe(lambda rec: 1 / 0)  # a broken observer must not break the journal
-    rec = j.write("pause", reason="test")
-    j.write("continue")
-    j.close()
-    assert [r["event"] for r in seen] == ["pause", "continue"]
-    assert seen[0] is rec and [e["event"] for e in read_journal(tmp_path)] == ["pause", "continue"]
+    return [e.event for e in app.events]
 
 
 async def test_invalid_parameter_shows_the_validate_message_and_disables_start(tmp_path, capsys):
@@ -115,12 +112,12 @@ async def test_run_prompt_pause_continue_abort_reaches_safe_state(tmp_path):
         await pilot.press("s")
         await wait_for(pilot, lambda: isinstance(app.screen, PromptScreen) and bool(app.screen.query("#choice-0")), "the operator prompt")
         assert "Mount sensor 0083" in app.screen.message
-        await pilot.click("#choice-0")  # "ready"
+        await choose(pilot, app, "#choice-0")  # "ready"
         await wait_for(pilot, lambda: "answer" in _events(app) and "action_start" in _events(app)
                        and app.bridge.engine is not None and app.bridge.engine.completed_index >= 3,
                        "the run to reach the long wait")
-        assert next(e for e in app.events if e["event"] == "answer")["answer"] == "ready"
-        assert any(e["event"] == "command" and e.get("method") == "set_setpoint" and e["args"] == [32.0]
+        assert next(e for e in app.events if e.event == "answer").answer == "ready"
+        assert any(e.event == "command" and getattr(e, "method", None) == "set_setpoint" and e.args == [32.0]
                    for e in app.events)
 
         await pilot.press("p")
@@ -145,14 +142,14 @@ async def test_run_prompt_pause_continue_abort_reaches_safe_state(tmp_path):
         assert isinstance(app.screen, ConfirmScreen)
         await pilot.click("#yes")
         await wait_for(pilot, lambda: not app.bridge.active and "run_end" in _events(app), "the run's end")
-        end = next(e for e in app.events if e["event"] == "run_end")
-        assert end["status"] == "aborted"
-        safe = {(e["instrument"], e["action"]) for e in app.events if e["event"] == "safe_state"}
+        end = next(e for e in app.events if e.event == "run_end")
+        assert end.status == "aborted"
+        safe = {(e.instrument, e.action) for e in app.events if e.event == "safe_state"}
         assert safe == {("temperature", "heater_off"), ("table", "stop")}
         await pilot.pause()
         assert "Run aborted" in app.status_text
         # the journal on disk says the same
-        journal = [e["event"] for e in read_journal(app.run_dir)]
+        journal = [e.event for e in read_journal(app.run_dir)]
         assert journal.count("safe_state") == 2 and journal[-1] == "run_end"
         # and the history lists it
         assert app.query_one("#runs", DataTable).row_count == 1
@@ -164,7 +161,7 @@ async def test_quit_during_a_run_asks_then_aborts_safely(tmp_path):
         app.query_one("#proc-list", DataTable).focus()
         await pilot.press("s")
         await wait_for(pilot, lambda: isinstance(app.screen, PromptScreen) and bool(app.screen.query("#choice-0")), "the operator prompt")
-        await pilot.click("#choice-0")
+        await choose(pilot, app, "#choice-0")
         await wait_for(pilot, lambda: app.bridge.engine is not None and app.bridge.engine.completed_index >= 3,
                        "the long wait")
         await pilot.press("q")
@@ -178,8 +175,8 @@ async def test_quit_during_a_run_asks_then_aborts_safely(tmp_path):
     assert app.return_value == 0
     assert not app.bridge.active
     journal = list(read_journal(app.run_dir))
-    assert [e["status"] for e in journal if e["event"] == "run_end"] == ["aborted"]
-    assert sum(1 for e in journal if e["event"] == "safe_state") == 2
+    assert [e.status for e in journal if e.event == "run_end"] == ["aborted"]
+    assert sum(1 for e in journal if e.event == "safe_state") == 2
 
 
 async def test_abort_while_the_prompt_is_open(tmp_path):
@@ -188,9 +185,9 @@ async def test_abort_while_the_prompt_is_open(tmp_path):
         app.query_one("#proc-list", DataTable).focus()
         await pilot.press("s")
         await wait_for(pilot, lambda: isinstance(app.screen, PromptScreen) and bool(app.screen.query("#choice-0")), "the operator prompt")
-        await pilot.click("#choice-1")  # "abort"
+        await choose(pilot, app, "#choice-1")  # "abort"
         await wait_for(pilot, lambda: not app.bridge.active and "run_end" in _events(app), "the run's end")
-        assert next(e for e in app.events if e["event"] == "run_end")["status"] == "aborted"
+        assert next(e for e in app.events if e.event == "run_end").status == "aborted"
         assert "operator answered 'abort'" in app.status_text
 
 
@@ -249,7 +246,7 @@ def interrupted_run(tmp_path: Path) -> Path:
                               on_started=lambda i, d: started.append((i, d))))
     run_id, run_dir = started[0]
     RunIndex(tmp_path / "runs" / "index.sqlite").set_status(run_id, "running")  # as a dead process leaves it
-    assert "run_end" not in [e["event"] for e in read_journal(run_dir)]
+    assert "run_end" not in [e.event for e in read_journal(run_dir)]
     return run_dir
 
 
@@ -269,26 +266,29 @@ async def test_history_resumes_an_interrupted_run(tmp_path, interrupted_run):
         assert isinstance(app.screen, PromptScreen), (app.status_text, app.events[-3:], app.bridge.active)
         assert app.screen.message == "Check the bridge"
         await wait_for(pilot, lambda: bool(app.screen.query("#choice-0")), "the prompt's buttons")
-        await pilot.click("#choice-0")
+        await choose(pilot, app, "#choice-0")
         await wait_for(pilot, lambda: not app.bridge.active and "run_end" in _events(app), "the run's end")
-        assert next(e for e in app.events if e["event"] == "run_end")["status"] == "completed"
+        assert next(e for e in app.events if e.event == "run_end").status == "completed"
         await pilot.pause()
         assert app.query_one("#tabs").active == "history"  # the results come next
         assert app._run_row is not None and app._run_row["shown"] == "completed"
-    journal = [e["event"] for e in read_journal(run_dir)]
+    journal = [e.event for e in read_journal(run_dir)]
     assert "resume" in journal and journal[-1] == "run_end"
 
 
 def test_journal_lines_in_plain_words():
+    from datetime import UTC, datetime
+
+    from rig.engine.events import make_event
     from rig.engine.session import RunOutcome
     from rig.tui.app import describe, plain_outcome
 
-    trip = describe({"event": "interlock", "utc": "2026-12-15T07:00:01+00:00", "name": "over_temperature",
-                     "message": "chamber 61.0 degC > 58 degC", "reaction": "abort"})
+    t0 = datetime(2026, 12, 15, 7, 0, 1, tzinfo=UTC).timestamp()
+    trip = describe(make_event("interlock", t0, name="over_temperature", message="chamber 61.0 degC > 58 degC",
+                               reaction="abort"))
     assert trip.plain == "07:00:01 INTERLOCK over_temperature: chamber 61.0 degC > 58 degC -> abort"
     assert "red" in str(trip.style)
-    safe = describe({"event": "safe_state", "utc": "2026-12-15T07:00:02+00:00", "instrument": "temperature",
-                     "action": "heater_off", "confirmed": True})
+    safe = describe(make_event("safe_state", t0 + 1, instrument="temperature", action="heater_off", confirmed=True))
     assert safe.plain.endswith("safe state: heater off (confirmed)")
     failed = RunOutcome("r", Path("r"), "failed", "procedures/x.yaml:3:5: temperature not stable at 45 ± 0.5 K")
     assert plain_outcome(failed, "") == "Run failed: procedures/x.yaml:3:5: temperature not stable at 45 ± 0.5 K"
