@@ -31,3 +31,10 @@ def go(plan, rig, tmp_path, hook):
         asyncio.get_running_loop().create_task(hook(engine))
 
     return run(plan, tmp_path, rig=rig, on_engine=on_engine)
+
+
+def journal_dicts(run_dir) -> list[dict]:
+    """A run's journal events (read through their models) as plain dicts, for subset checks."""
+    from rig.engine.journal import read_journal
+
+    return [e.model_dump() for e in read_journal(run_dir)]

@@ -11,11 +11,11 @@ from analysis.io import missing_samples, read_channel
 from drivers.base import CHANNELS
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
-from rig.engine.journal import read_journal
 from rig.engine.operator import ScriptedOperator
 from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.run_summary import summary_lines
+from tests.engine_runs import journal_dicts
 
 
 def test_a_stalled_imu_drops_frames_and_every_report_gives_the_same_count(tmp_path):
@@ -52,7 +52,7 @@ def test_a_stalled_imu_drops_frames_and_every_report_gives_the_same_count(tmp_pa
                                 runs_dir=tmp_path / "runs", operator=ScriptedOperator(), unattended=True,
                                 seed=3, on_engine=on_engine))
     assert out.status == "completed", out.message
-    (rec,) = [e for e in read_journal(out.run_dir) if e["event"] == "recording"]
+    (rec,) = [e for e in journal_dicts(out.run_dir) if e["event"] == "recording"]
     dropped = rec["dropped"]
     assert dropped >= 100 * 2  # at least a couple of seconds' frames at 100 Hz never arrived
     corrupted = rec["corrupted"]

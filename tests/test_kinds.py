@@ -23,7 +23,7 @@ from rig.config import (
 )
 from rig.engine.engine import Engine
 from rig.engine.instruments import RigConnection
-from rig.engine.journal import Journal, read_journal
+from rig.engine.journal import Journal
 from rig.engine.operator import ScriptedOperator
 from rig.engine.session import start_run
 from rig.kinds.base import (
@@ -40,6 +40,7 @@ from rig.kinds.base import (
 from rig.kinds.registry import KINDS, registered
 from rig.procedure import load_plan
 from rig.yaml_source import DiagnosticError
+from tests.engine_runs import journal_dicts
 
 T0 = 1_765_000_000.0
 
@@ -169,7 +170,7 @@ def test_a_kind_registered_alone_validates_plans_and_runs_on_the_simulated_rig(t
         (chamber,) = FakeChamber.made
         assert chamber.url == "fake://chamber"  # no simulator stands in for it: its own URL
         assert chamber.calls == ["connect", ("ramp_to", 30.0), "hold_ambient", "close"]
-        events = list(read_journal(out.run_dir))
+        events = list(journal_dicts(out.run_dir))
         assert {"instrument": "chamber", "action": "hold_ambient"}.items() <= next(
             e for e in events if e["event"] == "safe_state" and e["instrument"] == "chamber").items()
     assert "climate_chamber" not in KINDS
@@ -248,7 +249,7 @@ async def test_every_controller_is_switched_off_at_teardown(tmp_path, end):
     assert await engine.run() == end
     assert not first.running and not second.running
     assert first.heater_off_calls == second.heater_off_calls == 1
-    safe = [(e["instrument"], e["action"]) for e in read_journal(tmp_path) if e["event"] == "safe_state"]
+    safe = [(e["instrument"], e["action"]) for e in journal_dicts(tmp_path) if e["event"] == "safe_state"]
     assert safe == [("temperature", "heater_off"), ("oven", "heater_off")]
 
 
@@ -256,7 +257,7 @@ async def test_over_temperature_on_one_controller_switches_every_heater_off(tmp_
     first, second = Controller(celsius=21.0), Controller(celsius=80.0)  # the second one runs away
     engine, _ = _two_controller_engine(tmp_path, first, second)
     assert await engine.run() == "aborted"
-    events = list(read_journal(tmp_path))
+    events = list(journal_dicts(tmp_path))
     trip = next(e for e in events if e["event"] == "interlock")
     assert trip["name"] == "over_temperature"
     tripped = {e["instrument"] for e in events if e["event"] == "safe_state" and e.get("reason") == "over_temperature"}

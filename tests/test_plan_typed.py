@@ -11,7 +11,6 @@ from ruamel.yaml import YAML
 
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
-from rig.engine.journal import read_journal
 from rig.engine.operator import ScriptedOperator
 from rig.engine.resume import expected_states
 from rig.engine.session import resume_run, start_run
@@ -19,6 +18,7 @@ from rig.kinds.step_table import PlannedStep, TableState
 from rig.kinds.temperature_controller import ControllerState, PlannedWaitStable
 from rig.procedure import load_plan
 from rig.procedure.plan import Plan, PromptArgs, RecordArgs
+from tests.engine_runs import journal_dicts
 
 PROC = """
     procedure: typed
@@ -115,7 +115,7 @@ def test_a_labelled_record_stamps_its_own_segment(tmp_path):
     out = run_virtual(start_run(plan, rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
                                 runs_dir=tmp_path / "runs", operator=ScriptedOperator(), unattended=True))
     assert out.status == "completed", out.message
-    events = list(read_journal(out.run_dir))
+    events = list(journal_dicts(out.run_dir))
     start = next(e for e in events if e["event"] == "segment_start")
     end = next(e for e in events if e["event"] == "segment_end")
     assert start["label"] == end["label"] == "noise/a" and end["ts"] - start["ts"] == 30.0
@@ -147,7 +147,7 @@ def test_resume_restores_the_state_the_plan_recorded(tmp_path):
         y.dump(data, fh)
     outcome = run_virtual(resume_run(out.run_dir, operator=ScriptedOperator(["continue"]), unattended=True))
     assert outcome.status == "completed", outcome.message
-    events = list(read_journal(out.run_dir))
+    events = list(journal_dicts(out.run_dir))
     after = events[next(i for i, e in enumerate(events) if e["event"] == "resume"):]
     restore = next(e for e in after if e["event"] == "restore")
     assert restore["table_target"] == 0.005 and restore["setpoint"] == 21.0
