@@ -8,9 +8,7 @@ summary for the journal. Methods whose analysis is not available yet are recorde
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +18,7 @@ from rig.calibration_context import CalibrationContext
 from rig.config import CHANNELS, GYRO_CHANNELS, RigConfig, SensorInventory, SensorSpec
 from rig.engine.analysis_beyond import METHODS as BEYOND_METHODS
 from rig.engine.analysis_beyond import make_method as make_beyond_method
+from rig.engine.channel_pool import map_channels
 from rig.engine.runstore import RunIndex
 from rig.procedure.plan import Action, AnalyzeArgs
 from rig.run_segments import load_segments, no_segments, segment_temperature
@@ -74,13 +73,8 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
 
     def run(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
         from analysis.selection import select_segments
-        from analysis.self_noise import (
-            TemperatureSegment,
-            analyze_allan,
-            analyze_ord,
-            analyze_psd,
-            analyze_temperature,
-        )
+        from analysis.self_noise import TemperatureSegment
+        from rig.engine.channel_jobs import noise_of_channel
 
         pattern = action.args.segments or ("noise/*" if kind == "temperature" else None)
         chosen = select_segments(segments, pattern) if pattern else None
@@ -94,23 +88,15 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
             for t, sd in [segment_temperature(run_dir, s.label, s.start, s.end)]
         ] if kind == "temperature" else []
 
-        def one(c: str) -> BaseModel:
-            scale = inventory.scale_factor(sensor, c)
-            if kind == "allan":
-                return analyze_allan([run_dir], c, chosen, scale=scale)
-            if kind == "psd":
-                return analyze_psd([run_dir], c, chosen, scale=scale)
-            if kind == "ord":
-                return analyze_ord([run_dir], c, chosen, scale=scale)
-            return analyze_temperature([run_dir], c, recordings, scale=scale)
-
-        # Channels are independent and numpy lets go of the GIL in its loops: two at a time use the
-        # second core (the rig waits for the step either way). Results and errors come in channel order.
-        with ThreadPoolExecutor(max_workers=min(2, os.cpu_count() or 1), thread_name_prefix="analysis") as pool:
-            results: dict[str, Any] = dict(zip(channels, pool.map(one, channels), strict=True))
+        jobs = [(kind, run_dir, c, chosen, inventory.scale_factor(sensor, c), recordings) for c in channels]
+        results: dict[str, Any] = dict(zip(channels, map_channels(noise_of_channel, jobs), strict=True))
         return _ChannelResults(results=results), ",".join(channels)
 
     return run
+
+
+#: the analyses run channel by channel (on the worker processes of ``channel_pool``)
+NOISE_METHODS = ("allan", "psd", "ord", "temperature")
 
 
 class _ChannelResults(BaseModel):
@@ -150,7 +136,7 @@ def make_runner(
         if method == "certificate":
             return _certificate(run_dir)
         fn = METHODS.get(method)
-        if method in ("allan", "psd", "ord", "temperature"):
+        if method in NOISE_METHODS:
             fn = _noise(method, inventory, sensor)
         if method in BEYOND_METHODS:
             fn = make_beyond_method(method, inventory, sensor)

@@ -19,7 +19,7 @@ from typing import Any
 from drivers.clock import Clock, RealClock, VirtualClock
 from drivers.virtual_time import is_virtual
 from rig.config import RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
-from rig.engine import safe_state
+from rig.engine import channel_pool, safe_state
 from rig.engine.engine import Engine
 from rig.engine.events import ActionEnd, SegmentEnd, SegmentStart
 from rig.engine.instruments import open_rig
@@ -30,7 +30,7 @@ from rig.engine.repair import repair_archive, repair_journal
 from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
 from rig.engine.runstore import RunIndex, new_run_id
-from rig.procedure.plan import Plan
+from rig.procedure.plan import AnalyzeArgs, Plan
 
 
 @dataclass
@@ -90,7 +90,7 @@ async def _execute(
     on_engine: Callable[[Engine], None] | None = None,
     seed: int = 0,
 ) -> RunOutcome:
-    from rig.engine.analysis_steps import make_runner
+    from rig.engine.analysis_steps import NOISE_METHODS, make_runner
 
     journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
     needed = sorted({a.instrument for a in plan.actions if a.instrument} | set(plan.requires))
@@ -103,6 +103,9 @@ async def _execute(
             journal.write("error", message=message)
             return RunOutcome(run_id, run_dir, "failed", message)
         journal.write("connected", instruments={n: conn.urls[n] for n in needed})
+        if any(a.kind == "analyze" and isinstance(a.args, AnalyzeArgs) and a.args.method in NOISE_METHODS
+               for a in plan.actions):
+            channel_pool.warm_up()  # the analysis workers start on the other core while the rig records
         engine: Engine | None = None
         try:
             engine = Engine(plan=plan, rig=rig, conn=conn, clock=clock, run_dir=run_dir, journal=journal,
