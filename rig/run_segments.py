@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import re
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from analysis.io import AnalysisInputError, Segment
 from rig.engine.events import Reading, SegmentEnd, SegmentStart
-from rig.engine.journal import read_journal
+from rig.engine.journal import JournalTail
 
 
 def is_run_dir(path: str | Path) -> bool:
@@ -19,31 +19,47 @@ def is_run_dir(path: str | Path) -> bool:
     return (Path(path) / "journal.jsonl").is_file()
 
 
-def _journal_key(run_dir: str | Path) -> tuple[str, int, int] | None:
+class _Digest:
+    """What analysis takes from one journal, kept up to date as the journal grows (see JournalTail)."""
+
+    def __init__(self, path: Path) -> None:
+        self.tail = JournalTail(path, wanted=("segment_start", "segment_end", "reading"))
+        self._clear()
+
+    def _clear(self) -> None:
+        self.open: dict[str, float] = {}
+        self.segments: list[Segment] = []
+        self.readings: dict[tuple[str, str], list[tuple[float, float]]] = {}
+
+    def update(self) -> _Digest:
+        events, restarted = self.tail.new_events()
+        if restarted:
+            self._clear()
+        for ev in events:
+            if isinstance(ev, SegmentStart):
+                self.open[ev.label] = ev.ts
+            elif isinstance(ev, SegmentEnd) and ev.label in self.open:
+                self.segments.append(Segment(label=ev.label, start=self.open.pop(ev.label), end=ev.ts))
+            elif isinstance(ev, Reading) and ev.value is not None:
+                self.readings.setdefault((ev.instrument, ev.quantity), []).append((ev.ts, ev.value))
+        return self
+
+
+_digests: dict[str, _Digest] = {}
+_DIGESTS_MAX = 16
+_digest_lock = threading.Lock()
+
+
+def _digest(run_dir: str | Path) -> _Digest:
     path = Path(run_dir) / "journal.jsonl"
-    try:
-        st = path.stat()
-    except OSError:
-        return None  # read_journal names the problem
-    return str(path.resolve()), st.st_size, st.st_mtime_ns
-
-
-#: what was last taken from each journal, by its path, size and modification time: a campaign's
-#: journal has ~200,000 lines, and its temperature analysis and certificate asked for the readings
-#: and segments of one run over a hundred times (two minutes of JSON parsing)
-_from_journal: dict[tuple, Any] = {}
-
-
-def _cached(run_dir: str | Path, what: tuple, make: Callable[[], Any]) -> Any:
-    key = _journal_key(run_dir)
-    if key is None:
-        return make()
-    full = (*key, *what)
-    if full not in _from_journal:
-        for old in [k for k in _from_journal if k[0] == key[0] and k[1:3] != key[1:3]]:
-            del _from_journal[old]  # the journal has grown since
-        _from_journal[full] = make()
-    return _from_journal[full]
+    key = str(path.resolve())
+    with _digest_lock:
+        d = _digests.get(key)
+        if d is None:
+            if len(_digests) >= _DIGESTS_MAX:
+                _digests.pop(next(iter(_digests)))
+            d = _digests[key] = _Digest(path)
+        return d.update()
 
 
 def load_segments(run_dir: str | Path) -> list[Segment]:
@@ -52,31 +68,12 @@ def load_segments(run_dir: str | Path) -> list[Segment]:
     A segment still open when the journal ends (a crash) is dropped; ``rig resume`` closes it where
     the data stopped and opens it again, so one label may give several segments.
     """
-    return [s.model_copy() for s in _cached(run_dir, ("segments",), lambda: _load_segments(run_dir))]
-
-
-def _load_segments(run_dir: str | Path) -> list[Segment]:
-    open_: dict[str, float] = {}
-    out: list[Segment] = []
-    for ev in read_journal(run_dir):
-        if isinstance(ev, SegmentStart):
-            open_[ev.label] = ev.ts
-        elif isinstance(ev, SegmentEnd) and ev.label in open_:
-            out.append(Segment(label=ev.label, start=open_.pop(ev.label), end=ev.ts))
-    out.sort(key=lambda s: s.start)
-    return out
+    return sorted((s.model_copy() for s in _digest(run_dir).segments), key=lambda s: s.start)
 
 
 def journal_readings(run_dir: str | Path, instrument: str, quantity: str = "temperature") -> list[tuple[float, float]]:
     """(ts, value) of the journal's reading lines of one instrument."""
-    return list(_cached(run_dir, ("readings", instrument, quantity),
-                        lambda: _journal_readings(run_dir, instrument, quantity)))
-
-
-def _journal_readings(run_dir: str | Path, instrument: str, quantity: str) -> list[tuple[float, float]]:
-    return [(ev.ts, ev.value) for ev in read_journal(run_dir)
-            if isinstance(ev, Reading) and ev.instrument == instrument and ev.quantity == quantity
-            and ev.value is not None]
+    return list(_digest(run_dir).readings.get((instrument, quantity), []))
 
 
 def segment_temperature(

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import os
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -77,27 +77,86 @@ class Journal(EventBus):
         self.file.close()
 
 
+def _journal_path(path: str | Path) -> Path:
+    p = Path(path)
+    return p / "journal.jsonl" if p.is_dir() else p
+
+
+def _event_of(line: bytes | str, p: Path, n: int, wanted: Collection[str] | None) -> JournalEvent | None:
+    """The event of journal line ``n``, None for a blank or torn line (or one not ``wanted``)."""
+    line = line.strip()
+    if not line:
+        return None
+    try:
+        record = json.loads(line)
+    except json.JSONDecodeError:
+        return None
+    if not isinstance(record, dict):
+        raise JournalEventError(f"{p}:{n}:1: not a journal event (a JSON object)")
+    if wanted is not None and record.get("event") not in wanted:
+        return None
+    try:
+        return parse_event(record)
+    except JournalEventError as exc:
+        raise JournalEventError(f"{p}:{n}:1: {record.get('event')!r} event: {exc}") from None
+
+
 def read_journal(path: str | Path) -> Iterator[JournalEvent]:
     """Events of a journal in order, as their models; a torn line (crash mid-write) is skipped.
 
     Fields and event types of other versions are kept but not used (see :mod:`rig.engine.events`);
     a line that is JSON but not an event is an error naming the file and line.
     """
-    p = Path(path)
-    if p.is_dir():
-        p = p / "journal.jsonl"
+    p = _journal_path(path)
     with open(p, encoding="utf-8") as fh:
         for n, line in enumerate(fh, 1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if not isinstance(record, dict):
-                raise JournalEventError(f"{p}:{n}:1: not a journal event (a JSON object)")
-            try:
-                yield parse_event(record)
-            except JournalEventError as exc:
-                raise JournalEventError(f"{p}:{n}:1: {record.get('event')!r} event: {exc}") from None
+            ev = _event_of(line, p, n, None)
+            if ev is not None:
+                yield ev
+
+
+class JournalTail:
+    """Reads a journal that is still being written, a second time only from where it left off.
+
+    A running campaign's analysis steps each need the segments so far; its journal has ~200,000
+    lines by the end, and reading them all again for each of ~30 steps took a quarter of the run's
+    analysis time. Only complete lines are taken (a line being written is read next time). If the
+    file no longer holds what was read (a repair cut its torn tail, or it was replaced), it is read
+    again from the start. ``wanted``: the event types to parse (the others are skipped unparsed).
+    """
+
+    _CHECK = 64  # bytes before the offset that must still be there
+
+    def __init__(self, path: str | Path, wanted: Collection[str] | None = None) -> None:
+        self.path = _journal_path(path)
+        self.wanted = None if wanted is None else frozenset(wanted)
+        self._reset()
+
+    def _reset(self) -> None:
+        self.offset = 0
+        self.lines = 0
+        self._tail = b""
+
+    def new_events(self) -> tuple[list[JournalEvent], bool]:
+        """Events written since the last call, and whether the journal was read again from the start
+        (the caller then drops what it built from earlier events)."""
+        restarted = False
+        with open(self.path, "rb") as fh:
+            if self.offset:
+                fh.seek(self.offset - len(self._tail))
+                if fh.read(len(self._tail)) != self._tail:
+                    self._reset()
+                    restarted = True
+                    fh.seek(0)
+            data = fh.read()
+        end = data.rfind(b"\n") + 1
+        events = []
+        for line in data[:end].split(b"\n")[:-1]:
+            self.lines += 1
+            ev = _event_of(line, self.path, self.lines, self.wanted)
+            if ev is not None:
+                events.append(ev)
+        if end:
+            self.offset += end
+            self._tail = (self._tail + data[:end])[-self._CHECK :]
+        return events, restarted
