@@ -146,8 +146,7 @@ async def test_run_prompt_pause_continue_abort_reaches_safe_state(tmp_path):
         assert end.status == "aborted"
         safe = {(e.instrument, e.action) for e in app.events if e.event == "safe_state"}
         assert safe == {("temperature", "heater_off"), ("table", "stop")}
-        await pilot.pause()
-        assert "Run aborted" in app.status_text
+        await wait_for(pilot, lambda: "Run aborted" in app.status_text, "the run's outcome in the status line")
         # the journal on disk says the same
         journal = [e.event for e in read_journal(app.run_dir)]
         assert journal.count("safe_state") == 2 and journal[-1] == "run_end"
@@ -269,9 +268,10 @@ async def test_history_resumes_an_interrupted_run(tmp_path, interrupted_run):
         await choose(pilot, app, "#choice-0")
         await wait_for(pilot, lambda: not app.bridge.active and "run_end" in _events(app), "the run's end")
         assert next(e for e in app.events if e.event == "run_end").status == "completed"
-        await pilot.pause()
-        assert app.query_one("#tabs").active == "history"  # the results come next
-        assert app._run_row is not None and app._run_row["shown"] == "completed"
+        # the outcome reaches the app after the run's last event (the engine thread closes the links
+        # first): on a loaded machine that is a few frames later
+        await wait_for(pilot, lambda: app.query_one("#tabs").active == "history" and app._run_row is not None
+                       and app._run_row["shown"] == "completed", "the history tab with the completed run")
     journal = [e.event for e in read_journal(run_dir)]
     assert "resume" in journal and journal[-1] == "run_end"
 
