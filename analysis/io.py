@@ -107,12 +107,18 @@ def read_stream(sources: Iterable[str | Path], channel: str | None = None,
 
 
 #: the pieces of the channels read last, by their files' names, sizes and modification times: a run's
-#: Allan, PSD and ORD steps read the same six channels in turn, and reading a simulated day's channel
-#: costs as much as its PSD. Bounded so that a long record does not pin memory: 1.5 GiB holds the six
-#: channels of 2.7 days at 100 Hz; older entries go first.
+#: calibration steps and its certificate read the same channels in turn, and reading a simulated day's
+#: channel costs as much as its PSD. Bounded so that a long record does not pin memory: 1.5 GiB holds
+#: the six channels of 2.7 days at 100 Hz; older entries go first.
 CACHE_BYTES = 3 << 29
 _cache: OrderedDict[tuple, list[Piece]] = OrderedDict()
-_cache_lock = threading.Lock()  # channels may be analysed on two threads
+_cache_lock = threading.Lock()  # the TUI's engine thread and the TUI itself may both read
+
+
+def clear_cache() -> None:
+    """Forget every channel read (a worker process does, after each job: nothing to pin between runs)."""
+    with _cache_lock:
+        _cache.clear()
 
 
 def _cache_key(sources: Sequence[str | Path], channel: str, window: tuple[float, float] | None) -> tuple | None:

@@ -52,3 +52,16 @@ def test_a_dead_worker_falls_back_to_this_process(monkeypatch):
     monkeypatch.setattr(channel_pool, "_pool", Broken())
     assert channel_pool.map_channels(_square_or_fail, [(2,), (3,)]) == [4, 9]
     assert channel_pool._pool is None  # a fresh pool next time
+
+
+def _is_worker(_: int) -> bool:
+    return channel_pool.in_worker
+
+
+def test_workers_know_they_are_workers_and_the_rig_process_does_not():
+    # a worker forgets its reads after each job; the rig's process keeps its cache for the next step
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one core: the pool is not used")
+    channel_pool.shutdown()
+    assert channel_pool.map_channels(_is_worker, [(0,), (1,)]) == [True, True]
+    assert not channel_pool.in_worker

@@ -1,11 +1,15 @@
 """Independent per-channel analyses on both cores: a small pool of worker processes.
 
-Threads do not help here: the Allan sums are many short numpy calls on cache-sized chunks, and
-handing the GIL back and forth between two threads around each call cost as much as the calls (six
-channels of a simulated day: 5.2 s on one thread, 4.6 s on two; two processes take half). The
+Threads help little here: the Allan sums are many short numpy calls on cache-sized chunks, and
+handing the GIL back and forth between two threads around each call costs about as much as the
+calls (bench/bench_channel_pool.py, six channels of a simulated day: two threads 1.26x faster than
+one, two processes 1.77x). The
 workers come from a forkserver started from a clean interpreter that has already imported the
 analysis modules, so a worker starts in milliseconds and never inherits the rig's threads, serial
 ports or event loop. Where there is one core, or the pool cannot be used, the work runs here.
+
+As with any multiprocessing in Python, a script that starts runs through the engine API must keep its
+top level behind ``if __name__ == "__main__":`` (the forkserver imports the main module).
 """
 
 from __future__ import annotations
@@ -25,15 +29,25 @@ log = logging.getLogger(__name__)
 WORKERS = 2
 _PRELOAD = ["analysis.self_noise", "rig.engine.channel_jobs"]
 _pool: ProcessPoolExecutor | None = None
+_exit_hook_set = False
+#: True in a worker process of the pool
+in_worker = False
+
+
+def _mark_worker() -> None:
+    global in_worker
+    in_worker = True
 
 
 def _get_pool() -> ProcessPoolExecutor | None:
-    global _pool
+    global _pool, _exit_hook_set
     if _pool is None and (os.cpu_count() or 1) >= 2 and os.environ.get("SIXCAL_ANALYSIS_PROCESSES") != "0":
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(_PRELOAD)
-        _pool = ProcessPoolExecutor(max_workers=WORKERS, mp_context=ctx)
-        atexit.register(shutdown)
+        if not _exit_hook_set:
+            atexit.register(shutdown)
+            _exit_hook_set = True
+        _pool = ProcessPoolExecutor(max_workers=WORKERS, mp_context=ctx, initializer=_mark_worker)
     return _pool
 
 
