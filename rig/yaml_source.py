@@ -143,8 +143,9 @@ def load_yaml(path: str | Path, *, display: str | None = None, limits: Limits = 
     return copy.deepcopy(_parsed[key])  # callers may change what they get
 
 
-#: documents parsed in this process, by name, limits and text: one run reads the sensor inventory
-#: and the rig file several times, and ruamel takes ~0.3 s for the inventory each time
+#: documents parsed in this process, by name, limits and text: a short campaign asks 52 times for 12
+#: documents (the sensor inventory, ~60 ms with ruamel, and the rig file over and over): 0.2 s of
+#: parsing instead of ~0.9 s
 _parsed: dict[tuple[str, Limits, str], SourceDoc] = {}
 _PARSED_MAX = 64
 
