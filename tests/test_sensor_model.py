@@ -182,6 +182,22 @@ def test_comb_state_carries_across_calls():
     np.testing.assert_array_equal(whole, pieces)
 
 
+def test_the_tabulated_comb_is_the_harmonic_sum_at_any_rotation_phase():
+    _, model = make()
+    k0, n = 123_456, 20_000
+    rng = np.random.default_rng(5)
+    for rot in (np.array([0.1, 0.2, 0.3]), rng.uniform(0.0, 5.0, (n, 3))):  # at rest; turning, per sample
+        wave = model._comb_wave(k0, n, rot)
+        k = k0 + np.arange(n) + 0.5
+        x = 2 * math.pi * (model._comb_phase0[None, :] + np.outer(k, model._comb_freq / model.fs) + rot)
+        direct = np.zeros_like(x)
+        for i, h in enumerate(model._comb_h):
+            c = model._comb_coef[:, i]  # a_h e^{iψ_h}: a_h sin(h x + ψ_h)
+            direct += np.abs(c)[None, :] * np.sin(h * x + np.angle(c)[None, :])
+        assert np.abs(direct).max() > 1e-6  # the comb is there
+        assert np.abs(wave - direct).max() < 1e-11  # rad/s; the white noise is ~1e-5 per sample
+
+
 def test_noisy_channel_quirk_of_unit_0025():
     _, model = make("0025")
     counts, _ = model.generate(5000)
