@@ -202,6 +202,19 @@ async def test_help_screen_and_quit_when_idle(tmp_path):
     assert app.return_value == 0
 
 
+async def test_a_history_highlight_left_in_the_queue_when_the_widgets_are_gone_is_dropped(tmp_path):
+    # on a loaded machine the highlight a history reload posts can arrive after the app took its
+    # widgets down; the handler must not raise (the app would fail on closing)
+    app = _app(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await app.query_one("#history").remove()
+        await pilot.pause()
+        app._run_highlighted(None)
+        await pilot.pause()
+        assert not app.query("#runs")
+    assert app.return_value in (None, 0)
+
+
 CRASHING = """
 procedure: crash_check
 title: resume check

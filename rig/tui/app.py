@@ -653,7 +653,11 @@ class SixcalApp(App[int]):
         return idx.run(str(key)) if key else None
 
     @on(DataTable.RowHighlighted, "#runs")
-    def _run_highlighted(self, event: DataTable.RowHighlighted) -> None:
+    def _run_highlighted(self, event: DataTable.RowHighlighted | None) -> None:
+        # a highlight posted by the last history reload can still be queued when the app closes and
+        # its widgets are gone (seen on a loaded machine): there is nothing left to show it in
+        if not self.query("#runs") or not self.query("#run-detail"):
+            return
         self._show_run_detail()
 
     def _show_run_detail(self) -> None:
