@@ -202,17 +202,36 @@ async def test_help_screen_and_quit_when_idle(tmp_path):
     assert app.return_value == 0
 
 
-async def test_a_history_highlight_left_in_the_queue_when_the_widgets_are_gone_is_dropped(tmp_path):
-    # on a loaded machine the highlight a history reload posts can arrive after the app took its
-    # widgets down; the handler must not raise (the app would fail on closing)
+async def test_messages_left_in_the_queue_when_the_widgets_are_gone_are_dropped(tmp_path):
+    # on a loaded machine a tab switch, a row highlight or an engine event can reach the app after
+    # it took its widgets down on closing; the handlers must not raise (the app would fail to close)
+    from types import SimpleNamespace
+
+    from rig.engine.events import make_event
+
     app = _app(tmp_path)
     async with app.run_test(size=(80, 24)) as pilot:
-        await app.query_one("#history").remove()
+        await app.query_one("#tabs").remove()
         await pilot.pause()
         app._run_highlighted(None)
+        app._tab_activated(SimpleNamespace(pane=SimpleNamespace(id="run")))
+        app._tab_activated(SimpleNamespace(pane=SimpleNamespace(id="history")))
+        app._on_event(make_event("action_start", 0.0, index=1, kind="wait", description="soak"))
+        app.refresh_live()
         await pilot.pause()
         assert not app.query("#runs")
     assert app.return_value in (None, 0)
+
+
+async def test_a_widget_missing_while_the_app_is_shown_still_raises(tmp_path):
+    from textual.css.query import NoMatches
+
+    app = _app(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await app.query_one("#steps").remove()
+        await pilot.pause()
+        with pytest.raises(NoMatches):
+            app._tab_activated(type("E", (), {"pane": type("P", (), {"id": "run"})})())
 
 
 CRASHING = """

@@ -61,6 +61,7 @@ from rig.procedure import Plan
 from rig.run_files import check_resumable
 from rig.tui.bridge import CHANNELS, RunBridge
 from rig.tui.catalog import Catalog, ProcedureEntry
+from rig.tui.closing import while_shown
 from rig.tui.screens import ConfirmScreen, HelpScreen, PromptScreen
 from rig.units import format_duration
 from rig.yaml_source import Diagnostic, DiagnosticError
@@ -326,6 +327,7 @@ class SixcalApp(App[int]):
                           height=2)
 
     @on(DataTable.RowHighlighted, "#proc-list")
+    @while_shown
     async def _proc_highlighted(self, event: DataTable.RowHighlighted) -> None:
         key = event.row_key.value
         entry = next((e for e in self.entries if str(e.path) == key), None)
@@ -389,11 +391,13 @@ class SixcalApp(App[int]):
         self._update_buttons()
 
     @on(Input.Changed)
+    @while_shown
     def _param_changed(self, event: Input.Changed) -> None:
         if (event.input.id or "").startswith("param-"):
             self.revalidate()
 
     @on(Select.Changed, "#sensor")
+    @while_shown
     def _sensor_changed(self, event: Select.Changed) -> None:
         if isinstance(event.value, str) and event.value != self.sensor:
             self.sensor = event.value
@@ -409,6 +413,7 @@ class SixcalApp(App[int]):
         except RuntimeError:
             pass
 
+    @while_shown
     def _update_buttons(self) -> None:
         active = self.bridge.active
         engine = self.bridge.engine
@@ -455,11 +460,13 @@ class SixcalApp(App[int]):
             return {}
         return {c: (inv.scale_factor(spec, c) if spec.is_connected(c) else None) for c in CHANNELS}
 
+    @while_shown
     def _on_started(self, run_id: str, run_dir: Path) -> None:
         self.run_id, self.run_dir = run_id, run_dir
         self.status_text = f"running {run_id}"
         self.reload_history()
 
+    @while_shown
     def _on_event(self, ev: JournalEvent) -> None:
         self.events.append(ev)
         if isinstance(ev, ActionStart):
@@ -482,6 +489,7 @@ class SixcalApp(App[int]):
         if isinstance(ev, Pause | Continue | Abort):
             self.call_after_refresh(self._update_buttons)
 
+    @while_shown
     def _show_prompt(self, message: str, choices: list[str], fut: concurrent.futures.Future[str]) -> None:
         self.prompt_open = True
 
@@ -493,6 +501,7 @@ class SixcalApp(App[int]):
         self.query_one("#tabs", TabbedContent).active = "run"
         self.push_screen(PromptScreen(message, choices), answered)
 
+    @while_shown
     def _on_outcome(self, outcome: RunOutcome | None, error: str) -> None:
         self.status_text = plain_outcome(outcome, error, self.end_reason)
         if self.prompt_open and isinstance(self.screen, PromptScreen):
@@ -532,6 +541,7 @@ class SixcalApp(App[int]):
                                        yes="Abort run", no="Keep running"), confirmed)
 
     @on(Button.Pressed)
+    @while_shown
     def _button(self, event: Button.Pressed) -> None:
         actions = {"start": self.action_start, "pause": self.action_pause, "continue": self.action_continue_run,
                    "abort": self.action_abort, "resume": self.action_resume_selected,
@@ -541,6 +551,7 @@ class SixcalApp(App[int]):
             fn()
 
     # ------------------------------------------------------------------ live panel
+    @while_shown
     def refresh_live(self) -> None:
         """Sample the bridge's state: progress, rig readings, traces. Only what changed is redrawn
         (an idle TUI must not keep a core busy)."""
@@ -653,13 +664,11 @@ class SixcalApp(App[int]):
         return idx.run(str(key)) if key else None
 
     @on(DataTable.RowHighlighted, "#runs")
+    @while_shown
     def _run_highlighted(self, event: DataTable.RowHighlighted | None) -> None:
-        # a highlight posted by the last history reload can still be queued when the app closes and
-        # its widgets are gone (seen on a loaded machine): there is nothing left to show it in
-        if not self.query("#runs") or not self.query("#run-detail"):
-            return
         self._show_run_detail()
 
+    @while_shown
     def _show_run_detail(self) -> None:
         row = self._run_row = self._read_selected_run()
         detail = self.query_one("#run-detail", Static)
@@ -698,6 +707,7 @@ class SixcalApp(App[int]):
                 out.append(f"  {p.with_suffix('.pdf')}")
         return out
 
+    @while_shown
     def _update_history_buttons(self) -> None:
         row = self._selected_run()
         active = self.bridge.active
@@ -746,12 +756,14 @@ class SixcalApp(App[int]):
             return
         self.call_from_thread(self._certificate_made, cert.number, paths.get("pdf"))
 
+    @while_shown
     def _certificate_made(self, number: str, pdf: Path | None) -> None:
         self.notify(f"certificate {number}: {pdf}", timeout=15)
         self._show_run_detail()
 
     # ------------------------------------------------------------------ app
     @on(TabbedContent.TabActivated)
+    @while_shown
     def _tab_activated(self, event: TabbedContent.TabActivated) -> None:
         # focus follows the tab, so no key lands in a field of a hidden tab
         target = {"procedures": "#proc-list", "run": "#steps", "history": "#runs"}.get(event.pane.id or "")
