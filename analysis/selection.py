@@ -23,6 +23,35 @@ def select_segments(segments: Iterable[Segment], pattern: str) -> list[Segment]:
     return sorted((s for s in segments if fnmatch.fnmatchcase(s.label, pattern)), key=lambda s: s.start)
 
 
+#: the segments each analysis reads when none are named, in order of preference ({channel} is the
+#: analysed channel): the first pattern that matches a segment of the run is used, by the engine's
+#: analysis steps and by ``rig analyze`` alike, so re-analysing a run repeats the run
+DEFAULT_PATTERNS: dict[str, tuple[str, ...]] = {
+    "tilt": ("tilt/{channel}/*",),
+    "step": ("step/{channel}/*",),
+    "earth-rotation": ("earth/*",),
+    "gravity": ("gravity/*", "earth/*"),
+    "allan": ("noise/*",),
+    "psd": ("noise/*",),
+    "ord": ("noise/*",),
+    "temperature": ("noise/*",),
+}
+
+
+def default_patterns(method: str, channel: str | None = None) -> list[str]:
+    """The patterns ``method`` looks for when no segments are named, most preferred first."""
+    return [p.format(channel=channel or "*") for p in DEFAULT_PATTERNS[method]]
+
+
+def choose_pattern(segments: Sequence[Segment], explicit: str | None, method: str, channel: str | None = None) -> str:
+    """``explicit``, else the first default pattern of ``method`` that matches one of ``segments``, else
+    the first default (whose empty selection the analysis then refuses, naming the run's labels)."""
+    if explicit:
+        return explicit
+    patterns = default_patterns(method, channel)
+    return next((p for p in patterns if select_segments(segments, p)), patterns[0])
+
+
 def merge_windows(segments: Iterable[Segment]) -> list[tuple[float, float]]:
     """The union of the segments' ``[start, end)`` windows as disjoint sorted intervals: windows that
     overlap or touch (one ends where the next starts) become one."""

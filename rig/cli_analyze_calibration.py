@@ -24,6 +24,7 @@ from analysis.geometry import TiltGeometry
 from analysis.io import AnalysisInputError
 from analysis.motion import DetectionOptions
 from analysis.results import StepCalibrationResult
+from analysis.selection import default_patterns
 from analysis.uncertainty import UncertaintyBudget
 from rig.calibration_context import CalibrationContext
 from rig.cli_analyze_common import add_inputs, note, print_json, select_run_segments
@@ -87,7 +88,7 @@ def _run_tilt(args: argparse.Namespace) -> int:
     geo_given = any(v is not None for v in (args.lever, args.height_mm, args.length_mm))
     if args.angle is not None and geo_given:
         raise AnalysisInputError("give either --angle or --lever/--height-mm/--length-mm, not both")
-    sel = select_run_segments(args.files, args.segment, [f"tilt/{args.channel}/*"])
+    sel = select_run_segments(args.files, args.segment, default_patterns("tilt", args.channel))
     ctx = _context(args)
     geometry = None
     if args.angle is None:
@@ -109,7 +110,7 @@ def _run_tilt(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------------ step
 def _run_step(args: argparse.Namespace) -> int:
-    sel = select_run_segments(args.files, args.segment, [f"step/{args.channel}/*"])
+    sel = select_run_segments(args.files, args.segment, default_patterns("step", args.channel))
     ctx = _context(args)
     height_mm = _given(args.height_mm, ctx.accelerometer_step * 1e3)
     opts = StepTableOptions(guard_s=args.guard_s, window_s=args.window_s, trend_order=args.trend_order,
@@ -126,7 +127,7 @@ def _run_earth(args: argparse.Namespace) -> int:
     chans = tuple(c.strip() for c in args.channels.split(","))
     if len(chans) != 3 or not all(chans):
         raise AnalysisInputError(f"--channels needs three names (horizontal, horizontal, vertical), got {args.channels!r}")
-    sel = select_run_segments(args.files, args.segment, ["earth/*"])
+    sel = select_run_segments(args.files, args.segment, default_patterns("earth-rotation"))
     ctx = _context(args)
     r = analyze_earth_rotation(
         args.files, _given(args.latitude, ctx.latitude_deg), channels=(chans[0], chans[1], chans[2]),
@@ -150,7 +151,7 @@ def _run_earth(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------------ gravity
 def _run_gravity(args: argparse.Namespace) -> int:
-    sel = select_run_segments(args.files, args.segment, ["gravity/*", "earth/*"])
+    sel = select_run_segments(args.files, args.segment, default_patterns("gravity", args.channel))
     ctx = _context(args)
     r = analyze_gravity(args.files, args.channel, _given(args.g, ctx.gravity), segments=sel.segments,
                         pattern=sel.pattern or "earth/*", section_s=args.section_s, points=args.points,

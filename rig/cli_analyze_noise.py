@@ -29,7 +29,7 @@ from analysis.psd import (
     welch_psd,
 )
 from analysis.reference_compare import compare_with_self_noise, reference_psd
-from analysis.selection import pieces_in
+from analysis.selection import default_patterns, pieces_in
 from analysis.self_noise import (
     TemperatureSegment,
     channel_quantity,
@@ -55,7 +55,7 @@ from rig.cli_types import positive_number
 from rig.engine.progress import FractionProgress
 from rig.run_segments import is_run_dir, segment_temperature
 
-DEFAULT_PATTERN = "noise/*"
+DEFAULT_PATTERN = default_patterns("allan")[0]  # as the engine: noise/*
 INT32_FULL_SCALE = 2**31 - 1  # the recorder's clip level in counts
 
 

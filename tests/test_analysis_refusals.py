@@ -101,3 +101,28 @@ def test_the_engines_noise_step_refuses_a_pattern_that_matches_nothing(tmp_path)
     # before: an empty selection analysed the whole recording and reported it as noise/b
     assert analysis["status"] == "failed"
     assert "'noise/b'" in analysis["message"] and "noise/a" in analysis["message"]
+
+
+def test_the_engines_noise_step_without_segments_reads_what_rig_analyze_reads(tmp_path, capsys):
+    # both default to noise/*: a procedure's `analyze: {method: allan}` and `rig analyze allan RUN_DIR`
+    # of its run agree, and neither takes in the tilt-like recording beside the noise
+    import json
+
+    from tests.engine_runs import plan_for, run
+
+    plan = plan_for(tmp_path, """
+        procedure: noise_beside_other_data
+        requires: [imu]
+        steps:
+          - record: {duration: 2 min, label: noise/a}
+          - record: {duration: 1 min, label: other/b}
+          - analyze: {method: allan, name: allan}
+        """)
+    out = run(plan, tmp_path)
+    assert out.status == "completed", out.message
+    engine = json.loads((out.run_dir / "results" / "allan.json").read_text())["results"]["HJX"]
+    capsys.readouterr()
+    assert main(["analyze", "allan", str(out.run_dir), "--channel", "HJX", "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert engine["allan"]["n_samples"] == 120 * 100  # noise/a only (before: all three minutes)
+    assert engine["allan"]["adev"] == cli["adev"]

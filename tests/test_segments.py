@@ -86,3 +86,15 @@ def test_engine_and_rig_analyze_choose_the_same_samples(run_dir, capsys):
                  "--scale", repr(scale), "--json"]) == 0
     cli = json.loads(capsys.readouterr().out)
     assert cli["taus"] == allan.taus and cli["adev"] == allan.adev  # to the last digit
+
+
+def test_the_default_pattern_is_the_first_that_matches_the_run():
+    from analysis.selection import choose_pattern
+
+    earth_only = [Segment(label="earth/pos1", start=T0, end=T0 + 10)]
+    both = [*earth_only, Segment(label="gravity/up", start=T0 + 20, end=T0 + 30)]
+    assert choose_pattern(earth_only, None, "gravity", "HNZ") == "earth/*"
+    assert choose_pattern(both, None, "gravity", "HNZ") == "gravity/*"
+    assert choose_pattern(both, "earth/pos1", "gravity", "HNZ") == "earth/pos1"
+    assert choose_pattern(both, None, "tilt", "HJX") == "tilt/HJX/*"  # nothing matches: the first, refused later
+    assert choose_pattern(both, None, "allan") == "noise/*"

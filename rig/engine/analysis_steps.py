@@ -14,6 +14,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from analysis.selection import choose_pattern
 from rig.calibration_context import CalibrationContext
 from rig.config import CHANNELS, GYRO_CHANNELS, RigConfig, SensorInventory, SensorSpec
 from rig.engine.analysis_beyond import METHODS as BEYOND_METHODS
@@ -28,7 +29,8 @@ def _tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list
     from analysis.calibration_tilt import analyze_tilt
 
     channel = action.args.channel or "HJY"
-    pattern = action.args.segments  # as written: 'tilt/HJY/pos1' selects the whole position
+    # as written: 'tilt/HJY/pos1' selects the whole position
+    pattern = choose_pattern(segments, action.args.segments, "tilt", channel)
     angle = action.args.angle_rad
     res = analyze_tilt([run_dir], channel, segments=segments, pattern=pattern, geometry=ctx.tilt,
                        angle_rad=angle, angle_tol_rad=ctx.angle_tolerance(angle),
@@ -41,7 +43,7 @@ def _step(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list
 
     channel = action.args.channel or "HNZ"
     height = action.args.height or ctx.accelerometer_step
-    pattern = action.args.segments
+    pattern = choose_pattern(segments, action.args.segments, "step", channel)
     res = analyze_step([run_dir], channel, segments=segments, pattern=pattern, height_mm=height * 1e3,
                        height_tol_mm=ctx.gauge_tolerance * 1e3, time_base_ppm=ctx.time_base_ppm,
                        with_figure=False)
@@ -52,7 +54,7 @@ def _earth(action: Action, run_dir: Path, ctx: CalibrationContext, segments: lis
     from analysis.calibration_earth import analyze_earth_rotation
 
     res = analyze_earth_rotation([run_dir], ctx.latitude_deg, segments=segments,
-                                 pattern=action.args.segments or "earth/*",
+                                 pattern=choose_pattern(segments, action.args.segments, "earth-rotation"),
                                  latitude_tol_deg=ctx.latitude_tol_deg, with_figure=False)
     return res, "HJ*"
 
@@ -62,7 +64,8 @@ def _gravity(action: Action, run_dir: Path, ctx: CalibrationContext, segments: l
 
     channel = action.args.channel or "HNZ"
     res = analyze_gravity([run_dir], channel, ctx.gravity, segments=segments,
-                          pattern=action.args.segments or "earth/*", g_tol=ctx.gravity_uncertainty,
+                          pattern=choose_pattern(segments, action.args.segments, "gravity", channel),
+                          g_tol=ctx.gravity_uncertainty,
                           with_figure=False)
     return res, channel
 
@@ -76,15 +79,16 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
         from analysis.self_noise import TemperatureSegment
         from rig.engine.channel_jobs import noise_of_channel
 
-        pattern = action.args.segments or ("noise/*" if kind == "temperature" else None)
-        chosen = select_segments(segments, pattern) if pattern else None
-        if pattern and not chosen:  # an empty selection must not mean "all data"
+        # the same default as `rig analyze` (noise/*): an empty selection must not mean "all data"
+        pattern = choose_pattern(segments, action.args.segments, kind, action.args.channel)
+        chosen = select_segments(segments, pattern)
+        if not chosen:
             raise no_segments([run_dir], [pattern], segments)
         channels = [action.args.channel] if action.args.channel else [
             c for c in CHANNELS if sensor.is_connected(c)]
         recordings = [
             TemperatureSegment(segment=s, temperature=t, temperature_std=sd)
-            for s in chosen or []
+            for s in chosen
             for t, sd in [segment_temperature(run_dir, s.label, s.start, s.end)]
         ] if kind == "temperature" else []
 
