@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.io import AnalysisInputError, Segment
+from rig.config import DEFAULT_RIG, load_rig
 from rig.engine.events import Reading, SegmentEnd, SegmentStart
 from rig.engine.journal import JournalTail
 
@@ -76,15 +77,27 @@ def journal_readings(run_dir: str | Path, instrument: str, quantity: str = "temp
     return list(_digest(run_dir).readings.get((instrument, quantity), []))
 
 
+def instruments_of_kind(run_dir: str | Path, kind: str) -> list[str]:
+    """The names the run's own rig file gives its instruments of ``kind`` (``thermometer``, ...): a lab's
+    rig file names them as it likes, and the journal's readings go by those names. A directory without
+    its rig file (made by another program) is read with the lab's default rig file, as for the
+    calibration context."""
+    own = Path(run_dir) / "rig.yaml"
+    rig = load_rig(own if own.is_file() else DEFAULT_RIG)
+    return [name for name, cfg in rig.instruments.items() if cfg.kind == kind]
+
+
 def segment_temperature(
     run_dir: str | Path, label: str, start: float, end: float, note: Callable[[str], None] | None = None
 ) -> tuple[float, float | None]:
-    """Mean and std of the multimeter inside a segment (else the controller PV, else the label's '45C')."""
-    for instrument in ("multimeter", "temperature"):
-        vals = [v for t, v in journal_readings(run_dir, instrument) if start <= t < end]
+    """Mean and std of the reference thermometers inside a segment (else the temperature controllers'
+    PV, else the label's '45C')."""
+    for kind in ("thermometer", "temperature_controller"):
+        vals = [v for name in instruments_of_kind(run_dir, kind)
+                for t, v in journal_readings(run_dir, name) if start <= t < end]
         if vals:
-            if instrument != "multimeter" and note:
-                note(f"{label}: no multimeter readings, using the temperature controller's PV")
+            if kind != "thermometer" and note:
+                note(f"{label}: no reference thermometer readings, using the temperature controller's PV")
             return float(np.mean(vals)), float(np.std(vals, ddof=1)) if len(vals) > 1 else None
     tail = label.rsplit("/", 1)[-1].upper().removesuffix("C").removesuffix("DEG")
     try:

@@ -14,7 +14,7 @@ from pydantic import TypeAdapter
 from drivers.clock import ManualClock
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
-from rig.engine.engine import Progress
+from rig.engine.engine import Engine, Progress
 from rig.engine.events import (
     EVENTS,
     Analysis,
@@ -193,6 +193,9 @@ class _Bridge(RunBridge, _Recording):
                            on_outcome=lambda *a: None, show_prompt=lambda *a: None)
         _Recording.__init__(self)
 
+    def know_engine(self, engine: Engine) -> None:
+        self.engine = engine  # as the TUI's start does, without its live-panel monitor
+
     def on_event(self, ev: JournalEvent) -> None:
         self.got_events.append(ev)
         super().on_event(ev)
@@ -211,7 +214,7 @@ def test_the_tui_the_progress_printer_and_the_journal_receive_the_same_events(tm
     seen = Callbacks()
     outcome = run_virtual(start_run(plan, rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
                                     runs_dir=tmp_path / "runs", operator=ScriptedOperator(), unattended=True,
-                                    observers=[printer, bridge, seen]))
+                                    observers=[printer, bridge, seen], on_engine=bridge.know_engine))
     assert outcome.status == "completed", outcome.message
     journal = list(read_journal(outcome.run_dir))
     kinds = [e.event for e in journal]

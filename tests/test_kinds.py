@@ -285,3 +285,57 @@ def test_each_instrument_entry_is_checked_against_its_own_kind(write):
     assert f"{p}:5:{lines[4].index('profile') + 1}: unknown key 'profile'" in text  # a controller's, not a table's
     assert "unknown instrument kind 'climate_chamber' (kinds: temperature_controller, step_table, imu, thermometer)" in text
     assert "a temperature_controller uses driver 'modbus_rtu', not 'metrahit'" in text
+
+
+# ----------------------------------------------------------------------------- an imu by another name
+def test_record_needs_an_instrument_of_kind_imu_whatever_the_rig_file_calls_it(tmp_path):
+    text = DEFAULT_SIM_RIG.read_text().replace("\n  imu:\n    kind: imu\n", "\n  imu50:\n    kind: imu\n", 1)
+    rig = tmp_path / "rig.sim.yaml"
+    rig.write_text(text)
+    proc = """
+        procedure: named_imu
+        requires: [imu50]
+        steps:
+          - record: {duration: 30 s, label: noise/a}
+        """
+    plan = _plan(tmp_path, rig, proc)  # before: "'record' needs the imu" although the rig has one
+    with pytest.raises(DiagnosticError, match="'record' needs the imu: add 'imu50' to 'requires'"):
+        _plan(tmp_path, rig, proc.replace("requires: [imu50]", "requires: []"))
+    out = run_virtual(start_run(plan, rig_path=rig, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
+                                runs_dir=tmp_path / "runs", operator=ScriptedOperator(), unattended=True))
+    assert out.status == "completed", out.message
+    readings = {e["instrument"] for e in journal_dicts(out.run_dir) if e["event"] == "reading"}
+    assert "imu50" in readings and "imu" not in readings
+    assert list((out.run_dir / "data").rglob("*HJX*"))
+
+
+def test_temperatures_are_read_from_the_thermometer_whatever_the_rig_file_calls_it(tmp_path):
+    # a lab's rig file calls its multimeter 'dmm': the segment temperature and the certificate's
+    # environmental conditions come from it, not from the controller's PV or from nothing
+    from rig.certificate.compose import _environment, _Run
+    from rig.engine.journal import read_journal
+    from rig.run_segments import journal_readings, load_segments, segment_temperature
+
+    text = DEFAULT_SIM_RIG.read_text()
+    assert "\n  multimeter:\n    kind: thermometer\n" in text
+    rig = tmp_path / "rig.sim.yaml"
+    rig.write_text(text.replace("\n  multimeter:\n    kind: thermometer\n", "\n  dmm:\n    kind: thermometer\n", 1))
+    plan = _plan(tmp_path, rig, """
+        procedure: named_thermometer
+        requires: [imu, temperature, dmm]
+        steps:
+          - temperature.set: {setpoint: 40 degC}
+          - wait: 20 min
+          - record: {duration: 10 min, label: noise/warm}
+        """)
+    out = run_virtual(start_run(plan, rig_path=rig, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
+                                runs_dir=tmp_path / "runs", operator=ScriptedOperator(), unattended=True))
+    assert out.status == "completed", out.message
+    (seg,) = load_segments(out.run_dir)
+    dmm = [v for t, v in journal_readings(out.run_dir, "dmm") if seg.start <= t < seg.end]
+    pv = [v for t, v in journal_readings(out.run_dir, "temperature") if seg.start <= t < seg.end]
+    assert len(dmm) >= 5 and pv and abs(sum(pv) / len(pv) - sum(dmm) / len(dmm)) > 0.05  # they differ
+    mean, _ = segment_temperature(out.run_dir, seg.label, seg.start, seg.end)
+    assert mean == pytest.approx(sum(dmm) / len(dmm))  # before: the controller's PV
+    env = _environment([_Run(path=out.run_dir, meta={}, events=list(read_journal(out.run_dir)), plan={})])
+    assert env.n_readings >= len(dmm) and env.source == "dmm probe at the sensor"  # before: no readings

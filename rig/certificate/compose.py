@@ -56,7 +56,7 @@ from rig.engine.events import Analysis, JournalEvent, Reading, RunEnd, RunStart
 from rig.engine.journal import read_journal
 from rig.engine.recorder import station_code
 from rig.history import History, HistoryEntry, drift_values
-from rig.run_segments import is_run_dir
+from rig.run_segments import instruments_of_kind, is_run_dir
 
 DEG = 180.0 / math.pi
 GYRO_UNIT = "counts/(rad/s)"
@@ -390,12 +390,15 @@ def _procedure(run: _Run, repo: Path) -> ProcedureRun:
 
 
 def _environment(runs: list[_Run]) -> Environment:
+    # the reference thermometers by kind: each run's own rig file names them
+    names = {r.path: instruments_of_kind(r.path, "thermometer") for r in runs}
+    shown = ", ".join(dict.fromkeys(n for ns in names.values() for n in ns)) or "reference thermometer"
     vals = [e.value for r in runs for e in r.events
-            if isinstance(e, Reading) and e.instrument == "multimeter" and e.value is not None]
+            if isinstance(e, Reading) and e.instrument in names[r.path] and e.value is not None]
     if not vals:
-        return Environment(source="multimeter (no readings in these runs)", n_readings=0, mean=None, minimum=None,
+        return Environment(source=f"{shown} (no readings in these runs)", n_readings=0, mean=None, minimum=None,
                            maximum=None)
-    return Environment(source="multimeter probe at the sensor", n_readings=len(vals), mean=float(np.mean(vals)),
+    return Environment(source=f"{shown} probe at the sensor", n_readings=len(vals), mean=float(np.mean(vals)),
                        minimum=float(min(vals)), maximum=float(max(vals)))
 
 

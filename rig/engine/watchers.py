@@ -48,16 +48,17 @@ class Watchers:
     async def _record_loop(self) -> None:
         assert self.recorder is not None and self.conn.imu is not None
         rec = self.recorder
+        name = self._imu_name()
         while True:
             try:
                 async for batch in self.conn.imu.batches():
                     rec.add(batch)
                     self.conditions.last_imu_frame = self.clock.now()
-                    self._mark_alive("imu")
+                    self._mark_alive(name)
                     if rec.due():
                         await rec.flush()
             except InstrumentLinkLost as exc:
-                self._mark_lost("imu", exc)
+                self._mark_lost(name, exc)
                 self.journal.write("error", message=str(exc))
                 await self.clock.sleep(1.0)
             except InstrumentError as exc:
@@ -65,13 +66,17 @@ class Watchers:
                 await rec.flush()
                 await self.clock.sleep(0.5)
 
+    def _imu_name(self) -> str:
+        """The rig file's name of its IMU (``imu`` in the shipped rig files, but the rig file decides)."""
+        return next((name for name, _ in self.conn.instances("imu")), "imu")
+
     async def _readings_loop(self) -> None:
         interval = self.rig.recording.reading_interval
         while True:
             await self.read_temperatures()
             if self.recorder is not None and self.recorder.stats.last_temperatures:
                 fog, acc, board = (self.recorder.stats.last_temperatures + [None] * 3)[:3]
-                self.journal.write("reading", instrument="imu", quantity="temperature", value=fog,
+                self.journal.write("reading", instrument=self._imu_name(), quantity="temperature", value=fog,
                                    accelerometer=acc, board=board, unit="degC")
             await self.clock.sleep(interval)
 

@@ -29,8 +29,11 @@ class PlainSteps(Parameters):
         args = self.validate_args(Record, doc, loc, body if isinstance(body, dict) else {"duration": body})
         if not isinstance(args, Record):
             return
-        if "imu" not in requires:
-            self.error(doc.mark(loc, key=True), "'record' needs the imu: add it to 'requires'")
+        # the rig file names its instruments: what 'record' needs is one of kind imu, whatever its name
+        imus = [n for n, cfg in self.rig.instruments.items() if cfg.kind == "imu"]
+        if not any(n in requires for n in imus):
+            wanted = f"'{imus[0]}'" if imus else f"an imu (rig '{self.rig.name}' has none)"
+            self.error(doc.mark(loc, key=True), f"'record' needs the imu: add {wanted} to 'requires'")
         # a labelled record is one action: it opens and closes its own segment
         self.emit(doc, loc, "record", args=RecordArgs(duration=args.duration, label=args.label),
                   duration=args.duration, description=f"record {fmt_s(args.duration)}", resume=resume)

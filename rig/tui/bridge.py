@@ -183,14 +183,17 @@ class RunBridge:
         self._post(self._on_event, ev)
 
     def _take_reading(self, ev: Reading) -> None:
-        inst, value = ev.instrument, ev.value
+        value = ev.value
         if value is None:
             return
-        if inst == "temperature":
+        # by kind: the rig file names its instruments as it likes
+        kinds = self.engine.conn.kinds if self.engine is not None else {}
+        kind = kinds.get(ev.instrument, ev.instrument)
+        if kind == "temperature_controller":
             self.live.pv_c = float(value)
-        elif inst == "multimeter":
+        elif kind == "thermometer":
             self.live.multimeter_c = float(value)
-        elif inst == "imu":
+        elif kind == "imu":
             self.live.imu_c = float(value)
 
     async def _monitor(self, engine: Engine) -> None:
