@@ -163,6 +163,7 @@ def _read_channel(sources: Sequence[str | Path], channel: str,
         return []  # the caller's segment selection says what is missing
     if len(st) == 0:
         raise AnalysisInputError(f"channel {channel} not found in {', '.join(map(str, sources))}")
+    _one_sensor_one_rate(st, channel, sources)
     st.sort(keys=["starttime"])
     if _back_to_back(st):
         pieces = [_joined(st, channel)]
@@ -187,6 +188,23 @@ def _read_channel(sources: Sequence[str | Path], channel: str,
             f"channel {channel} in {', '.join(map(str, sources))}: {bad} of {total} samples are NaN or infinite"
         )
     return pieces
+
+
+def _one_sensor_one_rate(st: obspy.Stream, channel: str, sources: Sequence[str | Path]) -> None:
+    """Refuse what no analysis can pool: one channel of two sensors (network.station.location), or
+    one sensor's channel at two sampling rates (files from another program may hold either)."""
+    where = ", ".join(map(str, sources))
+    ids = sorted({tr.id for tr in st})
+    if len(ids) > 1:
+        raise AnalysisInputError(
+            f"{where}: channel {channel} of {len(ids)} sensors ({', '.join(ids)}): give one sensor's files")
+    rates = sorted({float(tr.stats.sampling_rate) for tr in st})
+    if len(rates) > 1:
+        first = {r: min(tr.stats.starttime for tr in st if tr.stats.sampling_rate == r) for r in rates}
+        raise AnalysisInputError(
+            f"{where}: channel {ids[0]} at {len(rates)} sampling rates ("
+            + ", ".join(f"{r:g} Hz from {first[r].isoformat()}" for r in rates)
+            + "): analyse each rate's part on its own")
 
 
 def _back_to_back(st: obspy.Stream) -> bool:

@@ -29,6 +29,7 @@ from analysis.uncertainty import UncertaintyBudget
 from rig.calibration_context import CalibrationContext
 from rig.cli_analyze_common import add_inputs, note, print_json, select_run_segments
 from rig.cli_guard import guarded
+from rig.cli_types import accelerometer_channel, gyro_channel
 
 DEG_H = math.pi / 180.0 / 3600.0  # 1 deg/h in rad/s
 
@@ -193,7 +194,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("tilt", help="FOG scale factor from tilt-table steps (counts per rad/s)")
     _common(p)
     _detection(p, 8.0)
-    p.add_argument("--channel", default="HJY", help="gyro channel (default HJY)")
+    p.add_argument("--channel", default="HJY", type=gyro_channel, help="gyro channel (default HJY)")
     p.add_argument("--angle", type=float, help="input angle per step in rad (instead of the geometry)")
     p.add_argument("--angle-tol", type=float, default=None,
                    help="tolerance of --angle, rad (rectangular; default: the rig file's temperature set-up "
@@ -212,7 +213,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("step", help="accelerometer scale factor from step-table steps (counts per m/s²)")
     _common(p)
     _detection(p, 12.0)
-    p.add_argument("--channel", default="HNZ", help="accelerometer channel (default HNZ)")
+    p.add_argument("--channel", default="HNZ", type=accelerometer_channel,
+                   help="accelerometer channel (default HNZ)")
     p.add_argument("--height-mm", type=float, default=None, help="table displacement (default: rig file)")
     p.add_argument("--height-tol-mm", type=float, default=None, help="its tolerance (default: rig file gauge)")
     p.add_argument("--window-s", type=float, default=0.5, help="quiet window each side of a step (default 0.5 s)")
@@ -232,7 +234,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("gravity", help="vertical accelerometer scale factor against local gravity")
     _common(p)
-    p.add_argument("--channel", default="HNZ", help="vertical accelerometer channel (default HNZ)")
+    p.add_argument("--channel", default="HNZ", type=accelerometer_channel,
+                   help="vertical accelerometer channel (default HNZ)")
     p.add_argument("--g", type=float, default=None, help="local gravity in m/s² (default: the rig file's site)")
     p.add_argument("--g-tol", type=float, default=None,
                    help="tolerance of g in m/s² (default: the rig file's gravity_uncertainty)")

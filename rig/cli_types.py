@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 
 
 def positive_number(text: str) -> float:
@@ -32,4 +33,26 @@ def seed_number(text: str) -> int:
     return value
 
 
-__all__ = ["positive_number", "seed_number"]
+def _channel_of(instrument: str, what: str) -> Callable[[str], str]:
+    """A SEED channel code whose instrument letter (the second) is ``instrument``: J for a rotation
+    rate sensor, N for an accelerometer (SEED manual, appendix A), so a gyro analysis is not run on an
+    accelerometer channel, or the other way round, and reported in the wrong unit."""
+
+    def parse(text: str) -> str:
+        code = text.strip().upper()
+        if len(code) != 3 or not code.isalnum():
+            raise argparse.ArgumentTypeError(f"expected a three-letter SEED channel code, got {text!r}")
+        if code[1] != instrument:
+            raise argparse.ArgumentTypeError(
+                f"{code} is not {what} (its second letter would be {instrument}, as in H{instrument}Z)")
+        return code
+
+    parse.__name__ = f"{what.split()[-1]}_channel"
+    return parse
+
+
+gyro_channel = _channel_of("J", "a rotation-rate (gyro) channel")
+accelerometer_channel = _channel_of("N", "an accelerometer channel")
+
+
+__all__ = ["accelerometer_channel", "gyro_channel", "positive_number", "seed_number"]

@@ -85,3 +85,26 @@ def test_day_files_back_to_back_join_as_obspy_merges_them_and_a_gap_or_overlap_s
     _write(over / "b.mseed", data[990:2000], start=9.9)
     (piece,) = _read_channel([over], "HJX")
     assert np.array_equal(piece.data, data[:2000])
+
+
+def _trace(data, *, station="I0083", rate=100.0, start=0.0):
+    return obspy.Trace(np.asarray(data, dtype=np.int32), header={
+        "network": "XX", "station": station, "location": "00", "channel": "HJX", "sampling_rate": rate,
+        "starttime": obspy.UTCDateTime(start)})
+
+
+def test_one_channel_of_two_sensors_is_refused_not_pooled(tmp_path):
+    # a file from another program may hold several sensors: pooling them is no sensor's noise
+    f = tmp_path / "two.mseed"
+    obspy.Stream([_trace(np.arange(3000)), _trace(np.arange(3000), station="I0025")]).write(str(f), format="MSEED")
+    with pytest.raises(AnalysisInputError, match=r"channel HJX of 2 sensors \(XX.I0025.00.HJX, XX.I0083.00.HJX\)"):
+        read_channel([f], "HJX")
+
+
+def test_one_channel_at_two_sampling_rates_is_refused_with_where_each_starts(tmp_path):
+    f = tmp_path / "rates.mseed"
+    obspy.Stream([_trace(np.arange(3000)), _trace(np.arange(3000), rate=50.0, start=100.0)]).write(
+        str(f), format="MSEED")
+    # before: ObsPy's "Can not merge traces with same ids ... but differing sampling rates" as a traceback
+    with pytest.raises(AnalysisInputError, match=r"2 sampling rates \(50 Hz from 1970-01-01T00:01:40, 100 Hz from"):
+        read_channel([f], "HJX")

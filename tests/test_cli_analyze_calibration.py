@@ -214,3 +214,15 @@ def test_earth_rotation_nc_channel(capsys, tmp_path):
     cs.write_mseed(str(path), "HJY", 100.0, [(0.0, np.zeros(13_000))])
     code, out, err = _run(capsys, ["analyze", "earth-rotation", str(path), "--latitude", "48", "--json"])
     assert code == 2 and out == "" and "HJY" in err and "'nc'" in err
+
+
+@pytest.mark.parametrize(("argv", "said"), [
+    (["gravity", "--channel", "HJX"], "HJX is not an accelerometer channel"),
+    (["step", "--channel", "HJZ"], "HJZ is not an accelerometer channel"),
+    (["tilt", "--channel", "HNX"], "HNX is not a rotation-rate (gyro) channel"),
+    (["tilt", "--channel", "HJXX"], "expected a three-letter SEED channel code"),
+])
+def test_a_calibration_on_the_wrong_kind_of_channel_is_refused_before_reading(argv, said, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["analyze", *argv, str(tmp_path / "never-read.mseed")])
+    assert exc.value.code == 2 and said in capsys.readouterr().err

@@ -145,6 +145,28 @@ def test_nc_channel_on_the_chosen_sensor(write, capsys, monkeypatch, repo):
     assert "F:6:38: channel HJY is 'nc' (not connected) on sensor 0025" in errors_of(err, p)
 
 
+def test_an_analysis_on_the_wrong_kind_of_channel(write, capsys, monkeypatch, repo):
+    # a gyro method on an accelerometer (or the other way round) would report a scale factor in the
+    # wrong unit; it is refused where it is written
+    monkeypatch.chdir(repo)
+    p = write("p.yaml", """
+        procedure: p
+        requires: [imu]
+        steps:
+          - analyze: {method: gravity, channel: HJX}
+          - analyze: {method: tilt, channel: HNZ}
+          - analyze: {method: accelerometer-tilt, channel: HNZ}
+          - analyze: {method: allan, channel: HNZ}
+        """)
+    rc, _, err = validate(capsys, p)
+    assert rc == 2
+    assert errors_of(err, p) == [
+        "F:4:41: channel: analysis 'gravity' needs an accelerometer channel (HNX, HNY, HNZ), got HJX",
+        "F:5:38: channel: analysis 'tilt' needs a gyro channel (HJX, HJY, HJZ), got HNZ",
+        "F:6:52: channel: analysis 'accelerometer-tilt' needs a horizontal accelerometer channel (HNX, HNY), got HNZ",
+    ]
+
+
 def test_include_cycle(write, capsys, monkeypatch, repo):
     monkeypatch.chdir(repo)
     write("b.yaml", """

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from rig.config import CHANNELS, PositiveDuration, PositiveLength, StepDuration
+from rig.config import ACCEL_CHANNELS, CHANNELS, GYRO_CHANNELS, PositiveDuration, PositiveLength, StepDuration
 from rig.units import Quantity, UnitError, parse_quantity
 
 PARAM_TYPES = (
@@ -154,6 +154,17 @@ class Prompt(Strict):
     mount: Mount | None = None
 
 
+#: the channels an analysis method can calibrate, where it is not any channel: a gyro method run on an
+#: accelerometer would report a scale factor in the wrong unit
+ANALYSIS_CHANNELS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "tilt": ("a gyro channel", GYRO_CHANNELS),
+    "tilt-crosscheck": ("a horizontal gyro channel", ("HJX", "HJY")),
+    "step": ("an accelerometer channel", ACCEL_CHANNELS),
+    "gravity": ("an accelerometer channel", ACCEL_CHANNELS),
+    "accelerometer-tilt": ("a horizontal accelerometer channel", ("HNX", "HNY")),
+}
+
+
 class Analyze(Strict):
     """Run an analysis on the run's data (selected by segment label pattern)."""
 
@@ -170,9 +181,12 @@ class Analyze(Strict):
 
     @field_validator("channel")
     @classmethod
-    def _channel(cls, v: str | None) -> str | None:
+    def _channel(cls, v: str | None, info: ValidationInfo) -> str | None:
         if v is not None and v not in CHANNELS:
             raise ValueError(f"unknown channel {v!r} (channels: {', '.join(CHANNELS)})")
+        wanted = ANALYSIS_CHANNELS.get(info.data.get("method", ""))
+        if v is not None and wanted is not None and v not in wanted[1]:
+            raise ValueError(f"analysis {info.data['method']!r} needs {wanted[0]} ({', '.join(wanted[1])}), got {v}")
         return v
 
     @field_validator("channels")
