@@ -36,15 +36,19 @@ def test_a_single_job_and_a_disabled_pool_run_here(monkeypatch):
     assert channel_pool.map_channels(_pid, [(0,)]) == [os.getpid()]
     channel_pool.shutdown()
     monkeypatch.setenv("SIXCAL_ANALYSIS_PROCESSES", "0")
-    assert channel_pool.map_channels(_pid, [(0,), (1,)]) == [os.getpid()] * 2
+    assert channel_pool.map_channels(os.getpid, [(), ()]) == [os.getpid()] * 2
 
 
 def test_a_dead_worker_falls_back_to_this_process(monkeypatch):
     from concurrent.futures.process import BrokenProcessPool
 
-    class Broken:
-        def map(self, *a, **k):
+    class Killed:
+        def result(self):
             raise BrokenProcessPool("a worker was killed")
+
+    class Broken:
+        def submit(self, *a, **k):
+            return Killed()
 
         def shutdown(self, **k):
             pass
@@ -65,3 +69,35 @@ def test_workers_know_they_are_workers_and_the_rig_process_does_not():
     channel_pool.shutdown()
     assert channel_pool.map_channels(_is_worker, [(0,), (1,)]) == [True, True]
     assert not channel_pool.in_worker
+
+
+def test_workers_start_while_a_tui_holds_stderr(tmp_path):
+    # as the TUI runs: Textual replaces sys.stderr with a capture whose fileno() is -1, and the
+    # resource tracker multiprocessing starts with the first worker passes that number on (in a
+    # fresh interpreter: this one's tracker may be running already)
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one core: the pool is not used")
+    script = tmp_path / "under_tui.py"
+    script.write_text(
+        "import os, sys\n"
+        "from rig.engine import channel_pool\n"
+        "class Capture:\n"
+        "    def write(self, text): return len(text)\n"
+        "    def flush(self): pass\n"
+        "    def fileno(self): return -1\n"
+        "if __name__ == '__main__':\n"
+        "    sys.stderr = Capture()\n"
+        "    channel_pool.warm_up()\n"
+        "    pids = set(channel_pool.map_channels(os.getpid, [(), ()]))\n"
+        "    print('workers' if os.getpid() not in pids else 'here', flush=True)\n"
+    )
+    repo = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(script)], cwd=repo, capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "PYTHONPATH": str(repo)})
+    # before: ValueError: bad value(s) in fds_to_keep, and the TUI's run could not start
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "workers"

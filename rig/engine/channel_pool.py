@@ -15,10 +15,12 @@ top level behind ``if __name__ == "__main__":`` (the forkserver imports the main
 from __future__ import annotations
 
 import atexit
+import contextlib
 import logging
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+import sys
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
@@ -30,6 +32,7 @@ WORKERS = 2
 _PRELOAD = ["analysis.self_noise", "rig.engine.channel_jobs"]
 _pool: ProcessPoolExecutor | None = None
 _exit_hook_set = False
+_unusable = False  # starting the workers failed once: not tried again in this process
 #: True in a worker process of the pool
 in_worker = False
 
@@ -39,23 +42,61 @@ def _mark_worker() -> None:
     in_worker = True
 
 
+@contextlib.contextmanager
+def _real_stderr() -> Iterator[None]:
+    """The process's own stderr while worker processes start.
+
+    multiprocessing's resource tracker hands ``sys.stderr.fileno()`` to the process it starts; a TUI
+    (Textual) replaces ``sys.stderr`` with a capture whose ``fileno()`` is -1, and starting fails with
+    "bad value(s) in fds_to_keep". The tracker starts once per process, so this is brief.
+    """
+    saved = sys.stderr
+    try:
+        usable = saved is not None and saved.fileno() >= 0
+    except (AttributeError, OSError, ValueError):
+        usable = False
+    if not usable and sys.__stderr__ is not None:
+        sys.stderr = sys.__stderr__
+    try:
+        yield
+    finally:
+        sys.stderr = saved
+
+
 def _get_pool() -> ProcessPoolExecutor | None:
-    global _pool, _exit_hook_set
-    if _pool is None and (os.cpu_count() or 1) >= 2 and os.environ.get("SIXCAL_ANALYSIS_PROCESSES") != "0":
+    global _pool, _exit_hook_set, _unusable
+    if _pool is None and not _unusable and (os.cpu_count() or 1) >= 2 \
+            and os.environ.get("SIXCAL_ANALYSIS_PROCESSES") != "0":
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(_PRELOAD)
         if not _exit_hook_set:
             atexit.register(shutdown)
             _exit_hook_set = True
-        _pool = ProcessPoolExecutor(max_workers=WORKERS, mp_context=ctx, initializer=_mark_worker)
+        try:
+            with _real_stderr():
+                _pool = ProcessPoolExecutor(max_workers=WORKERS, mp_context=ctx, initializer=_mark_worker)
+        except (OSError, ValueError) as exc:
+            _give_up(exc)
     return _pool
+
+
+def _give_up(exc: BaseException) -> None:
+    """No worker processes in this process any more: the analyses run here (slower, same results)."""
+    global _unusable
+    log.warning("analysis worker processes cannot be used (%s); analysing in the rig's process", exc)
+    _unusable = True
+    shutdown()
 
 
 def warm_up() -> None:
     """Start the workers now (they import the analysis modules on the other core while the rig runs)."""
     pool = _get_pool()
     if pool is not None:
-        pool.submit(int)
+        try:
+            with _real_stderr():
+                pool.submit(int)
+        except (OSError, ValueError, BrokenProcessPool) as exc:
+            _give_up(exc)
 
 
 def shutdown() -> None:
@@ -73,8 +114,14 @@ def map_channels(fn: Callable[..., T], jobs: Sequence[tuple[Any, ...]]) -> list[
     pool = _get_pool() if len(jobs) > 1 else None
     if pool is not None:
         try:
-            return list(pool.map(fn, *zip(*jobs, strict=True)))
-        except BrokenProcessPool as exc:  # a worker died (killed, out of memory): do the work here
-            log.warning("analysis worker processes failed (%s); analysing in the rig's process", exc)
-            shutdown()
+            with _real_stderr():  # a worker may be started here
+                futures = [pool.submit(fn, *job) for job in jobs]
+        except (OSError, ValueError, BrokenProcessPool) as exc:
+            _give_up(exc)
+        else:
+            try:
+                return [f.result() for f in futures]
+            except BrokenProcessPool as exc:  # a worker died (killed, out of memory): do the work here
+                log.warning("analysis worker processes failed (%s); analysing in the rig's process", exc)
+                shutdown()
     return [fn(*job) for job in jobs]
