@@ -13,7 +13,7 @@ import pytest
 
 pytest.importorskip("textual")
 
-from textual.widgets import Button, DataTable, Input, Static  # noqa: E402
+from textual.widgets import Button, DataTable, Input, Static, TabbedContent  # noqa: E402
 
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG  # noqa: E402
 from rig.engine.journal import read_journal  # noqa: E402
@@ -214,8 +214,9 @@ async def test_messages_left_in_the_queue_when_the_widgets_are_gone_are_dropped(
         await app.query_one("#tabs").remove()
         await pilot.pause()
         app._run_highlighted(None)
-        app._tab_activated(SimpleNamespace(pane=SimpleNamespace(id="run")))
-        app._tab_activated(SimpleNamespace(pane=SimpleNamespace(id="history")))
+        for tab in ("run", "history"):
+            app._tab_activated(SimpleNamespace(pane=SimpleNamespace(id=tab),
+                                               tabbed_content=SimpleNamespace(active=tab)))
         app._on_event(make_event("action_start", 0.0, index=1, kind="wait", description="soak"))
         app.refresh_live()
         await pilot.pause()
@@ -224,6 +225,8 @@ async def test_messages_left_in_the_queue_when_the_widgets_are_gone_are_dropped(
 
 
 async def test_a_widget_missing_while_the_app_is_shown_still_raises(tmp_path):
+    from types import SimpleNamespace
+
     from textual.css.query import NoMatches
 
     app = _app(tmp_path)
@@ -231,7 +234,32 @@ async def test_a_widget_missing_while_the_app_is_shown_still_raises(tmp_path):
         await app.query_one("#steps").remove()
         await pilot.pause()
         with pytest.raises(NoMatches):
-            app._tab_activated(type("E", (), {"pane": type("P", (), {"id": "run"})})())
+            app._tab_activated(SimpleNamespace(pane=SimpleNamespace(id="run"),
+                                               tabbed_content=SimpleNamespace(active="run")))
+
+
+async def test_stale_tab_activations_do_not_chase_each_other(tmp_path, monkeypatch):
+    # in a real terminal, at the first prompt of a run, an activation of the procedures tab arrived
+    # after the switch to the run tab: each answer focused its tab's table, Textual moved the tab to
+    # the focus, and the two went round for ever (the app stopped answering keys)
+    from collections import Counter
+
+    from textual.widget import Widget
+
+    app = _app(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        tabs = app.query_one("#tabs", TabbedContent)
+        tabs.active = "run"
+        await pilot.pause()
+        calls: Counter[str] = Counter()
+        focus = Widget.focus
+        monkeypatch.setattr(Widget, "focus", lambda self, *a, **k: calls.update([self.id]) or focus(self, *a, **k))
+        for pane in ("procedures", "run"):  # overtaken: the tab is "run" by the time they are handled
+            tabs.post_message(TabbedContent.TabActivated(tabs, tabs.get_tab(pane)))
+        for _ in range(20):
+            await pilot.pause(0.02)
+        assert tabs.active == "run" and app.focused is app.query_one("#steps")
+        assert sum(calls.values()) <= 1, calls  # before: procedures and run taking turns, without end
 
 
 CRASHING = """

@@ -765,12 +765,22 @@ class SixcalApp(App[int]):
     @on(TabbedContent.TabActivated)
     @while_shown
     def _tab_activated(self, event: TabbedContent.TabActivated) -> None:
-        # focus follows the tab, so no key lands in a field of a hidden tab
-        target = {"procedures": "#proc-list", "run": "#steps", "history": "#runs"}.get(event.pane.id or "")
-        if target:
-            self.query_one(target).focus()
-        else:
+        # focus follows the tab, so no key lands in a field of a hidden tab. Textual also moves the tab
+        # to a widget that takes the focus: answering an activation that a later one has overtaken
+        # would start the two chasing each other (procedures -> run -> procedures ..., seen in a real
+        # terminal at the first prompt of a run: the app stopped answering keys)
+        pane = event.pane
+        if event.tabbed_content.active != (pane.id or ""):
+            return
+        target = {"procedures": "#proc-list", "run": "#steps", "history": "#runs"}.get(pane.id or "")
+        if not target:
             self.set_focus(None)
+            return
+        widget = self.query_one(target)
+        focused = widget.screen.focused
+        if focused is not None and pane in focused.ancestors_with_self:
+            return  # the focus is in this tab already
+        widget.focus()
 
     def action_tab(self, tab: str) -> None:
         """Switch tab."""
