@@ -262,6 +262,19 @@ async def test_stale_tab_activations_do_not_chase_each_other(tmp_path, monkeypat
         assert sum(calls.values()) <= 1, calls  # before: procedures and run taking turns, without end
 
 
+async def test_tab_from_the_procedure_list_reaches_the_sensor_then_the_first_parameter(tmp_path):
+    # the scrolling form around the fields was a Tab stop of its own: two Tabs left the focus on the
+    # sensor list, and the "2" of a typed "20 min" switched to the Run tab
+    app = _app(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        assert app.focused is app.query_one("#proc-list")
+        await pilot.press("tab")
+        assert app.focused is app.query_one("#sensor")
+        await pilot.press("tab")
+        field = app.focused
+        assert isinstance(field, Input) and field.id == f"param-{app.selected.params[0].name}"
+
+
 CRASHING = """
 procedure: crash_check
 title: resume check

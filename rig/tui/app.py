@@ -256,7 +256,9 @@ class SixcalApp(App[int]):
         with TabbedContent(initial="procedures", id="tabs"):
             with TabPane("1 Procedures", id="procedures"), Horizontal():
                 yield DataTable(id="proc-list", cursor_type="row", zebra_stripes=True)
-                with VerticalScroll(id="proc-form"):
+                # the form scrolls to the field that has the focus; as a stop of its own in the Tab order it
+                # only took keys a technician meant for the first field
+                with VerticalScroll(id="proc-form", can_focus=False):
                     yield Static("", id="proc-title")
                     yield Label("sensor", classes="param-label")
                     yield Select(self.catalog.sensors(), id="sensor", allow_blank=False,
