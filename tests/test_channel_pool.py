@@ -101,3 +101,46 @@ def test_workers_start_while_a_tui_holds_stderr(tmp_path):
     # before: ValueError: bad value(s) in fds_to_keep, and the TUI's run could not start
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "workers"
+
+
+def test_workers_end_with_a_rig_that_is_killed(tmp_path):
+    # a pool's workers wait on a pipe whose write end they hold themselves: a rig killed with -9 left
+    # them, and their forkserver, waiting for ever (one pair per killed run, found after the suite)
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one core: the pool is not used")
+    script = tmp_path / "rig_to_kill.py"
+    script.write_text(
+        "import os, sys, time\n"
+        "from rig.engine import channel_pool\n"
+        "if __name__ == '__main__':\n"
+        "    channel_pool.warm_up()\n"
+        "    print(*set(channel_pool.map_channels(os.getpid, [(), (), (), ()])), flush=True)\n"
+        "    time.sleep(600)\n"
+    )
+    repo = Path(__file__).resolve().parents[1]
+    proc = subprocess.Popen([sys.executable, str(script)], cwd=repo, stdout=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(repo)})
+    try:
+        workers = [int(p) for p in proc.stdout.readline().split()]
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert workers and proc.pid not in workers
+
+    def alive(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+    deadline = time.monotonic() + 60.0  # the OS's own time: a process ending is no simulated event
+    while any(alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(p) for p in workers)  # before: still there an hour later

@@ -19,7 +19,10 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import select
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -37,9 +40,34 @@ _unusable = False  # starting the workers failed once: not tried again in this p
 in_worker = False
 
 
-def _mark_worker() -> None:
+def _mark_worker(rig_pid: int) -> None:
     global in_worker
     in_worker = True
+    threading.Thread(target=_exit_with_the_rig, args=(rig_pid,), name="rig-watch", daemon=True).start()
+
+
+def _exit_with_the_rig(rig_pid: int) -> None:
+    """End this worker when the rig's process ends, however it ends.
+
+    A pool's workers wait for their next job on a pipe whose write end they hold themselves, so a rig
+    killed without shutting its pool down (kill -9, a power supply switched off under a UPS) left them
+    and their forkserver waiting for ever, some 350 MB each time.
+    """
+    try:
+        fd = os.pidfd_open(rig_pid)
+    except ProcessLookupError:
+        os._exit(0)
+    except (AttributeError, OSError):  # no pidfd (not Linux 5.3+): look every few seconds
+        while True:
+            time.sleep(2.0)
+            try:
+                os.kill(rig_pid, 0)
+            except ProcessLookupError:
+                os._exit(0)
+            except PermissionError:
+                continue
+    select.select([fd], [], [])  # readable when the process has ended
+    os._exit(0)
 
 
 @contextlib.contextmanager
@@ -74,7 +102,8 @@ def _get_pool() -> ProcessPoolExecutor | None:
             _exit_hook_set = True
         try:
             with _real_stderr():
-                _pool = ProcessPoolExecutor(max_workers=WORKERS, mp_context=ctx, initializer=_mark_worker)
+                _pool = ProcessPoolExecutor(max_workers=WORKERS, mp_context=ctx, initializer=_mark_worker,
+                                            initargs=(os.getpid(),))
         except (OSError, ValueError) as exc:
             _give_up(exc)
     return _pool
