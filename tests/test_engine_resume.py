@@ -110,13 +110,17 @@ def test_ctrl_c_aborts_into_a_safe_state_and_keeps_the_data(tmp_path):
 def test_resume_resoaks_when_the_temperature_left_its_band(tmp_path):
     runs = tmp_path / "runs"
     cmd = [sys.executable, "-m", "rig.cli", "run", "procedures/heat_soak.yaml", "--sim", "--sensor", "0083",
-           "--speed", "400", "--set", "temperature=25 degC", "--set", "tolerance=1 K", "--set", "soak=1 h",
+           "--speed", "400", "--set", "temperature=25 degC", "--set", "tolerance=1 K", "--set", "soak=4 h",
            "--yes", "--runs-dir", str(runs)]
     proc = subprocess.Popen(cmd, cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
+        # killed while soaking: once the wait for stability has ended (its `stable` line comes before its
+        # end, and a kill between the two, seen on a loaded machine, repeats the wait rather than
+        # re-soaking) and well before the 4 h soak is over (36 s of real time at 400x)
         def soaking():
             js = list(runs.glob("*/journal.jsonl"))
-            return bool(js) and '"event": "stable"' in js[0].read_text()
+            return bool(js) and any('"event": "action_start"' in ln and '"kind": "record"' in ln
+                                    for ln in js[0].read_text().splitlines())
         assert wait_for(soaking, timeout=90)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(10)
