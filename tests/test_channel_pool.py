@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -71,33 +76,39 @@ def test_workers_know_they_are_workers_and_the_rig_process_does_not():
     assert not channel_pool.in_worker
 
 
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _fresh_interpreter(tmp_path: Path, prelude: str, main: str) -> list[str]:
+    """The command of a fresh interpreter running ``main`` (this process's resource tracker and pool
+    may be running already), with the pool imported and the forkserver's ``__main__`` guard."""
+    script = tmp_path / "pool_script.py"
+    body = "".join(f"    {line}\n" for line in main.strip().splitlines())
+    script.write_text(f"import os, sys, time\nfrom rig.engine import channel_pool\n{prelude}"
+                      f"if __name__ == '__main__':\n{body}")
+    return [sys.executable, str(script)]
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(REPO)}
+
+
 def test_workers_start_while_a_tui_holds_stderr(tmp_path):
     # as the TUI runs: Textual replaces sys.stderr with a capture whose fileno() is -1, and the
-    # resource tracker multiprocessing starts with the first worker passes that number on (in a
-    # fresh interpreter: this one's tracker may be running already)
-    import subprocess
-    import sys
-    from pathlib import Path
-
+    # resource tracker multiprocessing starts with the first worker passes that number on
     if (os.cpu_count() or 1) < 2:
         pytest.skip("one core: the pool is not used")
-    script = tmp_path / "under_tui.py"
-    script.write_text(
-        "import os, sys\n"
-        "from rig.engine import channel_pool\n"
+    cmd = _fresh_interpreter(tmp_path, (
         "class Capture:\n"
         "    def write(self, text): return len(text)\n"
         "    def flush(self): pass\n"
-        "    def fileno(self): return -1\n"
-        "if __name__ == '__main__':\n"
-        "    sys.stderr = Capture()\n"
-        "    channel_pool.warm_up()\n"
-        "    pids = set(channel_pool.map_channels(os.getpid, [(), ()]))\n"
-        "    print('workers' if os.getpid() not in pids else 'here', flush=True)\n"
-    )
-    repo = Path(__file__).resolve().parents[1]
-    out = subprocess.run([sys.executable, str(script)], cwd=repo, capture_output=True, text=True, timeout=120,
-                         env={**os.environ, "PYTHONPATH": str(repo)})
+        "    def fileno(self): return -1\n"), """
+sys.stderr = Capture()
+channel_pool.warm_up()
+pids = set(channel_pool.map_channels(os.getpid, [(), ()]))
+print('workers' if os.getpid() not in pids else 'here', flush=True)
+""")
+    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=120, env=_env())
     # before: ValueError: bad value(s) in fds_to_keep, and the TUI's run could not start
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "workers"
@@ -106,26 +117,14 @@ def test_workers_start_while_a_tui_holds_stderr(tmp_path):
 def test_workers_end_with_a_rig_that_is_killed(tmp_path):
     # a pool's workers wait on a pipe whose write end they hold themselves: a rig killed with -9 left
     # them, and their forkserver, waiting for ever (one pair per killed run, found after the suite)
-    import signal
-    import subprocess
-    import sys
-    import time
-    from pathlib import Path
-
     if (os.cpu_count() or 1) < 2:
         pytest.skip("one core: the pool is not used")
-    script = tmp_path / "rig_to_kill.py"
-    script.write_text(
-        "import os, sys, time\n"
-        "from rig.engine import channel_pool\n"
-        "if __name__ == '__main__':\n"
-        "    channel_pool.warm_up()\n"
-        "    print(*set(channel_pool.map_channels(os.getpid, [(), (), (), ()])), flush=True)\n"
-        "    time.sleep(600)\n"
-    )
-    repo = Path(__file__).resolve().parents[1]
-    proc = subprocess.Popen([sys.executable, str(script)], cwd=repo, stdout=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONPATH": str(repo)})
+    cmd = _fresh_interpreter(tmp_path, "", """
+channel_pool.warm_up()
+print(*set(channel_pool.map_channels(os.getpid, [(), (), (), ()])), flush=True)
+time.sleep(600)
+""")
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, text=True, env=_env())
     try:
         workers = [int(p) for p in proc.stdout.readline().split()]
     finally:
