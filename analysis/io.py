@@ -208,15 +208,12 @@ def _one_sensor_one_rate(st: obspy.Stream, channel: str, sources: Sequence[str |
 
 
 def _back_to_back(st: obspy.Stream) -> bool:
-    """True when the (time-sorted) traces are one station's and each starts one sample after the
-    last ended, as ObsPy's merge rounds it: the usual case of a run's archive (a trace per day file)."""
-    first = st[0].stats
-    for a, b in zip(st[:-1], st[1:], strict=True):
-        if b.stats.sampling_rate != first.sampling_rate or b.id != st[0].id:
-            return False
-        if round((b.stats.starttime - a.stats.endtime) * first.sampling_rate) != 1:
-            return False
-    return True
+    """True when each of the (time-sorted) traces, one sensor's at one rate (``_one_sensor_one_rate``),
+    starts one sample after the last ended, as ObsPy's merge rounds it: the usual case of a run's
+    archive (a trace per day file)."""
+    rate = st[0].stats.sampling_rate
+    return all(round((b.stats.starttime - a.stats.endtime) * rate) == 1
+               for a, b in zip(st[:-1], st[1:], strict=True))
 
 
 def _joined(st: obspy.Stream, channel: str) -> Piece:

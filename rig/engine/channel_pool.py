@@ -24,7 +24,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
 
@@ -117,15 +117,22 @@ def _give_up(exc: BaseException) -> None:
     shutdown()
 
 
+def _submit_all(pool: ProcessPoolExecutor, fn: Callable[..., T],
+                jobs: Sequence[tuple[Any, ...]]) -> list[Future[T]] | None:
+    """``fn(*job)`` of every job handed to the pool, or None when its workers cannot be started."""
+    try:
+        with _real_stderr():  # a submit may start a worker
+            return [pool.submit(fn, *job) for job in jobs]
+    except (OSError, ValueError, BrokenProcessPool) as exc:
+        _give_up(exc)
+        return None
+
+
 def warm_up() -> None:
     """Start the workers now (they import the analysis modules on the other core while the rig runs)."""
     pool = _get_pool()
     if pool is not None:
-        try:
-            with _real_stderr():
-                pool.submit(int)
-        except (OSError, ValueError, BrokenProcessPool) as exc:
-            _give_up(exc)
+        _submit_all(pool, int, [()])
 
 
 def shutdown() -> None:
@@ -141,16 +148,11 @@ def map_channels(fn: Callable[..., T], jobs: Sequence[tuple[Any, ...]]) -> list[
     ``fn`` must be a module-level function and the jobs' arguments picklable.
     """
     pool = _get_pool() if len(jobs) > 1 else None
-    if pool is not None:
+    futures = _submit_all(pool, fn, jobs) if pool is not None else None
+    if futures is not None:
         try:
-            with _real_stderr():  # a worker may be started here
-                futures = [pool.submit(fn, *job) for job in jobs]
-        except (OSError, ValueError, BrokenProcessPool) as exc:
-            _give_up(exc)
-        else:
-            try:
-                return [f.result() for f in futures]
-            except BrokenProcessPool as exc:  # a worker died (killed, out of memory): do the work here
-                log.warning("analysis worker processes failed (%s); analysing in the rig's process", exc)
-                shutdown()
+            return [f.result() for f in futures]
+        except BrokenProcessPool as exc:  # a worker died (killed, out of memory): do the work here
+            log.warning("analysis worker processes failed (%s); analysing in the rig's process", exc)
+            shutdown()
     return [fn(*job) for job in jobs]
