@@ -256,6 +256,11 @@ class RigConfig(Strict):
                 raise ValueError(f"instrument name '{name}' must be a plain identifier")
         return v
 
+    def names_of_kind(self, kind: str) -> list[str]:
+        """The names this rig file gives its instruments of ``kind``, in file order (a lab names them
+        as it likes: what a step or an analysis needs is the kind)."""
+        return [name for name, cfg in self.instruments.items() if cfg.kind == kind]
+
 
 class ChannelSpec(Strict):
     """One channel of a unit: connected or not, and its nominal scale factor."""

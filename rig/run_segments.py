@@ -83,8 +83,7 @@ def instruments_of_kind(run_dir: str | Path, kind: str) -> list[str]:
     its rig file (made by another program) is read with the lab's default rig file, as for the
     calibration context."""
     own = Path(run_dir) / "rig.yaml"
-    rig = load_rig(own if own.is_file() else DEFAULT_RIG)
-    return [name for name, cfg in rig.instruments.items() if cfg.kind == kind]
+    return load_rig(own if own.is_file() else DEFAULT_RIG).names_of_kind(kind)
 
 
 def segment_temperature(

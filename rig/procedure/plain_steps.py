@@ -30,7 +30,7 @@ class PlainSteps(Parameters):
         if not isinstance(args, Record):
             return
         # the rig file names its instruments: what 'record' needs is one of kind imu, whatever its name
-        imus = [n for n, cfg in self.rig.instruments.items() if cfg.kind == "imu"]
+        imus = self.rig.names_of_kind("imu")
         if not any(n in requires for n in imus):
             wanted = f"'{imus[0]}'" if imus else f"an imu (rig '{self.rig.name}' has none)"
             self.error(doc.mark(loc, key=True), f"'record' needs the imu: add {wanted} to 'requires'")
