@@ -100,6 +100,11 @@ safety:
   disagreement: {reaction: pause}
   imu_stall: {reaction: abort}
   instrument_lost: {reaction: pause}
+  # a run does not start with less free space than this for its runs directory, and pauses when it
+  # gets there (a day of recording takes about 60 MB);
+  # a full disk ends a run 'failed', with the rig safe
+  min_free_disk: 20 MB
+  disk_space: {reaction: pause}
 
 recording:
   network: XX

@@ -94,6 +94,11 @@ safety:
   disagreement: {reaction: pause}
   imu_stall: {reaction: abort}
   instrument_lost: {reaction: pause}
+  # a run does not start with less free space than this for its runs directory, and pauses when it
+  # gets there (the paper's 2 x 59 h earth streams take about
+  # 300 MB); a full disk ends a run 'failed', with the rig safe
+  min_free_disk: 1 GB
+  disk_space: {reaction: pause}
 
 recording:
   network: XX

@@ -23,7 +23,7 @@ from rig.engine.operator import Operator, ScriptedOperator, TerminalOperator
 from rig.engine.progress import ProgressPrinter
 from rig.engine.runlock import RunLock, RunLocked
 from rig.engine.runstore import RunIndex
-from rig.engine.session import RunOutcome, last_completed, resume_run, start_run
+from rig.engine.session import RunOutcome, last_completed, resume_run, space_problem, start_run
 from rig.procedure.plan import Plan, PromptArgs
 from rig.run_files import check_resumable
 from rig.run_summary import print_summary
@@ -80,13 +80,15 @@ def _sensor_error(sensor: str | None, sensors: Path) -> Diagnostic | None:
     return Diagnostic(option_mark("--sensor"), f"a run needs the serial of the unit on the rig (known: {known})")
 
 
-def _runs_dir_error(runs_dir: Path) -> Diagnostic | None:
+def _runs_dir_error(runs_dir: Path, rig_path: Path) -> Diagnostic | None:
     try:
         runs_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         return Diagnostic(option_mark("--runs-dir"), f"cannot create {runs_dir}: {exc.strerror or exc}")
     if not os.access(runs_dir, os.W_OK | os.X_OK):
         return Diagnostic(option_mark("--runs-dir"), f"{runs_dir} is not writable")
+    if (problem := space_problem(runs_dir, load_rig(rig_path))) is not None:
+        return Diagnostic(option_mark("--runs-dir"), problem)
     try:  # a damaged index would stop the run after its directory was made
         RunIndex(runs_dir / "index.sqlite")
     except sqlite3.Error as exc:
@@ -137,7 +139,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     rig_path = _rig_path(args)
     try:
         plan, simulated, operator = _prepare(args, rig_path)
-        if (err := _runs_dir_error(args.runs_dir)) is not None:
+        if (err := _runs_dir_error(args.runs_dir, rig_path)) is not None:
             raise DiagnosticError([err])
     except DiagnosticError as exc:
         print_diagnostics(exc)
@@ -208,7 +210,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
         with RunLock(run_dir, "resume"):  # a run another process owns is refused as that, first
             pass
         check_resumable(run_dir)
-        if (err := _runs_dir_error(run_dir.parent)) is not None:
+        if (err := _runs_dir_error(run_dir.parent, run_dir / "rig.yaml")) is not None:
             raise DiagnosticError([err])
         plan = Plan.model_validate(_load_plan(run_dir / "procedure.yaml"))
         done = last_completed(run_dir)[0]
@@ -271,7 +273,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
             print_diagnostics(exc)
             n = len(exc.diagnostics)
             prepared.append((e, ns, rig_path, None, False, None, f"invalid: {n} error{'s' if n != 1 else ''}"))
-    if invalid == 0 and (err := _runs_dir_error(args.runs_dir)) is not None:
+    if invalid == 0 and (err := next((e for x in prepared if (e := _runs_dir_error(args.runs_dir, x[2]))), None)):
         print(err, file=sys.stderr)
         return 2
     if invalid:

@@ -68,6 +68,7 @@ PositiveTemperatureDifference = Annotated[float, _q("temperature_difference", gt
 PositiveFrequency = Annotated[float, _q("frequency", gt=0)]
 PositiveSpeed = Annotated[float, _q("speed", gt=0)]
 NonNegativeAcceleration = Annotated[float, _q("acceleration", ge=0)]
+NonNegativeDataSize = Annotated[float, _q("data_size", ge=0)]
 # the physical range of the units the rig sees: -273.15 degC is absolute zero
 PlausibleTemperature = Annotated[float, _q("temperature", ge=-273.15, le=1000.0)]
 # surface gravity on Earth lies between 9.76 and 9.84 m/s²; the band leaves room for odd sites
@@ -207,10 +208,14 @@ class Safety(Strict):
     table_travel_min: Length = -10e-3
     table_travel_max: Length = 10e-3
     imu_stall_timeout: PositiveDuration = 2.0
+    # free space the runs directory's file system must keep: a run does not start below it, and the
+    # disk_space interlock trips when a run brings it there (0: not watched)
+    min_free_disk: NonNegativeDataSize = 200e6
     over_temperature: Interlock = Interlock(reaction="abort")
     disagreement: Interlock = Interlock(reaction="pause")
     imu_stall: Interlock = Interlock(reaction="abort")
     instrument_lost: Interlock = Interlock(reaction="pause")
+    disk_space: Interlock = Interlock(reaction="pause")
 
     @model_validator(mode="after")
     def _ordered(self) -> Safety:

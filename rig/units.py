@@ -43,6 +43,13 @@ _UNITS: dict[str, tuple[str, float]] = {
     "K/min": ("temperature_rate", 1.0 / 60.0),
     "K/h": ("temperature_rate", 1.0 / 3600.0),
     "degC/min": ("temperature_rate", 1.0 / 60.0),
+    "B": ("data_size", 1.0),
+    "kB": ("data_size", 1e3),
+    "MB": ("data_size", 1e6),
+    "GB": ("data_size", 1e9),
+    "KiB": ("data_size", 1024.0),
+    "MiB": ("data_size", 1024.0**2),
+    "GiB": ("data_size", 1024.0**3),
 }
 
 CANONICAL: dict[str, str] = {
@@ -55,6 +62,7 @@ CANONICAL: dict[str, str] = {
     "speed": "m/s",
     "acceleration": "m/s^2",
     "temperature_rate": "K/s",
+    "data_size": "B",
 }
 
 _EXAMPLES: dict[str, str] = {
@@ -67,6 +75,7 @@ _EXAMPLES: dict[str, str] = {
     "speed": "'1 mm/s'",
     "acceleration": "'9.80782 m/s^2'",
     "temperature_rate": "'1 K/min'",
+    "data_size": "'500 MB', '2 GB'",
 }
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"

@@ -9,8 +9,8 @@ from rig.engine.engine import Engine
 
 
 def test_stop_tasks_gives_up_on_a_task_that_ignores_cancel():
-    written: list[tuple[str, dict]] = []
-    fake = types.SimpleNamespace(journal=types.SimpleNamespace(write=lambda event, **kw: written.append((event, kw))))
+    problems: list[str] = []
+    fake = types.SimpleNamespace()
 
     async def stubborn() -> None:
         try:
@@ -26,9 +26,10 @@ def test_stop_tasks_gives_up_on_a_task_that_ignores_cancel():
         a = asyncio.create_task(stubborn(), name="stubborn")
         b = asyncio.create_task(polite(), name="polite")
         await asyncio.sleep(0)
-        await Engine._stop_tasks(fake, [a, b], timeout=0.2)
+        problems.extend(await Engine._stop_tasks(fake, [a, b], timeout=0.2))
         assert b.cancelled() and not a.done()
         a.cancel()
 
     asyncio.run(go())
-    assert ("error", {"message": "did not stop in time: stubborn"}) in written
+    # returned for the journal, which the teardown writes once the rig is safe
+    assert problems == ["did not stop in time: stubborn"]

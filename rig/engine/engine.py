@@ -21,12 +21,13 @@ from drivers.clock import Clock
 from drivers.virtual_time import VirtualTimeLoop, offload
 from rig.config import RigConfig, SensorSpec
 from rig.engine import interlocks
-from rig.engine.errors import EngineError, RunAborted
+from rig.engine.errors import EngineError, RunAborted, RunFailed
 from rig.engine.instruments import RigConnection
 from rig.engine.journal import Journal
 from rig.engine.operator import Operator
 from rig.engine.recorder import Recorder, station_code
 from rig.engine.resume import Resume
+from rig.engine.storage import Storage, StorageFailure
 from rig.engine.teardown import Teardown
 from rig.engine.watchers import Watchers
 from rig.kinds.registry import KINDS
@@ -87,6 +88,7 @@ class Engine(Watchers, Teardown, Resume):
         analysis: AnalysisRunner | None = None,
         start_after: int = 0,
         unattended: bool = False,
+        storage: Storage | None = None,
     ) -> None:
         self.plan, self.rig, self.conn, self.clock = plan, rig, conn, clock
         self.run_dir, self.journal, self.operator, self.sensor = run_dir, journal, operator, sensor
@@ -100,7 +102,7 @@ class Engine(Watchers, Teardown, Resume):
                 station=station_code(sensor.serial if sensor else "IMU"),
                 network=rig.recording.network, location=rig.recording.location,
                 sample_rate=getattr(conn.imu, "sample_rate", 100.0), chunk_s=rig.recording.chunk,
-                fsync=rig.recording.fsync,
+                fsync=rig.recording.fsync, storage=storage,
             )
         self.conditions = interlocks.Conditions(now=clock.now())
         self._running = asyncio.Event()
@@ -110,6 +112,7 @@ class Engine(Watchers, Teardown, Resume):
         uncapped = isinstance(loop, VirtualTimeLoop) and loop.speed is None
         self._progress_interval = self.PROGRESS_INTERVAL_UNCAPPED if uncapped else self.PROGRESS_INTERVAL
         self._abort_reason: str | None = None
+        self._failure: str | None = None  # the disk refused the run's data: the run ends 'failed'
         self.aborted_by: str | None = None  # who ended the run early: 'operator' or 'interlock'
         self._aborted = asyncio.Event()  # wakes a prompt waiting for its answer
         self._active_trips: set[str] = set()
@@ -129,9 +132,14 @@ class Engine(Watchers, Teardown, Resume):
         self.status = "running"
         self.completed_index = start_after
         self._unsafe: dict[str, str] = {}  # instrument -> its safe state that could not be confirmed
+        self._confirmed: list[tuple[str, str]] = []  # (instrument, action) confirmed at the teardown
         self._retries: dict[str, asyncio.Task[None]] = {}  # instrument -> retrying its safe state
         self.temperatures: dict[str, tuple[str, float]] = {}  # instrument -> (role, latest degC)
         self._ended_as = ("running", "")  # status and error of the procedure, before 'unsafe'
+        self.error = ""
+        self.storage = storage
+        if storage is not None:
+            storage.on_failure(self._storage_failed)
 
     # ------------------------------------------------------------------ control
     def request_pause(self, reason: str = "operator") -> None:
@@ -159,21 +167,35 @@ class Engine(Watchers, Teardown, Resume):
             self._running.set()
             self._control.set()
 
+    def _storage_failed(self, message: str) -> None:
+        """The disk refused a write (journal or archive): end the run at the next checkpoint, 'failed'.
+
+        Nothing taken is lost (the journal and the recorder keep it), and the teardown's safe state
+        does not depend on the disk."""
+        if self._failure is None:
+            self._failure = message
+            self.request_abort(message, by="storage")
+            self._control.set()  # wakes a waiting step even when an abort was already on its way
+
     @property
     def paused(self) -> bool:
         """True while held."""
         return not self._running.is_set()
 
     async def _checkpoint(self) -> None:
-        if self._abort_reason is not None:
-            raise RunAborted(self._abort_reason)
+        self._raise_if_ending()
         if not self._running.is_set():
             self._report("paused")
             t0 = self.clock.now()
             await self._running.wait()
             self._operator_s += self.clock.now() - t0
-            if self._abort_reason is not None:
-                raise RunAborted(self._abort_reason)
+            self._raise_if_ending()
+
+    def _raise_if_ending(self) -> None:
+        if self._failure is not None:
+            raise RunFailed(self._failure)
+        if self._abort_reason is not None:
+            raise RunAborted(self._abort_reason)
 
     async def sleep(self, seconds: float) -> None:
         """Wait ``seconds`` of clock time; a pause or an abort takes effect at once."""
@@ -328,7 +350,9 @@ class Engine(Watchers, Teardown, Resume):
         assert isinstance(a.args, AnalyzeArgs)
         if self.recorder is not None:
             await self._data_until(self.clock.now())
-            await self.recorder.flush()
+            with contextlib.suppress(StorageFailure):  # the run is ending (the storage told the engine)
+                await self.recorder.flush()
+            await self._checkpoint()
         if self.analysis is None:
             self.journal.write("analysis", method=a.args.method, status="skipped", reason="no analysis runner")
             return

@@ -12,3 +12,7 @@ class RunAborted(Exception):
 
 class EngineError(Exception):
     """A step could not be carried out."""
+
+
+class RunFailed(EngineError):
+    """The run cannot go on (its disk refused the data): it ends 'failed' with this message."""

@@ -96,7 +96,7 @@ class Repair(JournalEvent):
     """What ``rig resume`` cut back before appending (see :mod:`rig.engine.repair`)."""
 
     event: Literal["repair"] = "repair"
-    what: Literal["archive_tail", "archive_trim", "journal_tail"]
+    what: Literal["archive_tail", "archive_trim", "journal_tail", "spill_restored"]
     file: str
     action: str | None = None  # journal_tail: what was done with the torn line
     at_byte: int | None = None
@@ -105,6 +105,8 @@ class Repair(JournalEvent):
     from_bytes: int | None = None  # archive_*: the file's length before and after
     to_bytes: int | None = None
     records_kept: int | None = None
+    journal_lines: int | None = None  # spill_restored: what a full disk had kept outside the run
+    data_files: int | None = None
     first_bad_byte: int | None = None
     samples_dropped: int | None = None
     common_end: float | None = None

@@ -5,13 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from rig.config import Safety
+from rig.engine.storage import format_bytes
 
 
 @dataclass(frozen=True)
 class Trip:
     """An interlock that tripped: which, why, and what the engine must do."""
 
-    name: str  # over_temperature, disagreement, imu_stall, instrument_lost
+    name: str  # over_temperature, disagreement, imu_stall, instrument_lost, disk_space
     message: str
     reaction: str  # pause or abort
 
@@ -26,6 +27,8 @@ class Conditions:
     last_imu_frame: float | None = None
     imu_expected: bool = False
     lost_instrument: str | None = None
+    free_disk: float | None = None  # bytes free on the runs directory's file system
+    data_dir: str = ""  # where that is, for the message
 
 
 def check(safety: Safety, c: Conditions) -> list[Trip]:
@@ -50,4 +53,9 @@ def check(safety: Safety, c: Conditions) -> list[Trip]:
                           safety.imu_stall.reaction))
     if c.lost_instrument:
         trips.append(Trip("instrument_lost", c.lost_instrument, safety.instrument_lost.reaction))
+    if c.free_disk is not None and safety.min_free_disk > 0 and c.free_disk < safety.min_free_disk:
+        trips.append(Trip("disk_space",
+                          f"{format_bytes(c.free_disk)} free for {c.data_dir or 'the run'}, below "
+                          f"{format_bytes(safety.min_free_disk)} (safety.min_free_disk)",
+                          safety.disk_space.reaction))
     return trips

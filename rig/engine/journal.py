@@ -11,6 +11,7 @@ the event's model, appends the line, then publishes the event to the other obser
 from __future__ import annotations
 
 import json
+import logging
 import os
 import threading
 from collections.abc import Collection, Iterable, Iterator
@@ -20,9 +21,13 @@ from typing import TYPE_CHECKING, Any
 from drivers.clock import Clock
 from rig.engine.events import JournalEvent, JournalEventError, event_record, parse_event
 from rig.engine.observer import EventBus, RunObserver
+from rig.engine.storage import Storage
 
 if TYPE_CHECKING:
     from rig.engine.engine import Progress
+
+
+log = logging.getLogger(__name__)
 
 
 def _default(o: Any) -> Any:
@@ -34,39 +39,96 @@ def _default(o: Any) -> Any:
 
 
 class JournalFile:
-    """The durable subscriber: appends each event to ``journal.jsonl``; the line is flushed (and
-    fsynced, unless the rig file says ``recording.fsync: false``) before the write returns."""
+    """The durable subscriber: appends each event to ``journal.jsonl``; the line is written (and
+    fsynced, unless the rig file says ``recording.fsync: false``) before the write returns.
 
-    def __init__(self, path: str | Path, *, fsync: bool = True) -> None:
+    With a :class:`~rig.engine.storage.Storage`, a failed write does not raise: the bytes not yet
+    written are kept (in order, a torn line's rest included) and written before the next line, the
+    storage is told (the engine then ends the run), and :meth:`close` spills what is still unwritten
+    outside the runs directory. Without one, the error propagates to the writer.
+    """
+
+    def __init__(self, path: str | Path, *, fsync: bool = True, storage: Storage | None = None) -> None:
         self.path = Path(path)
         self.fsync = fsync
+        self.storage = storage
         self._lock = threading.Lock()
-        self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open for the run
+        self._unwritten = bytearray()  # bytes of events not on disk yet (after a failed write)
+        self.spilled: tuple[Path, int] | None = None  # where close() put what it could not write, lines
+        self.lost = 0  # lines that could not be written anywhere
+        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+
+    @property
+    def unwritten_lines(self) -> int:
+        """Events (or their torn rest) kept in memory because the disk refused them."""
+        return self._unwritten.count(b"\n")
 
     def on_event(self, event: JournalEvent) -> None:
         line = json.dumps(event_record(event), default=_default, ensure_ascii=False)
         with self._lock:
-            self._fh.write(line + "\n")
-            self._fh.flush()
-            if self.fsync:
-                os.fsync(self._fh.fileno())
+            if self._fd is None:
+                raise ValueError(f"{self.path}: the journal is closed")
+            self._unwritten += (line + "\n").encode("utf-8")
+            self._drain()
+
+    def _drain(self) -> None:
+        """Write what is kept, in order; on a failure keep the rest (a retry when the reserve was freed)."""
+        assert self._fd is not None
+        while self._unwritten:
+            try:
+                n = os.write(self._fd, self._unwritten)
+            except OSError as exc:
+                if self.storage is None:
+                    self._unwritten.clear()
+                    raise
+                if self.storage.failed(exc, self.path):
+                    continue
+                return
+            del self._unwritten[:n]
+        if self.fsync:
+            try:
+                os.fsync(self._fd)
+            except OSError as exc:
+                if self.storage is None:
+                    raise
+                self.storage.failed(exc, self.path)
 
     def on_progress(self, progress: Progress) -> None:
         """Progress is not journalled (the step boundaries are)."""
 
     def close(self) -> None:
+        """Write what is kept one last time; what still cannot be written goes to the spill folder."""
         with self._lock:
-            if not self._fh.closed:
-                self._fh.close()
+            if self._fd is None:
+                return
+            if self._unwritten:
+                self._drain()
+            if self._unwritten and self.storage is not None:
+                self._spill(self.storage.spill / "journal.jsonl")
+            os.close(self._fd)
+            self._fd = None
+
+    def _spill(self, target: Path) -> None:
+        lines = self.unwritten_lines
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with open(target, "ab") as fh:
+                fh.write(self._unwritten)
+        except OSError as exc:
+            log.error("%d journal event(s) of %s could not be written anywhere: %s", lines, self.path, exc)
+            self.lost = lines
+        else:
+            self.spilled = (target, lines)
+        self._unwritten.clear()
 
 
 class Journal(EventBus):
     """A run's events: checked, appended durably to ``journal.jsonl``, then passed to ``observers``."""
 
     def __init__(self, path: str | Path, clock: Clock, *, fsync: bool = True,
-                 observers: Iterable[RunObserver] = ()) -> None:
+                 observers: Iterable[RunObserver] = (), storage: Storage | None = None) -> None:
         super().__init__(clock)
-        self.file = JournalFile(path, fsync=fsync)
+        self.file = JournalFile(path, fsync=fsync, storage=storage)
         self.path = self.file.path
         self.subscribe(self.file, durable=True)
         for obs in observers:

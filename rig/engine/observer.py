@@ -4,7 +4,9 @@ subscriber (the journal file, the progress display, the TUI, a test) through :cl
 The engine calls ``journal.write("event", **fields)`` and ``journal.progress(p)`` (a :class:`Journal`
 is the bus with the journal file as its first subscriber). Each event is validated against its model
 (:mod:`rig.engine.events`) once, then handed to the subscribers in order. A *durable* subscriber (the
-journal file) sees it first and its failure is the writer's failure: a run must not go on unrecorded.
+journal file) sees it first and its failure is the writer's failure: a run must not go on unrecorded
+(the run's journal file reports a failing disk to the engine instead, :mod:`rig.engine.storage`, which
+ends the run at its next checkpoint; the safe state must never wait on a disk).
 Any other subscriber is a display: an exception in it is logged and swallowed, since an observer must
 never stop a run. Subscribers are called on the writer's thread and must not block.
 """

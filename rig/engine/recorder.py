@@ -17,7 +17,9 @@ time-base fit (:func:`rig.engine.timebase.timing_quality`) and, when the fit is 
 from __future__ import annotations
 
 import asyncio
+import errno
 import io
+import logging
 import os
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -30,7 +32,10 @@ from drivers.base import CHANNELS, FrameBatch
 from drivers.clock import Clock
 from drivers.frame_accounting import CounterTracker
 from drivers.virtual_time import offload
+from rig.engine.storage import Storage, StorageFailure, describe
 from rig.engine.timebase import LOCKED_RESIDUAL_S, TimeBase, Unwrapper, timing_quality
+
+log = logging.getLogger(__name__)
 
 RECORD_LENGTH = 512
 CLOCK_FLAGS_BYTE = 37  # I/O and clock flags in the fixed header (SEED 2.4, field 12)
@@ -63,6 +68,17 @@ def sds_path(root: Path, net: str, sta: str, loc: str, cha: str, t: float) -> Pa
     return root / f"{d.year}" / net / sta / f"{cha}.D" / f"{net}.{sta}.{loc}.{cha}.D.{d.year}.{doy:03d}"
 
 
+def _write_fully(fh: io.RawIOBase, data: bytes) -> None:
+    """Write all of ``data`` to an unbuffered file: a short write is continued, so a disk that fills
+    shows as the error the next write gets (no space, file too large), not as a short count."""
+    view = memoryview(data)
+    while view:
+        n = fh.write(view)
+        if not n:
+            raise OSError(errno.EIO, "the file system accepted no bytes")
+        view = view[n:]
+
+
 def station_code(serial: str) -> str:
     """SEED station code of a unit: 'I' + serial (at most 5 characters)."""
     return ("I" + serial)[:5]
@@ -82,9 +98,14 @@ class Recorder:
         sample_rate: float = 100.0,
         chunk_s: float = 10.0,
         fsync: bool = True,
+        storage: Storage | None = None,
     ) -> None:
         self.root = Path(data_dir)
         self.root.mkdir(parents=True, exist_ok=True)
+        self.storage = storage
+        self._out = self.root  # where records go: the archive, or the spill folder once it refuses them
+        self._sizes: dict[Path, int | None] = {}  # files a flush appends to, their sizes before it
+        self.spilled: Path | None = None  # where close() put the samples the archive refused
         self.clock = clock
         self.network, self.station, self.location = network, station, location
         self.sample_rate = float(sample_rate)
@@ -156,32 +177,64 @@ class Recorder:
 
         The buffer is taken on the event loop, so frames added while the thread writes wait for the
         next flush instead of racing with it; and a cancelled caller still waits for the write to end,
-        so two writes never interleave in one file.
+        so two writes never interleave in one file. A write the disk refuses is rolled back (files cut
+        to their sizes before it) and its frames go back to the buffer, nothing lost: with a storage,
+        :class:`~rig.engine.storage.StorageFailure` is raised after the storage was told.
         """
         async with self._lock:
             self._last_flush = self.clock.now()
             taken, self._pending = self._pending, []  # every batch's time base has seen its frames
             if not taken:
                 return 0
-            job = asyncio.ensure_future(offload(self._write_pending, taken))
-            try:
-                return await asyncio.shield(job)
-            except asyncio.CancelledError:
-                await job
-                raise
+            while True:
+                job = asyncio.ensure_future(offload(self._write_pending, taken))
+                try:
+                    return await asyncio.shield(job)
+                except asyncio.CancelledError:
+                    try:
+                        await job
+                    except OSError:
+                        self._pending[:0] = taken
+                    raise
+                except OSError as exc:
+                    if self.storage is None:
+                        self._pending[:0] = taken
+                        raise
+                    if self.storage.failed(exc):  # the reserve was released: once more
+                        continue
+                    self._pending[:0] = taken
+                    raise StorageFailure(describe(exc)) from exc
 
     def _write_pending(self, pending: list[_Pending]) -> int:
-        written = 0
-        i = 0
-        while i < len(pending):
-            tb = pending[i][0]
-            j = i
-            while j < len(pending) and pending[j][0] is tb:
-                j += 1
-            written += self._write_epoch(tb, pending[i:j])
-            i = j
+        # all or nothing: a failure anywhere cuts the files back and restores the trace state
+        state = (self._written_counter, self._written_end, self._written_tb, self.stats.gaps)
+        self._sizes = {}
+        try:
+            written = 0
+            i = 0
+            while i < len(pending):
+                tb = pending[i][0]
+                j = i
+                while j < len(pending) and pending[j][0] is tb:
+                    j += 1
+                written += self._write_epoch(tb, pending[i:j])
+                i = j
+        except OSError:
+            self._written_counter, self._written_end, self._written_tb, self.stats.gaps = state
+            self._roll_back()
+            raise
         self.stats.written += written
         return written
+
+    def _roll_back(self) -> None:
+        for path, size in self._sizes.items():
+            try:
+                if size is None:
+                    path.unlink(missing_ok=True)
+                else:
+                    os.truncate(path, size)
+            except OSError as exc:  # a read-only or failing disk: resume's repair trims what is torn
+                log.error("cannot roll back %s to %s bytes: %s", path, size, exc)
 
     def _write_epoch(self, tb: TimeBase, pending: list[_Pending]) -> int:
         if tb is not self._written_tb:
@@ -255,22 +308,41 @@ class Recorder:
             records.append(recs)
         order.sort()
         files = []
+        path = self._out
         try:
             for cha in CHANNELS:
-                path = sds_path(self.root, self.network, self.station, self.location, cha, t0)
+                path = sds_path(self._out, self.network, self.station, self.location, cha, t0)
+                if path not in self._sizes:
+                    self._sizes[path] = path.stat().st_size if path.exists() else None
                 path.parent.mkdir(parents=True, exist_ok=True)
                 files.append(open(path, "ab", buffering=0))  # noqa: SIM115 - six at once, closed below
             # unbuffered: each record reaches the OS in this order, whatever the process dies of
             for _, i, k in order:
-                if files[i].write(records[i][k]) != RECORD_LENGTH:
-                    raise OSError(f"{files[i].name}: short write (disk full?)")
+                path = Path(files[i].name)
+                _write_fully(files[i], records[i][k])
             if self.fsync:
                 for fh in files:
+                    path = Path(fh.name)
                     os.fsync(fh.fileno())
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(exc.filename or path)) from exc
         finally:
             for fh in files:
                 fh.close()
 
     async def close(self) -> None:
-        """Write what is left."""
-        await self.flush()
+        """Write what is left; what the archive refuses goes to the storage's spill folder instead
+        (it continues the archive's traces: ``rig resume`` appends it)."""
+        try:
+            await self.flush()
+        except StorageFailure:
+            assert self.storage is not None
+            self._out = self.storage.spill / "data"
+            try:
+                await self.flush()
+            except (StorageFailure, OSError) as exc:
+                lost = sum(len(p[1]) for p in self._pending)
+                log.error("%d frames could not be written anywhere: %s", lost, exc)
+                raise StorageFailure(f"{lost} frames could not be written anywhere: {exc}") from exc
+            self.spilled = self._out
+            raise StorageFailure(f"the archive refused the last samples; they are in {self._out}") from None

@@ -14,10 +14,18 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
+class _RunLogHandler(logging.FileHandler):
+    """A file handler that stays quiet when its disk refuses a line (a full disk is reported by the
+    run itself, :mod:`rig.engine.storage`; logging's own report is a traceback on the terminal)."""
+
+    def handleError(self, record: logging.LogRecord) -> None:  # noqa: N802 - logging's name
+        self.dropped = getattr(self, "dropped", 0) + 1
+
+
 @contextmanager
 def run_log(path: Path, level: int = logging.INFO) -> Iterator[logging.Handler]:
     """Send every log record of this process to ``path`` while the block runs."""
-    handler = logging.FileHandler(path, encoding="utf-8")
+    handler = _RunLogHandler(path, encoding="utf-8")
     handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
     root = logging.getLogger()
     old_level = root.level

@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import json
 import shutil
+import sqlite3
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -30,6 +31,7 @@ from rig.engine.repair import repair_archive, repair_journal
 from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
 from rig.engine.runstore import RunIndex, new_run_id
+from rig.engine.storage import Storage, format_bytes, free_bytes, restore_spilled, spill_dir
 from rig.procedure.plan import AnalyzeArgs, Plan
 
 
@@ -58,6 +60,25 @@ def _load_yaml(path: Path) -> Any:
 
     with open(path, encoding="utf-8") as fh:
         return YAML(typ="safe").load(fh)
+
+
+class NotEnoughSpace(RuntimeError):
+    """The runs directory's file system has less free space than the rig file's ``safety.min_free_disk``."""
+
+
+def space_problem(runs_dir: Path, rig: RigConfig) -> str | None:
+    """Why a run may not start for lack of disk space, or None."""
+    need = rig.safety.min_free_disk
+    if need <= 0:
+        return None
+    try:
+        free = free_bytes(runs_dir)
+    except OSError as exc:
+        return f"cannot tell the free space of {runs_dir}: {exc.strerror or exc}"
+    if free < need:
+        return (f"only {format_bytes(free)} free on the file system of {runs_dir}, below the "
+                f"{format_bytes(need)} the rig file asks a run to keep (safety.min_free_disk)")
+    return None
 
 
 def make_clock(rig: RigConfig, start: float | None = None) -> Clock:
@@ -92,9 +113,13 @@ async def _execute(
 ) -> RunOutcome:
     from rig.engine.analysis_steps import NOISE_METHODS, make_runner
 
-    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
+    storage = Storage(run_dir, run_id)
+    storage.make_reserve()
+    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers,
+                      storage=storage)
     needed = sorted({a.instrument for a in plan.actions if a.instrument} | set(plan.requires))
     status, message, aborted_by = "failed", "", None
+    engine: Engine | None = None
     try:
         try:
             conn = await open_rig(rig, clock, needed, inventory=inventory, sensor=sensor, seed=seed)
@@ -106,20 +131,21 @@ async def _execute(
         if any(a.kind == "analyze" and isinstance(a.args, AnalyzeArgs) and a.args.method in NOISE_METHODS
                for a in plan.actions):
             channel_pool.warm_up()  # the analysis workers start on the other core while the rig records
-        engine: Engine | None = None
         try:
             engine = Engine(plan=plan, rig=rig, conn=conn, clock=clock, run_dir=run_dir, journal=journal,
                             operator=operator, sensor=sensor,
                             analysis=make_runner(rig=rig, inventory=inventory, sensor=sensor, index=index,
                                                  run_id=run_id),
-                            start_after=start_after, unattended=unattended)
+                            start_after=start_after, unattended=unattended, storage=storage)
             if on_engine is not None:
                 on_engine(engine)
             status = await engine.run()
             # an unconfirmed heater-off is retried for a while more, the run's last duty before the links close
             status = await engine.finish_retrying(safe_state.UNSAFE_GRACE_S)
-            message = getattr(engine, "error", "") or ""
+            message = engine.error
             aborted_by = engine.aborted_by if status == "aborted" else None
+            if storage.failure is not None and storage.failure not in message:
+                message = f"{message}; {storage.failure}" if message else storage.failure
             # the rig is already in its safe state and the data are written: the run is over even
             # if closing a link below were to hang
             journal.write("run_end", status=status, message=message)
@@ -133,8 +159,32 @@ async def _execute(
                 journal.write("error", message="closing the instrument links timed out")
     finally:
         journal.close()
-        index.set_status(run_id, status, ended=datetime.now(UTC), message=message)
+        if storage.failure is not None:
+            message = _storage_report(message, engine, journal, storage)
+        storage.close()
+        try:
+            index.set_status(run_id, status, ended=datetime.now(UTC), message=message)
+        except (sqlite3.Error, OSError) as exc:  # the run directory stays the record
+            message += f"; the run index {index.path} was not updated: {exc}"
     return RunOutcome(run_id, run_dir, status, message, aborted_by)
+
+
+def _storage_report(message: str, engine: Engine | None, journal: Journal, storage: Storage) -> str:
+    """The end message of a run its disk failed: the failure, how the rig was left, and where what
+    could not be written went (``rig resume`` puts it back)."""
+    parts = [message or storage.failure or ""]
+    if engine is not None and engine.safe_summary:
+        parts.append(engine.safe_summary)
+    kept = []
+    if journal.file.spilled is not None:
+        kept.append(f"{journal.file.spilled[1]} journal event(s)")
+    if engine is not None and engine.recorder is not None and engine.recorder.spilled is not None:
+        kept.append("the last samples")
+    if kept:
+        parts.append(" and ".join(kept) + f" kept in {storage.spill} (rig resume writes them back)")
+    if journal.file.lost:
+        parts.append(f"{journal.file.lost} journal event(s) could not be written anywhere")
+    return "; ".join(p for p in parts if p)
 
 
 async def start_run(
@@ -165,6 +215,8 @@ async def start_run(
     sensor = inventory.get(sensor_serial)
     clock = make_clock(rig, start=start_time)
     runs_dir.mkdir(parents=True, exist_ok=True)
+    if (problem := space_problem(runs_dir, rig)) is not None:
+        raise NotEnoughSpace(problem)
     started = clock.utcnow()
     while True:  # mkdir claims the id atomically: two runs started in the same second get two directories
         run_id = new_run_id(runs_dir, plan.procedure, sensor.serial, started)
@@ -271,10 +323,14 @@ async def _resume_locked(
     meta = json.loads((run_dir / "run.json").read_text())
     run_id = meta["run_id"]
     rig = load_rig(run_dir / "rig.yaml")
+    if (problem := space_problem(run_dir.parent, rig)) is not None:
+        raise NotEnoughSpace(problem)
     inventory = load_sensors(run_dir / "sensors.yaml")
     sensor = inventory.get(meta["sensor"])
     plan = Plan.model_validate(_load_yaml(run_dir / "procedure.yaml"))
-    # torn tails first: what gets appended next must start on a whole line and a whole record
+    # what a full disk kept outside the run goes back first (it may complete the journal's torn last
+    # line); then torn tails: what gets appended next must start on a whole line and a whole record
+    restored = restore_spilled(run_dir, run_id)
     repairs = [r for r in [repair_journal(run_dir / "journal.jsonl")] if r is not None]
     done, last_ts, open_segments = last_completed(run_dir)
     next_action = plan.next_after(done)
@@ -289,6 +345,9 @@ async def _resume_locked(
                       simulated=rig.simulated, started=clock.utcnow(), directory=run_dir)
     index.set_status(run_id, "running")
     journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
+    if restored is not None:
+        journal.write("repair", what="spill_restored", file=str(spill_dir(run_id)),
+                      action="appended what the disk had refused", **restored)
     for r in repairs:
         journal.write("repair", **r)
     # segments open at the crash are closed where the data stopped and reopened now

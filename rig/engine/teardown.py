@@ -30,14 +30,18 @@ class Teardown:
     _unsafe: dict[str, str]
     _retries: dict[str, asyncio.Task[None]]
     _ended_as: tuple[str, str]
+    _confirmed: list[tuple[str, str]]
 
     async def _teardown(self) -> None:
-        # watchers first, so nothing reacts to the rig being switched off; the recorder last, so the
+        # watchers first, so nothing reacts to the rig being switched off; then the safe state, before
+        # anything is written (a full disk must not keep the heater on); the recorder last, so the
         # samples taken while the rig goes safe are kept too
         watchers = [t for t in self._tasks if t.get_name() != "recorder"]
-        await self._stop_tasks(watchers)
+        problems = await self._stop_tasks(watchers)
         await self._safe_state()
-        await self._stop_tasks([t for t in self._tasks if t not in watchers])
+        problems += await self._stop_tasks([t for t in self._tasks if t not in watchers])
+        for message in problems:
+            self.journal.write("error", message=message)
         if self.recorder is not None:
             try:
                 await self.recorder.close()
@@ -48,19 +52,29 @@ class Teardown:
                                gaps=self.recorder.stats.gaps)
         self._declare_unsafe()
 
-    async def _stop_tasks(self, tasks: list[asyncio.Task[None]], timeout: float = 5.0) -> None:
+    async def _stop_tasks(self, tasks: list[asyncio.Task[None]], timeout: float = 5.0) -> list[str]:
         """Cancel ``tasks`` and wait for them, but never forever: a driver that swallows the cancel
-        (inside a library retry loop) must not keep the run from closing its files."""
+        (inside a library retry loop) must not keep the run from closing its files. Returns what went
+        wrong, for the journal (written by the caller once the rig is safe)."""
         for t in tasks:
             t.cancel()
         if not tasks:
-            return
+            return []
         _, pending = await asyncio.wait(tasks, timeout=timeout)
-        for t in tasks:
-            if t.done() and not t.cancelled() and t.exception() is not None:
-                self.journal.write("error", message=f"{t.get_name()}: {t.exception()}")
+        problems = [f"{t.get_name()}: {t.exception()}" for t in tasks
+                    if t.done() and not t.cancelled() and t.exception() is not None]
         if pending:
-            self.journal.write("error", message="did not stop in time: " + ", ".join(t.get_name() for t in pending))
+            problems.append("did not stop in time: " + ", ".join(t.get_name() for t in pending))
+        return problems
+
+    @property
+    def safe_summary(self) -> str:
+        """How the rig was left, for the operator: what was confirmed by read-back, and what was not."""
+        done = [f"{name}: {action.replace('_', ' ')}" for name, action in self._confirmed]
+        text = "safe state confirmed by read-back (" + ", ".join(done) + ")" if done else ""
+        if self._unsafe:
+            text += ("; " if text else "") + "NOT confirmed: " + "; ".join(self._unsafe.values())
+        return text
 
     async def _safe_state(self) -> None:
         # every instrument of every kind that has a safe state, in the registry's order (heaters
@@ -73,6 +87,7 @@ class Teardown:
             for name, drv in instances:
                 problem = await safe.confirm(drv, self.clock)
                 if problem is None:
+                    self._confirmed.append((name, safe.action))
                     self.journal.write("safe_state", instrument=name, action=safe.action, confirmed=True)
                     continue
                 self.journal.write("error", message=f"{safe.unknown}: {problem}")

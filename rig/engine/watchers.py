@@ -5,11 +5,14 @@ interlocks (judged every clock second, and what a trip does)."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 from collections.abc import Awaitable, Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from drivers.base import InstrumentError, InstrumentLinkLost
 from rig.engine import interlocks
+from rig.engine.storage import StorageFailure, free_bytes
 from rig.kinds.registry import KINDS
 
 if TYPE_CHECKING:
@@ -24,6 +27,7 @@ class Watchers:
     """The engine's background tasks (a part of :class:`rig.engine.engine.Engine`, whose state it shares)."""
 
     rig: RigConfig
+    run_dir: Path
     clock: Clock
     conn: RigConnection
     journal: Journal
@@ -56,15 +60,22 @@ class Watchers:
                     self.conditions.last_imu_frame = self.clock.now()
                     self._mark_alive(name)
                     if rec.due():
-                        await rec.flush()
+                        await self._flush(rec)
             except InstrumentLinkLost as exc:
                 self._mark_lost(name, exc)
                 self.journal.write("error", message=str(exc))
                 await self.clock.sleep(1.0)
             except InstrumentError as exc:
                 self.journal.write("error", message=str(exc))
-                await rec.flush()
+                await self._flush(rec)
                 await self.clock.sleep(0.5)
+
+    @staticmethod
+    async def _flush(rec: Recorder) -> None:
+        # a refused write keeps its frames in the recorder (tried again at the next chunk); the storage
+        # has told the engine, which ends the run: the recorder goes on taking frames meanwhile
+        with contextlib.suppress(StorageFailure):
+            await rec.flush()
 
     def _imu_name(self) -> str:
         """The rig file's name of its IMU (``imu`` in the shipped rig files, but the rig file decides)."""
@@ -129,10 +140,19 @@ class Watchers:
         if self._lost.pop(role, None) is not None:
             self.conditions.lost_instrument = next(iter(self._lost.values()), None)
 
+    #: clock seconds between looks at the free disk space (a statvfs call; the disk fills in hours)
+    DISK_CHECK_S = 10.0
+
     async def _interlock_loop(self) -> None:
+        next_disk_check = self.clock.now()
+        self.conditions.data_dir = str(self.run_dir)
         while True:
             await self.clock.sleep(1.0)
             self.conditions.now = self.clock.now()
+            if self.rig.safety.min_free_disk > 0 and self.conditions.now >= next_disk_check:
+                next_disk_check = self.conditions.now + self.DISK_CHECK_S
+                with contextlib.suppress(OSError):
+                    self.conditions.free_disk = float(free_bytes(self.run_dir))
             trips = interlocks.check(self.rig.safety, self.conditions)
             names = {t.name for t in trips}
             for trip in trips:
