@@ -8,8 +8,14 @@ and, per section, the mean output is compared with the input:
 Mean and sample standard deviation over the sections are the result.
 
 Sections never span a gap: they are laid out inside the time spans where every channel used has
-contiguous data. A static recording cannot tell the sensor bias from the earth signal; a known bias can
-be subtracted (``bias_counts``) and a bias tolerance put into the budget (``bias_tol``).
+contiguous data. Their Type A is that of batch means (:mod:`analysis.section_stats`): the sections
+of a quiet recording are not independent.
+
+A static recording in one orientation cannot tell the sensor bias from the earth signal. The result
+then carries the bias in its budget, from the limits a data sheet states (:class:`BiasLimits`: the
+turn-on value and its drift since power-on, both rectangular), or, without such limits, it is
+*indicative*: a value without an uncertainty and without a verdict. A known bias can be subtracted
+(``bias_counts``). The multi-position method (:mod:`analysis.earth_multiposition`) separates it.
 """
 
 from __future__ import annotations
@@ -19,16 +25,42 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from pydantic import BaseModel
 
 from analysis.io import AnalysisInputError, Piece, Segment, read_channel
 from analysis.results import EarthRotationResult, GravityResult, SectionFigure, SectionScaleFactor
+from analysis.section_stats import section_type_a
 from analysis.selection import require_live_pieces, select_pieces, span
-from analysis.uncertainty import UncertaintyComponent, combine, component, type_a, type_a_component
+from analysis.uncertainty import UncertaintyComponent, combine, component
 
 EARTH_RATE = 7.292115e-5  # rad/s (IERS/WGS84 nominal), given to 7 digits
 EARTH_RATE_TOL = 5e-12  # rad/s: half a unit of the last digit given
 GYRO_UNIT = "counts/(rad/s)"
 ACC_UNIT = "counts/(m/s²)"
+INDICATIVE = "indicative — bias not separated"
+
+
+class BiasLimits(BaseModel):
+    """What bounds a bias one orientation cannot separate: rectangular half-widths of the turn-on value
+    (rad/s or m/s²) and of its drift per second since power-on, as a data sheet states them."""
+
+    bias: float
+    drift: float = 0.0
+    source: str = "data sheet"
+
+
+def _bias_lines(sf: float, reference: float, limits: BiasLimits, since_s: float | None, what: str,
+                unit: str, sens: float = 1.0) -> list[UncertaintyComponent]:
+    """The bias lines of a one-orientation result: r = S·(ref + b), so ∂SF/∂b = SF/ref (times ``sens``,
+    the share of the bias along the reference direction)."""
+    c = sens * sf / reference
+    out = [component(f"{what} bias, turn-on (not separable)", 0.0, unit, limits.bias, "rectangular", c,
+                     note=f"±{limits.bias:.3g} {unit} ({limits.source})")]
+    if limits.drift > 0 and since_s is not None:
+        out.append(component(f"{what} bias drift since power-on", 0.0, unit, limits.drift * since_s,
+                             "rectangular", c,
+                             note=f"±{limits.drift:.3g} {unit}/s for {since_s / 3600:.3g} h ({limits.source})"))
+    return out
 
 
 def common_spans(channels: Sequence[Sequence[Piece]]) -> list[tuple[float, float]]:
@@ -85,15 +117,25 @@ def section_points(section_s: float, fs: float) -> int:
 
 
 def _section_result(values: np.ndarray, reference: float, ref_unit: str, unit: str, measurand: str,
-                    type_b: list[UncertaintyComponent]) -> SectionScaleFactor:
-    st = type_a(values)
-    comps = [type_a_component("scatter of the sections (Type A)", st, unit,
-                              note=(f"s/√n with s = {st.std:.6g}, n = {st.n}; sections are treated as "
-                                    "independent (white noise); bias instability makes this optimistic")
-                              if st.std is not None else "")] if st.u is not None else []
+                    type_b: list[UncertaintyComponent], indicative: bool) -> SectionScaleFactor:
+    ta = section_type_a([values])
+    st = ta.stats
+    if indicative:
+        return SectionScaleFactor(scale_factor=st.mean, std=st.std, n_sections=st.n, reference=reference,
+                                  reference_unit=ref_unit, values=[float(v) for v in values], uncertainty=None,
+                                  indicative=INDICATIVE)
+    comps = [component("scatter of the sections (Type A, batch means)", st.mean, unit, st.u or 0.0, "normal",
+                       1.0, divisor=1.0, dof=float(st.dof), type="A", note=ta.note)] if st.u is not None else []
     budget = combine(measurand, st.mean, unit, comps + type_b)
     return SectionScaleFactor(scale_factor=st.mean, std=st.std, n_sections=st.n, reference=reference,
                               reference_unit=ref_unit, values=[float(v) for v in values], uncertainty=budget)
+
+
+def _since_power_on(starts: np.ndarray, section_s: float, power_on: float | None) -> float | None:
+    """Mean time of the sections since the sensor was powered on (None when that is not known)."""
+    if power_on is None or starts.size == 0:
+        return None
+    return max(0.0, float(starts.mean()) + section_s / 2.0 - power_on)
 
 
 def earth_rotation_scale_factors(
@@ -107,7 +149,9 @@ def earth_rotation_scale_factors(
     latitude_tol_deg: float = 0.01,
     level_tol_deg: float = 0.1,
     bias_counts: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    bias_tol_rad_s: float = 0.0,
+    bias_limits: BiasLimits | None = None,
+    misalignment_tol_rad: float = 0.0,
+    power_on: float | None = None,
     with_figure: bool = True,
 ) -> EarthRotationResult:
     """FOG scale factors (counts per rad/s) from a quiet recording against the earth's rotation.
@@ -116,7 +160,10 @@ def earth_rotation_scale_factors(
     ``points``: section length in samples (default ``section_s``·fs + 1). Type B: latitude (±
     ``latitude_tol_deg``, rectangular), levelling of the vertical axis (±``level_tol_deg``: a spirit
     level; it moves the vertical scale factor by δ·cot φ and the horizontal one by δ·tan φ at most, and
-    leaves the total unchanged), Ω to its 7 given digits, and an optional bias tolerance.
+    leaves the total unchanged), Ω to its 7 given digits, the gyros' misalignment (each sensing axis
+    leaning by up to ±``misalignment_tol_rad`` towards each other one sees that much of their earth
+    rate), and the bias: ``bias_limits`` (turn-on and its drift over the time since ``power_on``, clock
+    seconds), or without them the results are indicative (no uncertainty, no verdict).
     """
     names = {"x": x[0].channel if x else "?", "y": y[0].channel if y else "?", "z": z[0].channel if z else "?"}
     for role, pieces in (("x", x), ("y", y), ("z", z)):
@@ -135,31 +182,45 @@ def earth_rotation_scale_factors(
     sf_t = np.sqrt(np.sum(means**2, axis=1)) / om
     delta = math.radians(level_tol_deg)
     cot, tan = 1.0 / math.tan(abs(phi)), math.tan(abs(phi))
+    # without a known power-on the data's own start is the latest it can have been (the drift line is
+    # then a lower bound)
+    since = _since_power_on(starts, n_pts / fs, power_on if power_on is not None else min(p.start for p in z))
+    mis = misalignment_tol_rad
 
-    def type_b(sf: float, ref: float, lat_sens: float, level_rel: float | None) -> list[UncertaintyComponent]:
+    def type_b(sf: float, ref: float, lat_sens: float, level_rel: float | None,
+               mis_rel: float) -> list[UncertaintyComponent]:
         out = [component("latitude φ", latitude_deg, "deg", latitude_tol_deg, "rectangular",
                          lat_sens * sf * math.pi / 180.0, note=f"±{latitude_tol_deg:g}° (site coordinates)"),
                component("earth rotation rate Ω", om, "rad/s", EARTH_RATE_TOL, "rectangular", -sf / om,
                          note="7.292115e-5 rad/s, rounding of the last digit")]
         if level_rel is not None:
             out.append(component("levelling of the vertical axis", 0.0, "rad", delta, "rectangular",
-                                 level_rel * sf, note=f"±{level_tol_deg:g}° assumed (spirit level)"))
-        if bias_tol_rad_s > 0:
-            out.append(component("sensor bias (not separable from Ω)", 0.0, "rad/s", bias_tol_rad_s,
-                                 "rectangular", sf / ref, note="bias tolerance given by the user"))
+                                 level_rel * sf, note=f"±{level_tol_deg:g}° (the rig file's levelling tolerance)"))
+        if mis > 0 and mis_rel > 0:
+            out.append(component("misalignment of the gyros (sees the other axes' earth rate)", 0.0, "rad", mis,
+                                 "rectangular", mis_rel * sf, note=f"±{mis * 1e3:.3g} mrad towards each other axis"))
+        if bias_limits is not None:
+            out += _bias_lines(sf, ref, bias_limits, since, "gyro", "rad/s")
         return out
 
     mv, mh, mt = float(sf_v.mean()), float(sf_h.mean()), float(sf_t.mean())
-    # d ln(1/sin φ)/dφ = −cot φ; d ln(1/cos φ)/dφ = tan φ; the total does not depend on φ
+    indicative = bias_limits is None
+    # d ln(1/sin φ)/dφ = −cot φ; d ln(1/cos φ)/dφ = tan φ; the total does not depend on φ. A vertical
+    # gyro leaning by m towards a horizontal axis sees m·Ω cos φ more: relative m·cot φ; a horizontal
+    # one m·tan φ from the vertical rate (and at most m/√2 from the other horizontal axis)
     vertical = _section_result(sf_v, ref_v, "rad/s", GYRO_UNIT, f"scale factor {names['z']} (earth rotation, vertical)",
-                               type_b(mv, ref_v, -cot, cot))
+                               type_b(mv, ref_v, -cot, cot, cot), indicative)
     horizontal = _section_result(sf_h, ref_h, "rad/s", GYRO_UNIT,
                                  f"scale factor {names['x']}/{names['y']} (earth rotation, horizontal)",
-                                 type_b(mh, ref_h, tan, tan))
+                                 type_b(mh, ref_h, tan, tan, math.hypot(tan, math.sqrt(0.5))), indicative)
     total = _section_result(sf_t, om, "rad/s", GYRO_UNIT, "scale factor, all gyros (earth rotation, total)",
-                            type_b(mt, om, 0.0, None))
-    notes = ["sensor bias is not separated from the earth rate in a static recording"
-             + ("" if bias_tol_rad_s > 0 or any(bias_counts) else "; assumed zero")]
+                            type_b(mt, om, 0.0, None, math.sqrt(2.0 / 3.0)), indicative)
+    if indicative:
+        notes = [f"{INDICATIVE}: a static recording in one orientation cannot tell the sensor bias from the "
+                 "earth rate, and no bias limits were given; no uncertainty is stated"]
+    else:
+        notes = ["the sensor bias is not separated from the earth rate in a static recording: it is in the "
+                 f"budget as the {bias_limits.source}'s limits"]
     figure = None
     if with_figure:
         figure = SectionFigure(section_start=[float(t) for t in starts],
@@ -168,7 +229,9 @@ def earth_rotation_scale_factors(
         vertical=vertical, horizontal=horizontal, total=total, n_sections=int(means.shape[0]),
         section_points=n_pts, section_s=n_pts / fs, latitude_deg=latitude_deg, earth_rate=om,
         channels=names, parameters={"latitude_tol_deg": latitude_tol_deg, "level_tol_deg": level_tol_deg,
-                                    "bias_tol_rad_s": bias_tol_rad_s, "sampling_rate": fs},
+                                    "bias_limit_rad_s": bias_limits.bias if bias_limits else None,
+                                    "bias_drift_limit_rad_s2": bias_limits.drift if bias_limits else None,
+                                    "misalignment_tol_rad": mis, "since_power_on_s": since, "sampling_rate": fs},
         notes=notes, figure=figure,
     )
 
@@ -182,15 +245,16 @@ def gravity_scale_factor(
     g_tol: float = 0.001,
     level_tol_deg: float = 0.1,
     bias_counts: float = 0.0,
-    bias_tol: float = 0.0,
+    bias_limits: BiasLimits | None = None,
+    misalignment_tol_rad: float = 0.0,
+    power_on: float | None = None,
     with_figure: bool = True,
 ) -> GravityResult:
     """Vertical accelerometer scale factor (counts per m/s²) against local gravity ``g`` (m/s²).
 
-    Default g = 9.80782 m/s² (Munich, the paper's reference [32]) with an assumed ±``g_tol`` = 0.001
-    m/s² rectangular (a table value used a few km away and some 100 m higher or lower); use a measured
-    local g where there is one. Levelling (±``level_tol_deg``) enters as g·cos δ: second order.
-    ``bias_tol`` (m/s²): optional accelerometer bias tolerance, not separable from g.
+    ``g_tol``: rectangular half-width of the g reference (the rig file's ``gravity_uncertainty``).
+    Levelling (±``level_tol_deg``) and the axis' misalignment (±``misalignment_tol_rad``) enter as
+    g·cos δ: one-sided and second order. The bias: ``bias_limits`` (m/s²), or indicative without them.
     """
     if not pieces:
         raise AnalysisInputError("no data to analyse")
@@ -202,30 +266,43 @@ def gravity_scale_factor(
     means, starts, fs = section_means([pieces], n_pts)
     m = means[:, 0] - bias_counts
     sf = np.abs(m) / g
-    st = type_a(sf)
+    ta = section_type_a([sf])
+    st = ta.stats
     delta = math.radians(level_tol_deg)
-    comps = [type_a_component("scatter of the sections (Type A)", st, ACC_UNIT)] if st.u is not None else []
+    comps = [component("scatter of the sections (Type A, batch means)", st.mean, ACC_UNIT, st.u or 0.0, "normal",
+                       1.0, divisor=1.0, dof=float(st.dof), type="A", note=ta.note)] if st.u is not None else []
     comps += [
         component("local gravity g", g, "m/s²", g_tol, "rectangular", -st.mean / g,
-                  note=f"±{g_tol:g} m/s² assumed for the g reference"),
+                  note=f"±{g_tol:g} m/s² (the rig file's gravity uncertainty)"),
         # a tilt δ shows g·cos δ ≈ g(1 − δ²/2): a one-sided relative change of at most δ²/2
         component("levelling of the vertical axis (g·cos δ)", 0.0, "1", delta**2 / 2.0, "rectangular", st.mean,
-                  note=f"±{level_tol_deg:g}° assumed (spirit level); second order"),
+                  note=f"±{level_tol_deg:g}° (the rig file's levelling tolerance); second order"),
     ]
-    if bias_tol > 0:
-        comps.append(component("accelerometer bias (not separable from g)", 0.0, "m/s²", bias_tol, "rectangular",
-                               st.mean / g, note="bias tolerance given by the user"))
-    budget = combine(f"scale factor {channel} (gravity)", st.mean, ACC_UNIT, comps)
+    if misalignment_tol_rad > 0:
+        comps.append(component("misalignment of the axis (g·cos m)", 0.0, "1", misalignment_tol_rad**2,
+                               "rectangular", st.mean, note=f"±{misalignment_tol_rad * 1e3:.3g} mrad towards "
+                               "each other axis; second order"))
+    since = _since_power_on(starts, n_pts / fs, power_on if power_on is not None else min(p.start for p in pieces))
+    if bias_limits is not None:
+        comps += _bias_lines(st.mean, g, bias_limits, since, "accelerometer", "m/s²")
+    indicative = bias_limits is None
+    budget = None if indicative else combine(f"scale factor {channel} (gravity)", st.mean, ACC_UNIT, comps)
     figure = None
     if with_figure:
         figure = SectionFigure(section_start=[float(t) for t in starts], means={channel: [float(v) for v in m]})
+    note = (f"{INDICATIVE}: a static recording in one orientation cannot tell the accelerometer bias from g, "
+            "and no bias limits were given; no uncertainty is stated" if indicative else
+            f"the accelerometer bias is not separated from g in a static recording: it is in the budget as the "
+            f"{bias_limits.source}'s limits")
     return GravityResult(
         channel=channel, scale_factor=st.mean, std=st.std, n_sections=st.n, section_points=n_pts,
         section_s=n_pts / fs, g=g, values=[float(v) for v in sf], uncertainty=budget,
-        parameters={"g_tol": g_tol, "level_tol_deg": level_tol_deg, "bias_tol": bias_tol, "sampling_rate": fs},
-        notes=["accelerometer bias is not separated from g in a static recording"
-               + ("" if bias_tol > 0 or bias_counts else "; assumed zero")],
-        figure=figure,
+        indicative=INDICATIVE if indicative else None,
+        parameters={"g_tol": g_tol, "level_tol_deg": level_tol_deg,
+                    "bias_limit": bias_limits.bias if bias_limits else None,
+                    "bias_drift_limit": bias_limits.drift if bias_limits else None,
+                    "misalignment_tol_rad": misalignment_tol_rad, "since_power_on_s": since, "sampling_rate": fs},
+        notes=[note], figure=figure,
     )
 
 
@@ -247,7 +324,9 @@ def analyze_earth_rotation(
     latitude_tol_deg: float = 0.01,
     level_tol_deg: float = 0.1,
     bias_counts: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    bias_tol_rad_s: float = 0.0,
+    bias_limits: BiasLimits | None = None,
+    misalignment_tol_rad: float = 0.0,
+    power_on: float | None = None,
     with_figure: bool = True,
 ) -> EarthRotationResult:
     """Read the gyro channels (horizontal, horizontal, vertical) from ``sources``, keep the windows of
@@ -255,8 +334,8 @@ def analyze_earth_rotation(
     x, y, z = (_read(sources, ch, segments, pattern) for ch in channels)
     return earth_rotation_scale_factors(
         x, y, z, latitude_deg, section_s=section_s, points=points, latitude_tol_deg=latitude_tol_deg,
-        level_tol_deg=level_tol_deg, bias_counts=bias_counts, bias_tol_rad_s=bias_tol_rad_s,
-        with_figure=with_figure,
+        level_tol_deg=level_tol_deg, bias_counts=bias_counts, bias_limits=bias_limits,
+        misalignment_tol_rad=misalignment_tol_rad, power_on=power_on, with_figure=with_figure,
     )
 
 
@@ -272,12 +351,15 @@ def analyze_gravity(
     g_tol: float = 0.001,
     level_tol_deg: float = 0.1,
     bias_counts: float = 0.0,
-    bias_tol: float = 0.0,
+    bias_limits: BiasLimits | None = None,
+    misalignment_tol_rad: float = 0.0,
+    power_on: float | None = None,
     with_figure: bool = True,
 ) -> GravityResult:
     """Read ``channel`` from ``sources``, keep the windows of the ``segments`` matching ``pattern`` and
     run :func:`gravity_scale_factor`."""
     return gravity_scale_factor(
         _read(sources, channel, segments, pattern), g, section_s=section_s, points=points, g_tol=g_tol,
-        level_tol_deg=level_tol_deg, bias_counts=bias_counts, bias_tol=bias_tol, with_figure=with_figure,
+        level_tol_deg=level_tol_deg, bias_counts=bias_counts, bias_limits=bias_limits,
+        misalignment_tol_rad=misalignment_tol_rad, power_on=power_on, with_figure=with_figure,
     )

@@ -20,6 +20,7 @@ What the paper leaves implicit and this module makes explicit:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -106,14 +107,25 @@ def tilt_budget_components(
     if geometry is not None:
         da, dh, dl = geometry.partials()
         k = -sf / theta  # ∂SF/∂θ
+        src = geometry.sources
         out += [
             component("lever factor a", geometry.lever, "1", geometry.lever_tol, "rectangular", k * da,
-                      note="position of the bridge on the rolling lever; tolerance assumed"),
+                      note=src.get("lever_factor", "position of the bridge on the rolling lever")
+                      if geometry.lever_tol > 0 or "lever_factor" in src else
+                      "no tolerance stated (rig file geometry.lever_factor_tolerance): taken as exact"),
             component("table step h (gauge)", geometry.height_mm, "mm", geometry.height_tol_mm, "rectangular",
-                      k * dh, note="gauge reading 1 ± 0.0005 mm"),
+                      k * dh, note=src.get("tilt_step", f"gauge {geometry.height_mm:g} ± {geometry.height_tol_mm:g} mm; "
+                                           "the stroke's variation from step to step is in the Type A")),
             component("bridge length L", geometry.length_mm, "mm", geometry.length_tol_mm, "rectangular",
-                      k * dl, note="tolerance assumed (steel rule) unless the bridge has a calibration"),
+                      k * dl, note=src.get("bridge_length", f"±{geometry.length_tol_mm:g} mm (rig file)")),
         ]
+        if geometry.alignment_tol_rad > 0:
+            # the sensing axis turned by α from the tilt axis sees θ·cos α, in either position: one-sided,
+            # so it does not average out under the 180° turn
+            a = geometry.alignment_tol_rad
+            out.append(component("alignment on the bridge (θ·cos α, one-sided)", 0.0, "1", 1.0 - math.cos(a),
+                                 "rectangular", sf, note=src.get("alignment", f"placement within ±{math.degrees(a):g}°")
+                                 + f"; reads low by at most {1.0 - math.cos(a):.2g}"))
     else:
         out.append(component("input angle θ (given)", theta, "rad", angle_tol_rad, "rectangular", -sf / theta))
     out.append(component("time base (sampling rate)", fs, "Hz", fs * time_base_ppm * 1e-6, "rectangular",
@@ -182,7 +194,7 @@ def tilt_scale_factor(
         **opt.model_dump(),
     }
     if geometry is not None:
-        params.update({f"geometry_{k}": v for k, v in geometry.model_dump().items()})
+        params.update({f"geometry_{k}": v for k, v in geometry.model_dump(exclude={"sources"}).items()})
     figure = None
     if with_figure:
         figure = StepFigure(traces=[

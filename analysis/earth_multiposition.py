@@ -8,16 +8,18 @@ earth rates ω_p along the gyro known from latitude φ, heading ψ_p and roll ρ
     r_p = S·ω_p + B          (B = S·b, counts)
 
 a straight line in ω_p: its slope is the scale factor and its intercept the bias, by weighted least
-squares over the positions (weights 1/u(r_p)², u(r_p) the Type A of the position mean over its
-60 s sections). Turning by 180° about the vertical flips the horizontal rates; lying on the side
-(roll ±90° about X) puts the horizontal rate onto Z and the vertical one onto Y, so every gyro sees
-two different rates. The sensor frame follows the rig's convention: level at heading ψ, ω =
-(Ω cos φ cos ψ, −Ω cos φ sin ψ, Ω sin φ), then rolled by ρ about X.
+squares over the positions (weights 1/u(r_p)², u(r_p) the Type A of the position mean: batch means
+of its 60 s sections, :mod:`analysis.section_stats`). Turning by 180° about the vertical flips the
+horizontal rates; lying on the side (roll ±90° about X) puts the horizontal rate onto Z and the
+vertical one onto Y, so every gyro sees two different rates. The sensor frame is right-handed, Z up:
+level at heading ψ (X at ψ clockwise from north, Y at ψ − 90°), ω = (Ω cos φ cos ψ, Ω cos φ sin ψ,
+Ω sin φ), then rolled by ρ about X.
 
-Type B: latitude, a common heading error of the pier mark (±``heading_tol_deg``), the levelling of
-each position (±``level_tol_deg`` about X and Y, independent per position) and the gyro's
-misalignment towards the other axes (±``misalignment_tol_rad``), each propagated by a numerical
-derivative of the fit.
+Type B: latitude, a common heading error of the pier mark (±``heading_tol_deg``), each placement's
+own turn about the vertical (±``placement_tol_deg``) and levelling (±``level_tol_deg`` about X and Y),
+independent per position, the gyro's misalignment towards the other axes (±``misalignment_tol_rad``)
+and the bias drift while the positions are recorded one after another (±``bias_drift_tol``, rad/s per
+s: the fit takes one bias for all), each propagated by a numerical derivative of the fit.
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ from pydantic import BaseModel, Field
 from analysis.calibration_earth import EARTH_RATE, section_means, section_points
 from analysis.cross_axis import BEYOND
 from analysis.io import AnalysisInputError, Piece, Segment
-from analysis.uncertainty import UncertaintyBudget, UncertaintyComponent, combine, component, type_a
+from analysis.section_stats import section_type_a
+from analysis.uncertainty import UncertaintyBudget, UncertaintyComponent, combine, component
 
 GYROS = ("HJX", "HJY", "HJZ")
 GYRO_UNIT = "counts/(rad/s)"
@@ -61,7 +64,7 @@ def earth_rate_in_sensor(latitude_deg: float, heading_deg: float, roll_deg: floa
     """Earth rate (rad/s) along the sensor axes; ``tilt_x``, ``tilt_y``: small levelling errors (rad)."""
     phi, psi, rho = math.radians(latitude_deg), math.radians(heading_deg), math.radians(roll_deg)
     h = EARTH_RATE * math.cos(phi)
-    w = np.array([h * math.cos(psi), -h * math.sin(psi), EARTH_RATE * math.sin(phi)])
+    w = np.array([h * math.cos(psi), h * math.sin(psi), EARTH_RATE * math.sin(phi)])
     c, s = math.cos(rho), math.sin(rho)
     w = np.array([w[0], c * w[1] + s * w[2], -s * w[1] + c * w[2]])
     # a small rotation δ of the sensor: ω_sensor ≈ ω − δ × ω
@@ -73,6 +76,7 @@ class PositionMean(BaseModel):
 
     orientation: Orientation
     n_sections: int
+    mid_time: float = 0.0  # clock time of the middle of its sections
     mean_counts: dict[str, float]
     u_counts: dict[str, float]
     earth_rate: dict[str, float]  # rad/s along each gyro
@@ -125,6 +129,8 @@ def earth_multiposition(
     heading_tol_deg: float = 0.5,
     level_tol_deg: float = 0.05,
     misalignment_tol_rad: float = 1e-3,
+    placement_tol_deg: float = 0.0,
+    bias_drift_tol: float = 0.0,
 ) -> EarthMultipositionResult:
     """Fit S and B per gyro over ``positions``: (orientation, [HJX pieces, HJY pieces, HJZ pieces]).
 
@@ -136,12 +142,13 @@ def earth_multiposition(
     means: list[PositionMean] = []
     for orient, chans in positions:
         fs = chans[0][0].sampling_rate if chans and chans[0] else 100.0
-        m, _, _ = section_means(list(chans), section_points(section_s, fs))
+        m, starts, _ = section_means(list(chans), section_points(section_s, fs))
         if m.shape[0] < 2:
             raise AnalysisInputError(f"{orient.label}: needs two {section_s:g} s sections or more for a Type A")
-        st = [type_a(m[:, i]) for i in range(3)]
+        st = [section_type_a([m[:, i]]).stats for i in range(3)]
         w = earth_rate_in_sensor(latitude_deg, orient.heading_deg, orient.roll_deg)
         means.append(PositionMean(orientation=orient, n_sections=int(m.shape[0]),
+                                  mid_time=float(starts.mean()) + section_s / 2.0,
                                   mean_counts={g: s.mean for g, s in zip(GYROS, st, strict=True)},
                                   u_counts={g: float(s.u or 0.0) for g, s in zip(GYROS, st, strict=True)},
                                   earth_rate={g: float(v) for g, v in zip(GYROS, w, strict=True)}))
@@ -149,13 +156,19 @@ def earth_multiposition(
     head_u = math.radians(heading_tol_deg) / math.sqrt(3.0)
     lev_u = math.radians(level_tol_deg) / math.sqrt(3.0)
     mis_u = misalignment_tol_rad / math.sqrt(3.0)
+    place_u = math.radians(placement_tol_deg) / math.sqrt(3.0)
+    drift_u = bias_drift_tol / math.sqrt(3.0)
+    t_mid = np.array([pm.mid_time for pm in means])
+    t_mid = t_mid - t_mid.mean()
 
-    def rates(i: int, lat: float = latitude_deg, dpsi: float = 0.0, tilts: np.ndarray | None = None) -> np.ndarray:
+    def rates(i: int, lat: float = latitude_deg, dpsi: float = 0.0, tilts: np.ndarray | None = None,
+              turns: np.ndarray | None = None) -> np.ndarray:
         out = []
         for p, pm in enumerate(means):
             o = pm.orientation
             tx, ty = (0.0, 0.0) if tilts is None else (tilts[2 * p], tilts[2 * p + 1])
-            out.append(earth_rate_in_sensor(lat, o.heading_deg + math.degrees(dpsi), o.roll_deg, tx, ty)[i])
+            turn = 0.0 if turns is None else float(turns[p])
+            out.append(earth_rate_in_sensor(lat, o.heading_deg + math.degrees(dpsi + turn), o.roll_deg, tx, ty)[i])
         return np.array(out)
 
     gyros: dict[str, GyroBiasScale] = {}
@@ -186,19 +199,29 @@ def earth_multiposition(
             t[k] = eps
             lev.append(np.subtract(refit(rates(i, tilts=t)), (s, b)) / eps)
         lev_rss = np.sqrt(np.sum(np.square(lev), axis=0)) if lev else np.zeros(2)
+        turn = []
+        for k in range(len(means)):
+            t = np.zeros(len(means))
+            t[k] = eps
+            turn.append(np.subtract(refit(rates(i, turns=t)), (s, b)) / eps)
+        turn_rss = np.sqrt(np.sum(np.square(turn), axis=0))
         # the gyro leaning by m towards each other axis j reads ω_i + m·ω_j
         mis = [np.subtract(refit(w + eps * rates(j)), (s, b)) / eps for j in range(3) if j != i]
         mis_rss = np.sqrt(np.sum(np.square(mis), axis=0))
-        dof = max(1, sum(pm.n_sections for pm in means) - 2)
+        # a bias drifting by ḃ reads S·ḃ·t more at time t: the fit's one bias cannot follow it
+        drift_d = np.subtract(_fit(w, r + s * 1e-9 * t_mid, u)[:2], (s, b)) / 1e-9
+        dof = max(1, sum(int(pm.n_sections) for pm in means) - 2)
 
-        sens = {"fit": np.sqrt(np.diag(cov)), "lat": lat_d, "head": head_d, "lev": lev_rss, "mis": mis_rss}
+        sens = {"fit": np.sqrt(np.diag(cov)), "lat": lat_d, "head": head_d, "lev": lev_rss, "mis": mis_rss,
+                "turn": turn_rss, "drift": drift_d}
+        u_in = (lat_u, head_u, lev_u, mis_u, place_u, drift_u)
+        tols = (latitude_tol_deg, heading_tol_deg, level_tol_deg, misalignment_tol_rad, placement_tol_deg,
+                bias_drift_tol)
         sf_budget = _budget(f"scale factor {g} (earth rotation, multi-position, {BEYOND})", s, GYRO_UNIT,
-                            {k: v[0] for k, v in sens.items()}, dof, (lat_u, head_u, lev_u, mis_u),
-                            (latitude_tol_deg, heading_tol_deg, level_tol_deg, misalignment_tol_rad))
+                            {k: v[0] for k, v in sens.items()}, dof, u_in, tols)
         b_rad = b / s
         b_budget = _budget(f"bias {g} (earth rotation, multi-position, {BEYOND})", b_rad, "rad/s",
-                           {k: v[1] / s for k, v in sens.items()}, dof, (lat_u, head_u, lev_u, mis_u),
-                           (latitude_tol_deg, heading_tol_deg, level_tol_deg, misalignment_tol_rad))
+                           {k: v[1] / s for k, v in sens.items()}, dof, u_in, tols)
         # the paper's single-orientation estimate in the first position where the gyro sees a real rate
         p0 = int(np.argmax(np.abs(w) > 0.1 * EARTH_RATE))
         single = float(r[p0] / w[p0])
@@ -217,14 +240,14 @@ def earth_multiposition(
 
 
 def _budget(name: str, value: float, unit: str, sens: dict[str, float], dof: int,
-            u_in: tuple[float, float, float, float], tols: tuple[float, float, float, float]) -> UncertaintyBudget:
+            u_in: tuple[float, ...], tols: tuple[float, ...]) -> UncertaintyBudget:
     """The budget of one fitted quantity: Type A through the fit, then latitude, heading, levelling,
-    misalignment."""
-    lat_u, head_u, lev_u, mis_u = u_in
-    lat_t, head_t, lev_t, mis_t = tols
+    misalignment, each placement's turn and the bias drift."""
+    lat_u, head_u, lev_u, mis_u, place_u, drift_u = u_in
+    lat_t, head_t, lev_t, mis_t, place_t, drift_t = tols
     comps: list[UncertaintyComponent] = [
         component("position means (Type A, weighted fit)", value, unit, float(sens["fit"]), "normal", 1.0,
-                  divisor=1.0, dof=float(dof), type="A", note="the sections' s/√n of each position through the fit"),
+                  divisor=1.0, dof=float(dof), type="A", note="each position's batch-means Type A through the fit"),
         component("latitude φ", 0.0, "rad", lat_u, "normal", float(sens["lat"]), divisor=1.0,
                   note=f"±{lat_t:g}° (site coordinates)"),
         component("heading of the pier mark", 0.0, "rad", head_u, "normal", float(sens["head"]), divisor=1.0,
@@ -234,6 +257,12 @@ def _budget(name: str, value: float, unit: str, sens: dict[str, float], dof: int
         component("misalignment of the gyro towards the other axes", 0.0, "rad", mis_u, "normal",
                   float(sens["mis"]), divisor=1.0, note=f"±{mis_t:g} rad towards each of the other two axes"),
     ]
+    if place_u > 0:
+        comps.append(component("turn of each placement from its heading", 0.0, "rad", place_u, "normal",
+                               float(sens["turn"]), divisor=1.0, note=f"±{place_t:g}°, independent per position"))
+    if drift_u > 0:
+        comps.append(component("bias drift between the positions", 0.0, "rad/s²", drift_u, "normal",
+                               float(sens["drift"]), divisor=1.0, note=f"±{drift_t:.3g} rad/s per s (data sheet)"))
     return combine(name, value, unit, comps)
 
 

@@ -17,10 +17,12 @@ from analysis.uncertainty import rectangular
 class TiltGeometry(BaseModel):
     """Lever factor, table step and bridge length, with the tolerances of each (rectangular half-widths).
 
-    ``height_tol_mm`` is the gauge reading tolerance (1 ± 0.0005 mm, paper section 2.1).
-    ``length_tol_mm`` is an *assumed* tolerance of the bridge length (±0.5 mm: measured with a steel
-    rule); replace it by the bridge's own calibration when there is one. ``lever_tol`` is the tolerance
-    of the lever factor a, taken as exact (0) by default because the paper gives none.
+    ``height_tol_mm`` is the gauge tolerance of every stroke (1 ± 0.0005 mm, paper section 2.1).
+    ``length_tol_mm`` is the bridge length's tolerance (±0.5 mm: a steel rule, unless the bridge has a
+    calibration). ``lever_tol``: the lever factor's. ``alignment_tol_rad``: how far the sensing axis may
+    be turned from the tilt axis when the sensor is set on the bridge (it then sees θ·cos α: the
+    scale factor reads low by up to 1 − cos α, whichever position). ``sources``: where each tolerance
+    comes from (rig file ``geometry.sources``), for the budget's notes.
     """
 
     lever: float = Field(1.0 / 3.0, gt=0.0)
@@ -29,6 +31,8 @@ class TiltGeometry(BaseModel):
     lever_tol: float = Field(0.0, ge=0.0)
     height_tol_mm: float = Field(0.0005, ge=0.0)
     length_tol_mm: float = Field(0.5, ge=0.0)
+    alignment_tol_rad: float = Field(0.0, ge=0.0)
+    sources: dict[str, str] = Field(default_factory=dict)
 
     def angle(self) -> float:
         """Input angle θ in rad."""

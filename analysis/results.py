@@ -109,7 +109,8 @@ class SectionScaleFactor(BaseModel):
     reference: float  # the input the sections are compared with (rad/s or m/s²)
     reference_unit: str
     values: list[float]  # per-section scale factors
-    uncertainty: UncertaintyBudget
+    uncertainty: UncertaintyBudget | None  # None: indicative (the bias is neither separated nor bounded)
+    indicative: str | None = None  # why no uncertainty is stated
 
 
 class SectionFigure(BaseModel):
@@ -149,7 +150,8 @@ class GravityResult(BaseModel):
     g: float
     unit: str = "counts/(m/s²)"
     values: list[float]
-    uncertainty: UncertaintyBudget
+    uncertainty: UncertaintyBudget | None  # None: indicative (the bias is neither separated nor bounded)
+    indicative: str | None = None
     parameters: dict[str, float | int | str | None] = Field(default_factory=dict)
     notes: list[str] = Field(default_factory=list)
     figure: SectionFigure | None = None

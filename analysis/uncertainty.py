@@ -32,8 +32,22 @@ DIVISORS: dict[str, float] = {"rectangular": math.sqrt(3.0), "triangular": math.
 STATEMENT_K2 = (
     "The reported expanded uncertainty of measurement is stated as the standard uncertainty of "
     "measurement multiplied by the coverage factor k = 2, which for a normal distribution corresponds "
-    "to a coverage probability of approximately 95 %."
+    "to a coverage probability of approximately 95 %. Where the effective degrees of freedom are few, "
+    "the coverage factor is the Student t-factor for 95 % instead, as each result states."
 )
+
+
+#: effective degrees of freedom from which k = 2 is kept; below, the Student factor for 95.45 % is used
+MIN_DOF_FOR_K2 = 30.0
+
+
+def statement_for(k: float, dof_eff: float | None) -> str:
+    """The coverage statement of one result (EA-4/02 wording; the t-factor where ν_eff is small)."""
+    if dof_eff is None or k <= 2.0:
+        return STATEMENT_K2.split(" Where")[0]
+    return ("The reported expanded uncertainty of measurement is stated as the standard uncertainty of "
+            f"measurement multiplied by the coverage factor k = {k:.2f}, the Student t-factor for a "
+            f"coverage probability of approximately 95 % with ν_eff = {dof_eff:.0f} effective degrees of freedom.")
 
 
 class UncertaintyComponent(BaseModel):
@@ -200,6 +214,11 @@ def combine(
     uc = math.sqrt(sum(x * x for x in contribs))
     nu = welch_satterthwaite(contribs, [c.dof for c in lines])
     k_t = float(stats.t.ppf(0.975, nu)) if nu is not None else None
+    # k = 2 promises about 95 % (95.45 %, normal) only with enough effective degrees of freedom (GUM G.6.4,
+    # EA-4/02 annex E): below MIN_DOF_FOR_K2 (a Type A of a handful of batches) the t-factor of that
+    # coverage is used instead
+    if k == 2.0 and nu is not None and nu < MIN_DOF_FOR_K2:
+        k = float(stats.t.ppf(1.0 - 0.0455 / 2.0, nu))
     big_u = k * uc
     rv, ru, dec = round_result(value, big_u)
     return UncertaintyBudget(
@@ -207,4 +226,5 @@ def combine(
         relative_combined=uc / abs(value) if value else float("nan"), dof_eff=nu, k=k, k_t95=k_t,
         expanded=big_u, relative_expanded=big_u / abs(value) if value else float("nan"),
         rounded_value=rv, rounded_expanded=ru, decimals=dec, result=format_result(rv, ru, dec),
+        statement=statement_for(k, nu),
     )

@@ -9,21 +9,40 @@ site:
   height_m: 521
   gravity: 9.80782 m/s^2
   gravity_source: EGM2008 12th-order model, Munich, 521 m (paper ref. 32)
-  gravity_uncertainty: 0.00005 m/s^2
+  gravity_uncertainty: 0.00005 m/s^2   # rectangular half-width
   ambient: 15 degC
+  # rectangular half-widths of what the earth references rely on
+  latitude_tolerance: 0.01 deg         # surveyed site coordinates
+  heading_tolerance: 0.5 deg           # the pier's heading mark
+  levelling_tolerance: 0.1 deg         # the sensor set level on the pier with a spirit level
+  placement_tolerance: 0.5 deg         # the sensor placed by hand against the pier's lines, by heading
 
+# Each tolerance is a rectangular half-width (the step repeatability a standard deviation); `sources`
+# says where each comes from, and the budgets quote it. The simulated rig draws the true values within
+# them (README, "The simulated rig's imperfections").
 geometry:
   lever_factor: 0.3333333333
+  lever_factor_tolerance: 0.0002
   bridge_length: 405 mm
   bridge_length_tolerance: 0.5 mm
   tilt_step: 1 mm
   gauge_tolerance: 0.0005 mm
+  step_repeatability: 0.0005 mm
   accelerometer_step: 0.662 mm
+  alignment_tolerance: 0.1 mrad
   temperature_setup:
     description: bridge placed directly on the step table, under the insulating cover
-    lever_factor: 1.0
-    angle_rad: 2.47e-3
-    angle_uncertainty_rad: 3.29e-6
+    lever_factor: 1.0                  # exact: the bridge rests on the table itself (section 2.4)
+  sources:
+    lever_factor: "bridge seat on the rolling lever, measured with a calliper: 1/3 ± 0.0002 (0.06 %)"
+    bridge_length: "steel rule, 405 ± 0.5 mm (the bridge has no calibration certificate)"
+    tilt_step: "CT-EW1 gauges (reference table_gauge), 1 ± 0.0005 mm per stroke (paper section 2.1)"
+    step_repeatability: >-
+      the stroke's variation from step to step, σ 0.5 µm: random, so in the Type A of the steps. The
+      paper's gauge readings vary by up to 0.02 mm (section 2.1), but its Table 2 (0.13-0.31 % per step,
+      noise included) bounds the table's own variation near 0.1 % of the stroke: the 0.02 mm is the
+      reading, not the table
+    alignment: "sensor set against the bridge's machined fence: its axes within ±0.1 mrad of the tilt axis"
 
 instruments:
   imu:

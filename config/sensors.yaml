@@ -6,6 +6,22 @@ model: IMU50
 manufacturer: iXblue
 nominal_gyro_scale_factor: 201000
 nominal_accelerometer_scale_factor: 412000
+# Limits every unit keeps (rectangular half-widths): a result from one orientation, which cannot
+# separate the bias, carries the bias limits in its budget; the simulator draws each unit's constants
+# within them where a unit below does not state its own. No IMU50 data sheet was at hand: these are
+# the lab's assumed limits, chosen to hold the paper's one-orientation results (Tables 3 and 5 need
+# 0.06 deg/h and 13.4 mg on 0083) and typical of a navigation-grade FOG triad beside a low-cost MEMS
+# triad (whose zero-g offsets run to tens of mg).
+datasheet:
+  source: "lab's assumed limits for the IMU50 (no manufacturer's data sheet at hand)"
+  gyro_bias: 0.1 deg/h              # turn-on value
+  gyro_bias_drift: 0.03 deg/h/d     # its drift after power-up
+  accelerometer_bias: 15 mg
+  accelerometer_bias_drift: 0.1 mg/d
+  gyro_misalignment: 1 mrad         # of each sensing axis towards each other axis of its triad
+  accelerometer_misalignment: 2.5 mrad
+  gyro_tempco: 20 ppm/K             # of the scale factor (Table 7 shows no trend over 14-56 C)
+  accelerometer_tempco: 100 ppm/K
 sensors:
   - serial: "0024"
     channels:
@@ -50,13 +66,18 @@ sensors:
       HNY: {source: nominal}
       HNZ: {scale_factor: 404720, std: 17392, source: Table 4}
   - serial: "0083"
+    # The biases and drifts are what the paper's own one-orientation method needs to give its
+    # Tables 3 and 5 from these scale factors (earth_reference.yaml, 2 x 59 h at heading 30 deg):
+    # streams of 201,460 and 200,886 (all gyros) against the tilt table's 200,757, and 418,708 and
+    # 418,762 (gravity) against the step table's 413,184. The discrepancy the paper reported is the
+    # bias it could not separate: 0.06 deg/h along the earth rate, 13.4 mg on HNZ.
     channels:
-      HJX: {scale_factor: 200689, std: 260, source: Table 2}
-      HJY: {scale_factor: 201082, std: 342, source: Table 2}
-      HJZ: {scale_factor: 200499, std: 262, source: Table 2}
+      HJX: {scale_factor: 200689, std: 260, source: Table 2, bias: 0.0485 deg/h, bias_drift: -0.0101 deg/h/d}
+      HJY: {scale_factor: 201082, std: 342, source: Table 2, bias: 0.0280 deg/h, bias_drift: -0.0058 deg/h/d}
+      HJZ: {scale_factor: 200499, std: 262, source: Table 2, bias: 0.0625 deg/h, bias_drift: -0.0130 deg/h/d}
       HNX: {scale_factor: 411917, std: 17381, source: Table 4}
       HNY: {source: nominal}
-      HNZ: {scale_factor: 413184, std: 18087, source: Table 4}
+      HNZ: {scale_factor: 413184, std: 18087, source: Table 4, bias: 13.31 mg, bias_drift: 0.053 mg/d}
   - serial: "0102"
     channels:
       HJX: {scale_factor: 203186, std: 372, source: Table 2}

@@ -16,7 +16,7 @@ steps:
   - prompt:
       message: "Place sensor {sensor} level on the pedestal, X axis at {heading} degrees from north; leave the room"
       choices: [ready, abort]
-      mount: {setup: tilt_lever, axis: HJY, position: 1, heading_deg: "{heading}"}
+      mount: {setup: pier, axis: HJY, position: 1, heading_deg: "{heading}"}
   - imu.check
   - for_each:
       var: stream

@@ -1,8 +1,9 @@
 # FOG tilt-table scale factor of one gyro axis in both sensor positions (paper, section 2.1).
 # The table tilts the bridge by theta = arcsin(a*h/L) = 8.23e-4 rad per 1 mm step (a = 1/3, L = 405 mm);
 # the paper takes 16 steps in each of two positions per axis (32 steps), the sensor turned by 180 degrees
-# between them so that its misalignment on the bridge averages out (section 3.1.1). Each position is
-# analysed on its own; the certificate pools both into one set of 2 x 16 steps.
+# between them to mitigate its misalignment on the bridge (section 3.1.1): the tilt leaking into the
+# other axes changes sign with the turn, but the sensing axis' cosine error does not (it is in the
+# budget). Each position is analysed on its own; the certificate pools both into one set of 2 x 16 steps.
 procedure: fog_tilt_table
 title: FOG tilt-table scale factor, one axis, both positions
 revision: 2

@@ -1,5 +1,5 @@
 # Temperature effects (paper, sections 2.4 and 3.3): sensor under the insulating cover with the heat
-# lamps, the tilt bridge placed directly on the step table (input angle 2.47e-3 rad +- 3.29e-6 rad,
+# lamps, the tilt bridge placed directly on the step table (input angle asin(h/L) = 2.46914e-3 rad +- 3.29e-6 rad,
 # geometry.temperature_setup of the rig file), the multimeter probe beside the controller's and logged
 # throughout (every recording.reading_interval). First a baseline at the basement temperature (~14-15 C,
 # controller off), then at each setpoint up to 50 C: heat and soak for one hour, record 55 min of
@@ -39,7 +39,7 @@ steps:
                   steps:
                     - table.step: {direction: alternate}
                     - record: {duration: "{dwell}"}
-  - analyze: {method: tilt, channel: HJY, segments: temperature/HJY/baseline, angle_rad: 2.47e-3, name: tilt-HJY-baseline}
+  - analyze: {method: tilt, channel: HJY, segments: temperature/HJY/baseline, setup: direct, name: tilt-HJY-baseline}
   - for_each:
       var: T
       values: "{temperatures}"
@@ -60,6 +60,6 @@ steps:
                         steps:
                           - table.step: {direction: alternate}
                           - record: {duration: "{dwell}"}
-        - analyze: {method: tilt, channel: HJY, segments: "temperature/HJY/{T:.0f}C", angle_rad: 2.47e-3, name: "tilt-HJY-{T:.0f}C"}
+        - analyze: {method: tilt, channel: HJY, segments: "temperature/HJY/{T:.0f}C", setup: direct, name: "tilt-HJY-{T:.0f}C"}
   - temperature.off
   - analyze: {method: temperature, segments: "noise/*", name: temperature-dependence}

@@ -10,7 +10,6 @@ the reference equipment.
 from __future__ import annotations
 
 import math
-import re
 from datetime import date
 from pathlib import Path
 
@@ -19,8 +18,6 @@ from pydantic import BaseModel, ConfigDict
 from analysis.geometry import TiltGeometry
 from rig.config import DEFAULT_RIG, RigConfig, load_rig
 
-#: time-base tolerance when the rig file's ``references.time_base`` states none (a 20 ppm crystal)
-DEFAULT_TIME_BASE_PPM = 20.0
 #: latitude tolerance of surveyed site coordinates, degrees (rectangular)
 DEFAULT_LATITUDE_TOL_DEG = 0.01
 
@@ -52,17 +49,18 @@ class CalibrationContext(BaseModel):
     longitude_deg: float
     height_m: float
     latitude_tol_deg: float = DEFAULT_LATITUDE_TOL_DEG
+    heading_tol_deg: float = 0.5  # the pier's heading mark (rectangular)
+    level_tol_deg: float = 0.1  # levelling of a placement on the pier (rectangular)
+    placement_tol_deg: float = 0.5  # a placement's turn from the heading it states (rectangular)
     gravity: float  # m/s²
     gravity_uncertainty: float  # m/s², half-width of a rectangular distribution (as the budget states)
     gravity_source: str
     ambient: float  # °C
     tilt: TiltGeometry  # lever/bridge set-up (paper section 2.1)
+    temperature_tilt: TiltGeometry  # the bridge directly on the table (section 2.4)
     accelerometer_step: float  # m
     gauge_tolerance: float  # m
     temperature_setup_description: str
-    temperature_lever: float
-    temperature_angle_rad: float
-    temperature_angle_uncertainty_rad: float  # standard uncertainty
     time_base_ppm: float
     references: tuple[Reference, ...]
     network: str
@@ -73,21 +71,26 @@ class CalibrationContext(BaseModel):
         """The context of a validated rig configuration."""
         g = rig.geometry
         ts = g.temperature_setup
-        tilt = TiltGeometry(lever=g.lever_factor, height_mm=g.tilt_step * 1e3, length_mm=g.bridge_length * 1e3,
-                            height_tol_mm=g.gauge_tolerance * 1e3, length_tol_mm=g.bridge_length_tolerance * 1e3)
+        common = {"height_mm": g.tilt_step * 1e3, "length_mm": g.bridge_length * 1e3,
+                  "height_tol_mm": g.gauge_tolerance * 1e3, "length_tol_mm": g.bridge_length_tolerance * 1e3,
+                  "alignment_tol_rad": g.alignment_tolerance, "sources": dict(g.sources)}
+        tilt = TiltGeometry(lever=g.lever_factor, lever_tol=g.lever_factor_tolerance, **common)
+        temperature_tilt = TiltGeometry(lever=ts.lever_factor, lever_tol=ts.lever_factor_tolerance, **common)
         refs = tuple(Reference(name=n, description=r.description, serial=r.serial, certificate=r.certificate,
                                calibrated=r.calibrated, calibration_due=r.calibration_due, uncertainty=r.uncertainty)
                      for n, r in rig.references.items())
-        tb = rig.references.get("time_base")
         return cls(
             source=str(source), rig_name=rig.name, simulated=rig.simulated, site_name=rig.site.name,
             latitude_deg=rig.site.latitude_deg, longitude_deg=rig.site.longitude_deg, height_m=rig.site.height_m,
+            latitude_tol_deg=math.degrees(rig.site.latitude_tolerance),
+            heading_tol_deg=math.degrees(rig.site.heading_tolerance),
+            level_tol_deg=math.degrees(rig.site.levelling_tolerance),
+            placement_tol_deg=math.degrees(rig.site.placement_tolerance),
             gravity=rig.site.gravity, gravity_uncertainty=rig.site.gravity_uncertainty,
             gravity_source=rig.site.gravity_source, ambient=rig.site.ambient, tilt=tilt,
+            temperature_tilt=temperature_tilt,
             accelerometer_step=g.accelerometer_step, gauge_tolerance=g.gauge_tolerance,
-            temperature_setup_description=ts.description, temperature_lever=ts.lever_factor,
-            temperature_angle_rad=ts.angle_rad, temperature_angle_uncertainty_rad=ts.angle_uncertainty_rad,
-            time_base_ppm=_ppm(tb.uncertainty if tb else ""), references=refs,
+            temperature_setup_description=ts.description, time_base_ppm=rig.time_base_ppm, references=refs,
             network=rig.recording.network, location=rig.recording.location,
         )
 
@@ -109,15 +112,12 @@ class CalibrationContext(BaseModel):
                 return cls.of_run(s)
         return cls.from_file(DEFAULT_RIG)
 
-    def angle_tolerance(self, angle_rad: float | None) -> float:
-        """Rectangular half-width for a given input angle: the temperature set-up's when it is that
-        set-up's angle (its standard uncertainty times √3, so the budget's divisor gives it back),
-        else 0 (the caller's angle is taken as exact)."""
-        if angle_rad is not None and math.isclose(angle_rad, self.temperature_angle_rad, rel_tol=1e-6):
-            return self.temperature_angle_uncertainty_rad * math.sqrt(3.0)
-        return 0.0
+    @property
+    def temperature_angle_rad(self) -> float:
+        """The temperature set-up's input angle, arcsin(a·h/L) (2.46914e-3 rad for the paper's rig)."""
+        return self.temperature_tilt.angle()
 
-
-def _ppm(text: str) -> float:
-    m = re.search(r"([0-9.]+)\s*ppm", text)
-    return float(m.group(1)) if m else DEFAULT_TIME_BASE_PPM
+    def geometry_of(self, setup: str) -> TiltGeometry:
+        """The tilt geometry of a set-up: ``lever`` (the rolling lever, section 2.1) or ``direct`` (the
+        bridge on the table, the temperature set-up of section 2.4)."""
+        return self.temperature_tilt if setup == "direct" else self.tilt

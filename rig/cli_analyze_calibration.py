@@ -13,23 +13,25 @@ import argparse
 import json
 import math
 from collections.abc import Callable
+from fnmatch import fnmatchcase
 from pathlib import Path
 
 from pydantic import BaseModel
 
-from analysis.calibration_earth import analyze_earth_rotation, analyze_gravity
+from analysis.calibration_earth import BiasLimits, analyze_earth_rotation, analyze_gravity
 from analysis.calibration_step import StepTableOptions, analyze_step
 from analysis.calibration_tilt import analyze_tilt
-from analysis.geometry import TiltGeometry
 from analysis.io import AnalysisInputError
 from analysis.motion import DetectionOptions
-from analysis.results import StepCalibrationResult
+from analysis.results import SectionScaleFactor, StepCalibrationResult
 from analysis.selection import default_patterns
 from analysis.uncertainty import UncertaintyBudget
 from rig.calibration_context import CalibrationContext
 from rig.cli_analyze_common import add_inputs, note, print_json, select_run_segments
 from rig.cli_guard import guarded
 from rig.cli_types import accelerometer_channel, gyro_channel
+from rig.config import DEFAULT_SENSORS, DataSheet, load_sensors
+from rig.run_segments import is_run_dir, load_segments, power_on_before
 
 DEG_H = math.pi / 180.0 / 3600.0  # 1 deg/h in rad/s
 
@@ -93,19 +95,19 @@ def _run_tilt(args: argparse.Namespace) -> int:
     ctx = _context(args)
     geometry = None
     if args.angle is None:
-        base = ctx.tilt
-        geometry = TiltGeometry(
-            lever=_given(args.lever, base.lever), height_mm=_given(args.height_mm, base.height_mm),
-            length_mm=_given(args.length_mm, base.length_mm), lever_tol=_given(args.lever_tol, base.lever_tol),
-            height_tol_mm=_given(args.height_tol_mm, base.height_tol_mm),
-            length_tol_mm=_given(args.length_tol_mm, base.length_tol_mm),
-        )
-    angle_tol = _given(args.angle_tol, ctx.angle_tolerance(args.angle))
+        base = ctx.geometry_of(args.setup)
+        geometry = base.model_copy(update={
+            "lever": _given(args.lever, base.lever), "height_mm": _given(args.height_mm, base.height_mm),
+            "length_mm": _given(args.length_mm, base.length_mm), "lever_tol": _given(args.lever_tol, base.lever_tol),
+            "height_tol_mm": _given(args.height_tol_mm, base.height_tol_mm),
+            "length_tol_mm": _given(args.length_tol_mm, base.length_tol_mm),
+        })
     opts = DetectionOptions(guard_s=args.guard_s, flat_mode=args.flat_mode, threshold_sigma=args.threshold_sigma,
                             min_separation_s=args.min_separation_s)
     r = analyze_tilt(args.files, args.channel, segments=sel.segments, pattern=sel.pattern, geometry=geometry,
-                     angle_rad=args.angle, angle_tol_rad=angle_tol, options=opts, bias_order=args.bias_order,
-                     time_base_ppm=_given(args.time_base_ppm, ctx.time_base_ppm), with_figure=args.with_arrays)
+                     angle_rad=args.angle, angle_tol_rad=_given(args.angle_tol, 0.0), options=opts,
+                     bias_order=args.bias_order, time_base_ppm=_given(args.time_base_ppm, ctx.time_base_ppm),
+                     with_figure=args.with_arrays)
     return _emit(args, r, lambda: _steps_summary(r, f"θ = {r.input_value:.6g} rad"))
 
 
@@ -124,26 +126,66 @@ def _run_step(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------------------------------------ earth
+def _datasheet(args: argparse.Namespace) -> DataSheet:
+    """The data sheet of the sensor model: ``--sensors FILE``, else the first run directory's own
+    inventory, else the lab's (config/sensors.yaml)."""
+    if args.sensors is None:
+        own = next((Path(f) / "sensors.yaml" for f in args.files if (Path(f) / "sensors.yaml").is_file()), None)
+        args.sensors = own or DEFAULT_SENSORS
+    return load_sensors(args.sensors).datasheet
+
+
+def _bias(args: argparse.Namespace, triad: str, override: float | None) -> BiasLimits | None:
+    """The bias limits of a one-orientation result: the data sheet's, the command line's where it gives
+    one (0: none known, so the result is indicative)."""
+    limits = _datasheet(args).bias_limits(triad)  # type: ignore[arg-type]
+    if override is None:
+        return limits
+    if override <= 0:
+        return None
+    return BiasLimits(bias=override, drift=limits.drift if limits else 0.0, source="command line")
+
+
+def _since(args: argparse.Namespace, pattern: str) -> float | None:
+    """When the run last (re)started before the selected data: the power-on the drift line counts from."""
+    for f in args.files:
+        if is_run_dir(f):
+            segs = [s for s in load_segments(f) if fnmatchcase(s.label, pattern)]
+            if segs:
+                return power_on_before(f, min(s.start for s in segs))
+    return None
+
+
+def _section_line(name: str, v: SectionScaleFactor, unit: str) -> str:
+    std = "n/a" if v.std is None else f"{v.std:.4g}"
+    if v.uncertainty is None:
+        return f"  {name:<10} scale factor = {v.scale_factor:.0f} {unit} ({v.indicative}: no U), std {std}"
+    return f"  {name:<10} scale factor = {v.uncertainty.result} {unit} (k = {v.uncertainty.k:.3g}), std {std}"
+
+
 def _run_earth(args: argparse.Namespace) -> int:
     chans = tuple(c.strip() for c in args.channels.split(","))
     if len(chans) != 3 or not all(chans):
         raise AnalysisInputError(f"--channels needs three names (horizontal, horizontal, vertical), got {args.channels!r}")
     sel = select_run_segments(args.files, args.segment, default_patterns("earth-rotation"))
     ctx = _context(args)
+    ds = _datasheet(args)
+    pattern = sel.pattern or "earth/*"
     r = analyze_earth_rotation(
         args.files, _given(args.latitude, ctx.latitude_deg), channels=(chans[0], chans[1], chans[2]),
-        segments=sel.segments, pattern=sel.pattern or "earth/*", section_s=args.section_s, points=args.points,
-        latitude_tol_deg=_given(args.latitude_tol_deg, ctx.latitude_tol_deg), level_tol_deg=args.level_tol_deg,
-        bias_tol_rad_s=args.bias_tol_deg_h * DEG_H, with_figure=args.with_arrays,
+        segments=sel.segments, pattern=pattern, section_s=args.section_s, points=args.points,
+        latitude_tol_deg=_given(args.latitude_tol_deg, ctx.latitude_tol_deg),
+        level_tol_deg=_given(args.level_tol_deg, ctx.level_tol_deg),
+        bias_limits=_bias(args, "gyro", None if args.bias_tol_deg_h is None else args.bias_tol_deg_h * DEG_H),
+        misalignment_tol_rad=ds.gyro_misalignment or 0.0, power_on=_since(args, pattern), with_figure=args.with_arrays,
     )
 
     def human() -> str:
         lines = [f"earth rotation, latitude {r.latitude_deg:g}°: {r.n_sections} sections of "
                  f"{r.section_points} points ({r.section_s:g} s)"]
-        for name in ("vertical", "horizontal", "total"):
-            v = getattr(r, name)
-            std = "n/a" if v.std is None else f"{v.std:.4g}"
-            lines.append(f"  {name:<10} scale factor = {v.uncertainty.result} {r.unit} (k = 2), std {std}")
+        lines += [_section_line(name, getattr(r, name), r.unit) for name in ("vertical", "horizontal", "total")]
+        if r.vertical.uncertainty is not None:
+            lines += _budget_lines(r.vertical.uncertainty)
         lines += [f"  note: {n}" for n in r.notes]
         return "\n".join(lines)
 
@@ -154,16 +196,24 @@ def _run_earth(args: argparse.Namespace) -> int:
 def _run_gravity(args: argparse.Namespace) -> int:
     sel = select_run_segments(args.files, args.segment, default_patterns("gravity", args.channel))
     ctx = _context(args)
+    ds = _datasheet(args)
+    pattern = sel.pattern or "earth/*"
     r = analyze_gravity(args.files, args.channel, _given(args.g, ctx.gravity), segments=sel.segments,
-                        pattern=sel.pattern or "earth/*", section_s=args.section_s, points=args.points,
-                        g_tol=_given(args.g_tol, ctx.gravity_uncertainty), level_tol_deg=args.level_tol_deg, bias_tol=args.bias_tol,
+                        pattern=pattern, section_s=args.section_s, points=args.points,
+                        g_tol=_given(args.g_tol, ctx.gravity_uncertainty),
+                        level_tol_deg=_given(args.level_tol_deg, ctx.level_tol_deg),
+                        bias_limits=_bias(args, "accelerometer", args.bias_tol),
+                        misalignment_tol_rad=ds.accelerometer_misalignment or 0.0, power_on=_since(args, pattern),
                         with_figure=args.with_arrays)
 
     def human() -> str:
         std = "n/a" if r.std is None else f"{r.std:.4g}"
-        lines = [f"gravity {r.channel}, g = {r.g:g} m/s²: {r.n_sections} sections of {r.section_points} points",
-                 f"  scale factor = {r.uncertainty.result} {r.unit} (k = 2), std {std}",
-                 *_budget_lines(r.uncertainty)]
+        head = f"gravity {r.channel}, g = {r.g:g} m/s²: {r.n_sections} sections of {r.section_points} points"
+        if r.uncertainty is None:
+            lines = [head, f"  scale factor = {r.scale_factor:.0f} {r.unit} ({r.indicative}: no U), std {std}"]
+        else:
+            lines = [head, f"  scale factor = {r.uncertainty.result} {r.unit} (k = {r.uncertainty.k:.3g}), std {std}",
+                     *_budget_lines(r.uncertainty)]
         lines += [f"  note: {n}" for n in r.notes]
         return "\n".join(lines)
 
@@ -195,14 +245,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     _common(p)
     _detection(p, 8.0)
     p.add_argument("--channel", default="HJY", type=gyro_channel, help="gyro channel (default HJY)")
+    p.add_argument("--setup", choices=["lever", "direct"], default="lever",
+                   help="lever: bridge on the rolling lever (default); direct: bridge on the table (the "
+                        "temperature set-up), each with the rig file's geometry")
     p.add_argument("--angle", type=float, help="input angle per step in rad (instead of the geometry)")
-    p.add_argument("--angle-tol", type=float, default=None,
-                   help="tolerance of --angle, rad (rectangular; default: the rig file's temperature set-up "
-                        "when --angle is its angle, else 0)")
+    p.add_argument("--angle-tol", type=float, default=None, help="tolerance of --angle, rad (rectangular; default 0)")
     p.add_argument("--lever", type=float, help="lever factor a (default: rig file)")
     p.add_argument("--height-mm", type=float, help="table step h in mm (default: rig file)")
     p.add_argument("--length-mm", type=float, help="bridge length L in mm (default: rig file)")
-    p.add_argument("--lever-tol", type=float, default=None, help="tolerance of a (default 0)")
+    p.add_argument("--lever-tol", type=float, default=None, help="tolerance of a (default: rig file)")
     p.add_argument("--height-tol-mm", type=float, default=None, help="gauge tolerance (default: rig file)")
     p.add_argument("--length-tol-mm", type=float, default=None, help="bridge length tolerance (default: rig file)")
     p.add_argument("--flat-mode", choices=["half", "full"], default="half",
@@ -228,8 +279,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--points", type=int, help="section length in points (overrides --section-s)")
     p.add_argument("--channels", default="HJX,HJY,HJZ", help="horizontal,horizontal,vertical (default HJX,HJY,HJZ)")
     p.add_argument("--latitude-tol-deg", type=float, default=None, help="latitude tolerance (default 0.01°)")
-    p.add_argument("--level-tol-deg", type=float, default=0.1, help="levelling tolerance (default 0.1°)")
-    p.add_argument("--bias-tol-deg-h", type=float, default=0.0, help="gyro bias tolerance in deg/h (default 0)")
+    p.add_argument("--level-tol-deg", type=float, default=None, help="levelling tolerance (default: rig file)")
+    p.add_argument("--sensors", type=Path, default=None,
+                   help="sensor inventory whose data sheet bounds the bias (default: the run's own, else "
+                        "config/sensors.yaml)")
+    p.add_argument("--bias-tol-deg-h", type=float, default=None,
+                   help="gyro turn-on bias limit in deg/h (default: the data sheet's; 0: none known, the "
+                        "result is indicative)")
     p.set_defaults(func=guarded("earth-rotation", _run_earth))
 
     p = sub.add_parser("gravity", help="vertical accelerometer scale factor against local gravity")
@@ -241,6 +297,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="tolerance of g in m/s² (default: the rig file's gravity_uncertainty)")
     p.add_argument("--section-s", type=float, default=60.0, help="section length (default 60 s)")
     p.add_argument("--points", type=int, help="section length in points (overrides --section-s)")
-    p.add_argument("--level-tol-deg", type=float, default=0.1, help="levelling tolerance (default 0.1°)")
-    p.add_argument("--bias-tol", type=float, default=0.0, help="accelerometer bias tolerance in m/s² (default 0)")
+    p.add_argument("--level-tol-deg", type=float, default=None, help="levelling tolerance (default: rig file)")
+    p.add_argument("--sensors", type=Path, default=None,
+                   help="sensor inventory whose data sheet bounds the bias (default: the run's own, else "
+                        "config/sensors.yaml)")
+    p.add_argument("--bias-tol", type=float, default=None,
+                   help="accelerometer turn-on bias limit in m/s² (default: the data sheet's; 0: none known, "
+                        "the result is indicative)")
     p.set_defaults(func=guarded("gravity", _run_gravity))

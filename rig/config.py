@@ -8,9 +8,10 @@ with units and stored in canonical units (see :mod:`rig.units`).
 from __future__ import annotations
 
 import math
+import re
 from datetime import date
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -24,11 +25,16 @@ from pydantic import (
 )
 
 from drivers.base import CHANNELS  # the one channel list (the IMU50 frame order)
+
+if TYPE_CHECKING:
+    from analysis.calibration_earth import BiasLimits
 from rig.limits import Limits
 from rig.units import CANONICAL, parse_quantity
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark, SourceDoc, load_yaml, validate_model
 
 GYRO_CHANNELS = CHANNELS[:3]
+#: time-base tolerance when the rig file's ``references.time_base`` states none (a 20 ppm crystal)
+DEFAULT_TIME_BASE_PPM = 20.0
 ACCEL_CHANNELS = CHANNELS[3:]
 
 
@@ -69,6 +75,11 @@ PositiveFrequency = Annotated[float, _q("frequency", gt=0)]
 PositiveSpeed = Annotated[float, _q("speed", gt=0)]
 NonNegativeAcceleration = Annotated[float, _q("acceleration", ge=0)]
 NonNegativeDataSize = Annotated[float, _q("data_size", ge=0)]
+NonNegativeAngle = Annotated[float, _q("angle", ge=0, le=math.pi / 2)]
+NonNegativeAngularRate = Annotated[float, _q("angular_rate", ge=0)]
+NonNegativeAngularRateDrift = Annotated[float, _q("angular_rate_drift", ge=0)]
+NonNegativeAccelerationDrift = Annotated[float, _q("acceleration_drift", ge=0)]
+NonNegativeTempco = Annotated[float, _q("temperature_coefficient", ge=0)]
 # the physical range of the units the rig sees: -273.15 degC is absolute zero
 PlausibleTemperature = Annotated[float, _q("temperature", ge=-273.15, le=1000.0)]
 # surface gravity on Earth lies between 9.76 and 9.84 m/s²; the band leaves room for odd sites
@@ -146,29 +157,52 @@ class Site(Strict):
     height_m: float = Field(ge=-500.0, le=9000.0)  # the Dead Sea shore to above Everest
     gravity: EarthGravity
     gravity_source: str = ""
-    gravity_uncertainty: NonNegativeAcceleration = 1e-5
+    gravity_uncertainty: NonNegativeAcceleration = 1e-5  # half-width of a rectangular distribution
     ambient: PlausibleTemperature = 15.0
+    # tolerances (rectangular half-widths) of what the earth references rely on: the surveyed
+    # latitude, the pier's heading mark, and how level the sensor is set on the pier (spirit level)
+    latitude_tolerance: NonNegativeAngle = math.radians(0.01)
+    heading_tolerance: NonNegativeAngle = math.radians(0.5)
+    levelling_tolerance: NonNegativeAngle = math.radians(0.1)
+    placement_tolerance: NonNegativeAngle = math.radians(0.5)  # a placement's turn from the mark's heading
 
 
 class TemperatureSetup(Strict):
-    """The alternative tilt set-up for temperature tests: bridge directly on the table."""
+    """The alternative tilt set-up for temperature tests: bridge directly on the table.
+
+    Its input angle is θ = arcsin(a·h/L) with this set-up's lever factor (1: the bridge rests on the
+    table itself) and the geometry's step and bridge: 2.46914e-3 rad for the paper's rig, whose
+    "2.47e-3 ± 3.29e-6 rad" is that angle rounded, with the gauge's and the bridge's half-widths
+    combined. ``angle_rad`` and ``angle_uncertainty_rad`` of older rig files are read but not used
+    (the rounded 2.47e-3 biased every sweep scale factor by −3.5e-4).
+    """
 
     description: str = ""
     lever_factor: float = Field(1.0, gt=0, le=1)
-    angle_rad: float = Field(2.47e-3, gt=0, lt=1.5708)
-    angle_uncertainty_rad: float = Field(3.29e-6, ge=0)
+    lever_factor_tolerance: float = Field(0.0, ge=0)
+    angle_rad: float | None = Field(None, gt=0, lt=1.5708)
+    angle_uncertainty_rad: float | None = Field(None, ge=0)
 
 
 class Geometry(Strict):
     """Tilt and step table geometry (section 2.1 and 2.2 of the paper)."""
 
     lever_factor: float = Field(1.0 / 3.0, gt=0, le=1)
+    lever_factor_tolerance: float = Field(0.0, ge=0)  # rectangular half-width
     bridge_length: PositiveLength = 0.405
-    bridge_length_tolerance: NonNegativeLength = 0.5e-3
+    bridge_length_tolerance: NonNegativeLength = 0.5e-3  # rectangular half-width
     tilt_step: PositiveLength = 1e-3
-    gauge_tolerance: NonNegativeLength = 0.0005e-3
+    gauge_tolerance: NonNegativeLength = 0.0005e-3  # rectangular half-width of every stroke (the gauge)
+    # the stroke's own variation from move to move (σ): random per step, so in the steps' Type A
+    step_repeatability: NonNegativeLength = 0.0
     accelerometer_step: PositiveLength = 0.662e-3
+    # how far a placement of the sensor on the bridge may be turned from the tilt axis (rectangular):
+    # the sensing axis then sees θ·cos α, a one-sided error, and the other axes sin α of the tilt
+    alignment_tolerance: NonNegativeAngle = 1e-4
     temperature_setup: TemperatureSetup = TemperatureSetup()
+    #: where each tolerance comes from (field name -> text), for the budgets; a tolerance of zero
+    #: needs a reason here (DESIGN: "a line with zero uncertainty needs a reason in the rig file")
+    sources: dict[str, str] = {}
 
     @model_validator(mode="after")
     def _tilt_possible(self) -> Geometry:
@@ -180,6 +214,11 @@ class Geometry(Strict):
     def tilt_angle_rad(self) -> float:
         """θ = arcsin(a·h/L) for one tilt step (8.23e-4 rad for the paper's rig)."""
         return math.asin(self.lever_factor * self.tilt_step / self.bridge_length)
+
+    @property
+    def temperature_angle_rad(self) -> float:
+        """θ = arcsin(a·h/L) of the temperature set-up (2.46914e-3 rad for the paper's rig)."""
+        return math.asin(self.temperature_setup.lever_factor * self.tilt_step / self.bridge_length)
 
 
 class ReferenceEquipment(Strict):
@@ -261,6 +300,22 @@ class RigConfig(Strict):
                 raise ValueError(f"instrument name '{name}' must be a plain identifier")
         return v
 
+    @property
+    def time_base_ppm(self) -> float:
+        """The IMU time base's tolerance (rectangular, ppm) from ``references.time_base``; 20 ppm (a plain
+        crystal) when the rig file states none."""
+        tb = self.references.get("time_base")
+        m = re.search(r"([0-9.]+)\s*ppm", tb.uncertainty) if tb is not None else None
+        return float(m.group(1)) if m else DEFAULT_TIME_BASE_PPM
+
+    @property
+    def thermometer_uncertainty(self) -> float:
+        """Standard uncertainty (K) of the reference thermometer ``references.multimeter`` ('0.2 K (k=2)'),
+        0 when the rig file states none."""
+        ref = self.references.get("multimeter")
+        m = re.search(r"([0-9.]+)\s*K\s*\(k\s*=\s*([0-9.]+)\)", ref.uncertainty) if ref is not None else None
+        return float(m.group(1)) / float(m.group(2)) if m else 0.0
+
     def names_of_kind(self, kind: str) -> list[str]:
         """The names this rig file gives its instruments of ``kind``, in file order (a lab names them
         as it likes: what a step or an analysis needs is the kind)."""
@@ -276,6 +331,12 @@ class ChannelSpec(Strict):
     source: str = ""
     #: white noise of the simulated unit's channel relative to the model's default (a noisier channel)
     noise_scale: float = Field(1.0, gt=0)
+    #: the unit's own constants where they are known (the simulator draws the others within the
+    #: data sheet's limits): turn-on bias (rad/s, m/s²), its drift (per s), the scale factor's
+    #: temperature coefficient (1/K); written with units (``0.04 deg/h``, ``13.4 mg``, ``5 ppm/K``)
+    bias: float | None = None
+    bias_drift: float | None = None
+    tempco: float | None = None
 
 
 def _channel(v: Any) -> Any:
@@ -284,11 +345,38 @@ def _channel(v: Any) -> Any:
     return {} if v is None else v
 
 
+#: how each channel's constants are written: (bias, bias drift) dimensions of gyros and accelerometers
+_CONSTANT_DIMENSIONS = {"gyro": ("angular_rate", "angular_rate_drift"),
+                        "accelerometer": ("acceleration", "acceleration_drift")}
+
+
+def _channel_constants(channel: str, spec: Any) -> Any:
+    """A channel entry with its bias, drift and temperature coefficient parsed in the channel's units."""
+    if not isinstance(spec, dict):
+        return spec
+    bias_dim, drift_dim = _CONSTANT_DIMENSIONS["gyro" if channel in GYRO_CHANNELS else "accelerometer"]
+    out = dict(spec)
+    for key, dim in (("bias", bias_dim), ("bias_drift", drift_dim), ("tempco", "temperature_coefficient")):
+        if out.get(key) is not None and not isinstance(out[key], int | float):
+            try:
+                out[key] = parse_quantity(out[key], dim).value
+            except ValueError as exc:
+                raise ValueError(f"{channel}.{key}: {exc}") from None
+    return out
+
+
 class SensorSpec(Strict):
     """One IMU50 unit of the inventory."""
 
     serial: str
     channels: dict[str, Annotated[ChannelSpec, BeforeValidator(_channel)]] = {}
+
+    @field_validator("channels", mode="before")
+    @classmethod
+    def _constants(cls, v: Any) -> Any:
+        if not isinstance(v, dict):
+            return v
+        return {ch: _channel_constants(ch, _channel(spec)) for ch, spec in v.items()}
 
     @field_validator("channels")
     @classmethod
@@ -304,6 +392,37 @@ class SensorSpec(Strict):
         return spec is None or spec.connected
 
 
+class DataSheet(Strict):
+    """Limits the model's data sheet states for every unit (rectangular half-widths): what a budget
+    takes where a result cannot separate a quantity (the bias, from one orientation), and what the
+    simulator draws a unit's constants within where the inventory does not give them."""
+
+    source: str = ""
+    gyro_bias: NonNegativeAngularRate | None = None  # turn-on bias
+    gyro_bias_drift: NonNegativeAngularRateDrift | None = None  # its drift after power-up
+    accelerometer_bias: NonNegativeAcceleration | None = None
+    accelerometer_bias_drift: NonNegativeAccelerationDrift | None = None
+    gyro_misalignment: NonNegativeAngle | None = None  # of each sensing axis towards each other one
+    accelerometer_misalignment: NonNegativeAngle | None = None
+    gyro_tempco: NonNegativeTempco | None = None  # of the scale factor
+    accelerometer_tempco: NonNegativeTempco | None = None
+
+    def limits(self) -> dict[str, float]:
+        """The limits it states, by name (SI units)."""
+        return {k: float(v) for k, v in self.model_dump(exclude={"source"}).items() if v is not None}
+
+    def bias_limits(self, triad: Literal["gyro", "accelerometer"]) -> BiasLimits | None:
+        """The bias limits of the gyros or the accelerometers, for a result from one orientation (None:
+        the data sheet states none, so such a result is indicative)."""
+        from analysis.calibration_earth import BiasLimits
+
+        bias = getattr(self, f"{triad}_bias")
+        if bias is None:
+            return None
+        return BiasLimits(bias=bias, drift=getattr(self, f"{triad}_bias_drift") or 0.0,
+                          source=self.source or "data sheet")
+
+
 class SensorInventory(Strict):
     """The sensors the lab calibrates (``config/sensors.yaml``)."""
 
@@ -311,6 +430,7 @@ class SensorInventory(Strict):
     manufacturer: str = "iXblue"
     nominal_gyro_scale_factor: float = Field(201000.0, gt=0)
     nominal_accelerometer_scale_factor: float = Field(412000.0, gt=0)
+    datasheet: DataSheet = DataSheet()
     sensors: list[SensorSpec]
 
     def get(self, serial: str) -> SensorSpec:

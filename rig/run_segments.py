@@ -11,7 +11,7 @@ import numpy as np
 
 from analysis.io import AnalysisInputError, Segment
 from rig.config import DEFAULT_RIG, load_rig
-from rig.engine.events import Reading, SegmentEnd, SegmentStart
+from rig.engine.events import Reading, Resume, RunStart, SegmentEnd, SegmentStart
 from rig.engine.journal import JournalTail
 
 
@@ -24,12 +24,13 @@ class _Digest:
     """What analysis takes from one journal, kept up to date as the journal grows (see JournalTail)."""
 
     def __init__(self, path: Path) -> None:
-        self.tail = JournalTail(path, wanted=("segment_start", "segment_end", "reading"))
+        self.tail = JournalTail(path, wanted=("segment_start", "segment_end", "reading", "run_start", "resume"))
         self._clear()
 
     def _clear(self) -> None:
         self.open: dict[str, float] = {}
         self.segments: list[Segment] = []
+        self.starts: list[float] = []  # when the process (and with it the IMU on a simulated rig) started
         self.readings: dict[tuple[str, str], list[tuple[float, float]]] = {}
 
     def update(self) -> _Digest:
@@ -43,6 +44,8 @@ class _Digest:
                 self.segments.append(Segment(label=ev.label, start=self.open.pop(ev.label), end=ev.ts))
             elif isinstance(ev, Reading) and ev.value is not None:
                 self.readings.setdefault((ev.instrument, ev.quantity), []).append((ev.ts, ev.value))
+            elif isinstance(ev, RunStart | Resume):
+                self.starts.append(ev.ts)
         return self
 
 
@@ -70,6 +73,13 @@ def load_segments(run_dir: str | Path) -> list[Segment]:
     the data stopped and opens it again, so one label may give several segments.
     """
     return sorted((s.model_copy() for s in _digest(run_dir).segments), key=lambda s: s.start)
+
+
+def power_on_before(run_dir: str | Path, t: float) -> float | None:
+    """When the run's process last started (or resumed) before clock time ``t``: the earliest the IMU
+    can have been powered on for the data there, as far as the run knows (None without a journal start)."""
+    earlier = [s for s in _digest(run_dir).starts if s <= t]
+    return max(earlier) if earlier else None
 
 
 def journal_readings(run_dir: str | Path, instrument: str, quantity: str = "temperature") -> list[tuple[float, float]]:

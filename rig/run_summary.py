@@ -138,15 +138,27 @@ def _result_line(run_dir: Path, ev: Analysis, limits: Any) -> str:
         channel, value, expanded = _earth_vertical(run_dir, res) or (channel, value, expanded)
     if value is None:
         return f"  {name:<34} {res.get('file', '')} ({res.get('channels', '')}; a noise figure, no U)"
-    return (f"  {name:<34} {channel:<4} {_fmt(float(value), expanded)} {unit} (k = 2)  "
+    if expanded is None:  # one orientation without bias limits: a value, no uncertainty, no verdict
+        return f"  {name:<34} {channel:<4} {float(value):.0f} {unit}  indicative — bias not separated, no verdict"
+    return (f"  {name:<34} {channel:<4} {_fmt(float(value), expanded)} {unit} (k = {_k(run_dir, res)})  "
             f"{_verdict(limits, channel, float(value), expanded)}")
+
+
+def _k(run_dir: Path, res: dict[str, Any]) -> str:
+    """The coverage factor of a result (2, or the t-factor where its ν_eff is small)."""
+    try:
+        data = json.loads((run_dir / str(res.get("file"))).read_text())
+        budget = data.get("uncertainty") or (data.get("vertical") or {}).get("uncertainty") or {}
+        return f"{float(budget.get('k', 2.0)):.3g}"
+    except (OSError, TypeError, ValueError, AttributeError):
+        return "2"
 
 
 def _earth_vertical(run_dir: Path, res: dict[str, Any]) -> tuple[str, float, float | None] | None:
     try:
         data = json.loads((run_dir / str(res.get("file"))).read_text())
         v = data["vertical"]
-        return str(data["channels"]["z"]), float(v["scale_factor"]), v["uncertainty"].get("expanded")
+        return str(data["channels"]["z"]), float(v["scale_factor"]), (v.get("uncertainty") or {}).get("expanded")
     except (OSError, KeyError, TypeError, ValueError, AttributeError):
         return None
 
@@ -169,7 +181,7 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     lines = [f"run {run_dir.name}: {j.status}" + (f" ({j.message})" if j.message else ""),
              f"  procedure {j.procedure}, sensor {j.sensor}, took {took} ({clock})"]
     lines.append(_recording_line(j.recording))
-    lines.append(f"results ({len(j.analyses)}; U expanded, k = 2; verdict by guarded acceptance):"
+    lines.append(f"results ({len(j.analyses)}; U expanded with the coverage factor k shown; verdict by guarded acceptance):"
                  if j.analyses else "results: none")
     lines += [_result_line(run_dir, ev, limits) for ev in j.analyses]
     lines.append(f"interlock trips: {len(j.trips)}")

@@ -5,11 +5,13 @@ file. Shared by ``rig sim`` (rig/cli_sim.py) and the engine's rig connection (ri
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
 from drivers.base import CHANNELS
+from drivers.sim.imperfections import RigTolerances, Tolerance
 from drivers.sim.rig_sim import INSTRUMENTS
 from drivers.sim.world import SensorTruth, ThermalParams
 from rig.config import DEFAULT_SENSORS, RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
@@ -20,13 +22,38 @@ DEFAULT_SENSOR = "0083"
 
 def truth_of(inventory: SensorInventory, sensor: SensorSpec) -> SensorTruth:
     """The simulator's truth for a unit: its inventory scale factors (the model's nominal where the
-    inventory has none, as for HNY, which the paper could not calibrate), dead channels and noisier
-    channels."""
+    inventory has none, as for HNY, which the paper could not calibrate), dead channels, noisier
+    channels, the constants the inventory states (biases, drifts, temperature coefficients) and the
+    data sheet's limits the others are drawn within."""
+    def stated(field: str) -> dict[str, float]:
+        return {c: v for c, spec in sensor.channels.items() if (v := getattr(spec, field)) is not None}
+
     return SensorTruth(
         serial=sensor.serial,
         scale_factors={c: inventory.scale_factor(sensor, c) for c in CHANNELS},
         connected={c: sensor.is_connected(c) for c in CHANNELS},
         noise_scale={c: spec.noise_scale for c, spec in sensor.channels.items() if spec.noise_scale != 1.0},
+        bias=stated("bias"), bias_drift=stated("bias_drift"), tempco=stated("tempco"),
+        limits=inventory.datasheet.limits(),
+    )
+
+
+def rig_tolerances(rig: RigConfig) -> RigTolerances:
+    """What the rig file states with a tolerance, as the simulated world draws it (mm, degrees)."""
+    g, site = rig.geometry, rig.site
+    return RigTolerances(
+        lever=Tolerance(g.lever_factor, g.lever_factor_tolerance),
+        bridge_length_mm=Tolerance(g.bridge_length * 1e3, g.bridge_length_tolerance * 1e3),
+        step_scale=Tolerance(1.0, g.gauge_tolerance / g.tilt_step),
+        step_repeatability_mm=g.step_repeatability * 1e3,
+        time_base=Tolerance(1.0, rig.time_base_ppm * 1e-6),
+        latitude_deg=Tolerance(site.latitude_deg, math.degrees(site.latitude_tolerance)),
+        heading_deg=Tolerance(0.0, math.degrees(site.heading_tolerance)),
+        levelling_deg=math.degrees(site.levelling_tolerance),
+        alignment_deg=math.degrees(g.alignment_tolerance),
+        placement_deg=math.degrees(site.placement_tolerance),
+        gravity=Tolerance(site.gravity, site.gravity_uncertainty),
+        probe_offset_c=Tolerance(0.0, rig.thermometer_uncertainty, "normal"),
     )
 
 
@@ -62,6 +89,7 @@ def sim_kwargs(rig: RigConfig) -> dict[str, Any]:
         "lever_factor": rig.geometry.lever_factor,
         "bridge_length_mm": rig.geometry.bridge_length * 1e3,
         "table_travel_mm": (rig.safety.table_travel_min * 1e3, rig.safety.table_travel_max * 1e3),
+        "tolerances": rig_tolerances(rig),
     }
     ports: dict[str, int] = {}
     for name, inst in rig.instruments.items():

@@ -3,7 +3,7 @@
 A small closed table instead of pint: procedure authors write ``1 h`` for an hour, which pint
 reads as Planck's constant, and a closed table lets an error list exactly what is accepted.
 Values are stored in one canonical unit per dimension: s, m, degC, K (temperature differences),
-rad, Hz, m/s, m/s², K/s.
+rad, Hz, m/s, m/s², K/s, B, rad/s, rad/s², m/s³, 1/K.
 """
 
 from __future__ import annotations
@@ -43,6 +43,19 @@ _UNITS: dict[str, tuple[str, float]] = {
     "K/min": ("temperature_rate", 1.0 / 60.0),
     "K/h": ("temperature_rate", 1.0 / 3600.0),
     "degC/min": ("temperature_rate", 1.0 / 60.0),
+    "mg": ("acceleration", 9.80665e-3),  # milli-g (standard gravity), as data sheets give biases
+    "ug": ("acceleration", 9.80665e-6),
+    "µg": ("acceleration", 9.80665e-6),
+    "rad/s": ("angular_rate", 1.0),
+    "deg/s": ("angular_rate", math.pi / 180.0),
+    "deg/h": ("angular_rate", math.pi / 180.0 / 3600.0),
+    "deg/h/d": ("angular_rate_drift", math.pi / 180.0 / 3600.0 / 86400.0),  # a bias drift per day
+    "rad/s^2": ("angular_rate_drift", 1.0),
+    "mg/d": ("acceleration_drift", 9.80665e-3 / 86400.0),
+    "ug/d": ("acceleration_drift", 9.80665e-6 / 86400.0),
+    "m/s^3": ("acceleration_drift", 1.0),
+    "ppm/K": ("temperature_coefficient", 1e-6),
+    "1/K": ("temperature_coefficient", 1.0),
     "B": ("data_size", 1.0),
     "kB": ("data_size", 1e3),
     "MB": ("data_size", 1e6),
@@ -63,6 +76,10 @@ CANONICAL: dict[str, str] = {
     "acceleration": "m/s^2",
     "temperature_rate": "K/s",
     "data_size": "B",
+    "angular_rate": "rad/s",
+    "angular_rate_drift": "rad/s^2",
+    "acceleration_drift": "m/s^3",
+    "temperature_coefficient": "1/K",
 }
 
 _EXAMPLES: dict[str, str] = {
@@ -76,6 +93,10 @@ _EXAMPLES: dict[str, str] = {
     "acceleration": "'9.80782 m/s^2'",
     "temperature_rate": "'1 K/min'",
     "data_size": "'500 MB', '2 GB'",
+    "angular_rate": "'0.1 deg/h', '1e-6 rad/s'",
+    "angular_rate_drift": "'0.03 deg/h/d'",
+    "acceleration_drift": "'0.1 mg/d'",
+    "temperature_coefficient": "'20 ppm/K'",
 }
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"

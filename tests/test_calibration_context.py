@@ -4,6 +4,7 @@ analysis and `rig analyze RUN_DIR` alike."""
 from __future__ import annotations
 
 import json
+import math
 import shutil
 
 import pytest
@@ -52,15 +53,24 @@ def test_changing_the_rig_files_gravity_uncertainty_changes_the_budget(earth_run
     before = _cli_json(capsys, "analyze", "gravity", str(earth_run), "--segment", "earth/stream1", "--json")
     after = _cli_json(capsys, "analyze", "gravity", str(run), "--segment", "earth/stream1", "--json")
     assert after["scale_factor"] == before["scale_factor"]
-    assert after["uncertainty"]["expanded"] > 5 * before["uncertainty"]["expanded"]
+    # the bias limits dominate a one-orientation gravity result; the g line itself grows 40-fold
     line = next(c for c in after["uncertainty"]["components"] if c["name"] == "local gravity g")
+    old = next(c for c in before["uncertainty"]["components"] if c["name"] == "local gravity g")
     assert line["quoted"] == pytest.approx(0.002)
+    assert line["contribution"] == pytest.approx(40 * old["contribution"], rel=1e-9)
+    assert after["uncertainty"]["expanded"] > before["uncertainty"]["expanded"]
 
 
-def test_temperature_setup_angle_brings_its_uncertainty():
+def test_temperature_setup_angle_is_arcsin_h_over_l_with_the_papers_uncertainty():
+    """The sweep's angle comes from the geometry, not the paper's rounded 2.47e-3 rad (which biased every
+    sweep scale factor by −3.5e-4); its half-width is the gauge's and the bridge's combined: 3.29e-6."""
     ctx = CalibrationContext.from_file(DEFAULT_SIM_RIG)
-    assert ctx.angle_tolerance(ctx.temperature_angle_rad) == pytest.approx(3.29e-6 * 3**0.5)
-    assert ctx.angle_tolerance(1e-3) == 0.0
+    assert ctx.temperature_angle_rad == pytest.approx(math.asin(1.0 / 405.0), rel=1e-12)
+    assert ctx.temperature_angle_rad == pytest.approx(2.46914e-3, rel=1e-5)
+    assert ctx.temperature_tilt.lever == 1.0 and ctx.temperature_tilt.lever_tol == 0.0
+    half_widths = math.hypot(0.0005 / 1.0, 0.5 / 405.0) * ctx.temperature_angle_rad  # rss of relative half-widths
+    assert half_widths == pytest.approx(3.29e-6, rel=2e-3)
+    assert ctx.temperature_tilt.angle_uncertainty() == pytest.approx(half_widths / 3**0.5, rel=1e-5)
     assert ctx.time_base_ppm == 20.0
     assert ctx.tilt.angle() == pytest.approx(8.2305e-4, rel=1e-4)
 

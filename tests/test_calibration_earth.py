@@ -13,6 +13,7 @@ import pytest
 
 from analysis.calibration_earth import (
     EARTH_RATE,
+    BiasLimits,
     common_spans,
     earth_rotation_scale_factors,
     gravity_scale_factor,
@@ -93,25 +94,41 @@ def test_sections_do_not_span_a_gap():
     assert not np.any((starts < 450.0) & (starts + 60.01 > 450.0))
 
 
-def test_known_bias_is_subtracted_and_bias_tolerance_enters_the_budget():
+def test_known_bias_is_subtracted_and_bias_limits_enter_the_budget():
     rates = _rates()
     bias = {"HJX": 2.0, "HJY": -1.5, "HJZ": 3.0}  # counts: a few 1e-5 rad/s·SF, i.e. ~0.3 % of Ω sin φ
     p = _pieces(cs.earth_counts(100.0, 1810.0, rates, SFS, bias=bias, seed=34), 100.0)
-    r0 = earth_rotation_scale_factors(p["HJX"], p["HJY"], p["HJZ"], LAT)
+    limits = BiasLimits(bias=0.05 * math.pi / 180 / 3600)
+    r0 = earth_rotation_scale_factors(p["HJX"], p["HJY"], p["HJZ"], LAT, bias_limits=limits)
     r1 = earth_rotation_scale_factors(p["HJX"], p["HJY"], p["HJZ"], LAT, bias_counts=(2.0, -1.5, 3.0),
-                                      bias_tol_rad_s=0.05 * math.pi / 180 / 3600)
+                                      bias_limits=limits)
     # the unknown bias shifts the vertical result by bias/(Ω sin φ): exactly what subtracting removes
     shift = 3.0 / (EARTH_RATE * math.sin(math.radians(LAT)))
     assert r0.vertical.scale_factor - r1.vertical.scale_factor == pytest.approx(shift, rel=1e-6)
-    names = [c.name for c in r1.vertical.uncertainty.components]
-    assert "sensor bias (not separable from Ω)" in names
-    assert "sensor bias (not separable from Ω)" not in [c.name for c in r0.vertical.uncertainty.components]
+    line = {c.name: c for c in r1.vertical.uncertainty.components}["gyro bias, turn-on (not separable)"]
+    # ∂SF/∂b = SF/(Ω sin φ): a bias at its limit moves the result by that much
+    assert line.sensitivity == pytest.approx(r1.vertical.scale_factor / (EARTH_RATE * math.sin(math.radians(LAT))))
+    assert line.quoted == pytest.approx(limits.bias) and line.distribution == "rectangular"
+
+
+def test_without_bias_limits_a_one_orientation_result_is_indicative():
+    """A static recording cannot separate the bias: without limits to bound it, no U and no verdict."""
+    p = _pieces(cs.earth_counts(100.0, 1210.0, _rates(), SFS, seed=39), 100.0)
+    r = earth_rotation_scale_factors(p["HJX"], p["HJY"], p["HJZ"], LAT)
+    for res in (r.vertical, r.horizontal, r.total):
+        assert res.uncertainty is None and res.indicative == "indicative — bias not separated"
+    assert r.notes[0].startswith("indicative — bias not separated")
+    g = gravity_scale_factor([Piece(channel="HNZ", start=cs.T0, sampling_rate=100.0,
+                                    data=cs.earth_counts(100.0, 300.0, {"HNZ": 9.8}, {"HNZ": 4e5}, seed=40)["HNZ"])],
+                             9.8)
+    assert g.uncertainty is None and g.indicative == "indicative — bias not separated"
 
 
 def test_budget_components_and_levelling_sensitivity():
     rates = _rates()
     p = _pieces(cs.earth_counts(100.0, 1210.0, rates, SFS, seed=35), 100.0)
-    r = earth_rotation_scale_factors(p["HJX"], p["HJY"], p["HJZ"], LAT, level_tol_deg=0.1)
+    r = earth_rotation_scale_factors(p["HJX"], p["HJY"], p["HJZ"], LAT, level_tol_deg=0.1,
+                                     bias_limits=BiasLimits(bias=1e-7))
     phi = math.radians(LAT)
     v = {c.name: c for c in r.vertical.uncertainty.components}
     h = {c.name: c for c in r.horizontal.uncertainty.components}
@@ -121,9 +138,11 @@ def test_budget_components_and_levelling_sensitivity():
     assert h["levelling of the vertical axis"].relative == pytest.approx(delta_u * math.tan(phi), rel=1e-6)
     assert "levelling of the vertical axis" not in t  # the total does not depend on orientation
     assert t["latitude φ"].contribution == 0.0
-    assert v["scatter of the sections (Type A)"].dof == r.n_sections - 1
+    a = v["scatter of the sections (Type A, batch means)"]
+    assert a.dof in (r.n_sections - 1, 3)  # s/√n of 20 sections, or 4 batches of 5 where those scatter more
     for res in (r.vertical, r.horizontal, r.total):
-        assert res.uncertainty.expanded == pytest.approx(2 * res.uncertainty.combined)
+        assert res.uncertainty.k >= 2.0
+        assert res.uncertainty.expanded == pytest.approx(res.uncertainty.k * res.uncertainty.combined)
 
 
 def test_nc_gyro_channel_is_an_error():
@@ -147,7 +166,8 @@ def test_gravity_scale_factor(fs):
     sf, g = 413_184.0, 9.80782
     sigma = sf * 2e-4 * math.sqrt(fs / 2)  # 20 µg/√Hz white noise
     data = cs.earth_counts(fs, 1210.0, {"HNZ": g}, {"HNZ": sf}, noise={"HNZ": sigma}, seed=38)
-    r = gravity_scale_factor([Piece(channel="HNZ", start=cs.T0, sampling_rate=fs, data=data["HNZ"])], g)
+    r = gravity_scale_factor([Piece(channel="HNZ", start=cs.T0, sampling_rate=fs, data=data["HNZ"])], g,
+                             bias_limits=BiasLimits(bias=1e-4))
     assert r.n_sections == 20
     _within(r.scale_factor, sf, r.std, r.n_sections, 1e-4)
     lines = {c.name: c for c in r.uncertainty.components}

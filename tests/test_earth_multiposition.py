@@ -16,7 +16,8 @@ from analysis.io import AnalysisInputError, Segment
 from tests.synth_six import T0, quiet, truth
 
 LAT = 48.1623
-POSITIONS = [(0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (270.0, 0.0), (90.0, -90.0)]
+# level at four headings, then on the side at 270° (X west, Y down, Z south: −Ω cos φ on Z)
+POSITIONS = [(0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (270.0, 0.0), (270.0, -90.0)]
 BIAS = np.array([4e-7, -6e-7, 5e-7])  # rad/s, ~0.1 deg/h: 1 % of the vertical earth rate
 
 

@@ -37,3 +37,10 @@ def test_temperature_sweep_finds_the_papers_trends(tmp_path):
     mems_truth = p.accel_noise_tempco_per_k * p.accel_noise_ug_sqrt_hz * 9.80665e-6  # m/s^2/sqrt(Hz)/K
     assert fog_8["slope"] > 0 and abs(fog_8["slope"] / fog_truth - 1) < 0.4  # FOG noise rises
     assert mems_8["slope"] < 0 and abs(mems_8["slope"] / mems_truth - 1) < 0.4  # MEMS noise falls
+
+    # the sweep's tilt steps are analysed with the set-up's angle from the geometry, arcsin(h/L) with the
+    # bridge on the table, not the paper's rounded 2.47e-3 rad (which read every sweep result 3.5e-4 low)
+    tilt = json.loads((out.run_dir / "results/tilt-HJY-45C.json").read_text())
+    assert tilt["input_value"] == math.asin(1.0 / 405.0)
+    names = [c["name"] for c in tilt["uncertainty"]["components"]]
+    assert "lever factor a" in names and "bridge length L" in names and "table step h (gauge)" in names

@@ -76,7 +76,8 @@ async def test_frames_arrive_at_the_sample_rate_with_consistent_stamps(rig: Rig)
     assert (s.frames, s.corrupted, s.dropped, s.missing, s.reconnects) == (c.size, 0, 0, 0, 0)
     counts = np.concatenate([b.counts for b in batches])
     assert counts.dtype == np.int32 and counts.shape == (c.size, 6)
-    assert np.abs(counts[:, 5].mean() / 413184 - rig.world.gravity) < 0.01  # HNZ sees g
+    # HNZ sees g, plus the unit's bias (0083 states 13.3 mg: the paper's Table 5)
+    assert np.abs(counts[:, 5].mean() / 413184 - (rig.world.gravity + rig.sim.model.bias[5])) < 0.01
 
 
 async def test_corrupted_bytes_are_counted_and_only_those_frames_are_lost(rig: Rig):

@@ -148,6 +148,7 @@ def test_accelerometer_sees_gravity_move_onto_x(step: Recording):
     t1 = step.t_move + step.duration
     before = step.counts[(t > step.t_move - QUIET_S + 1) & (t < step.t_move - MARGIN_S)].mean(axis=0)
     after = step.counts[(t > t1 + MARGIN_S) & (t < t1 + QUIET_S - 1)].mean(axis=0)
-    expected = step.world.mount.sign * SF["HNX"] * step.world.gravity * math.sin(THETA)  # ~3300 counts
+    # right-handed: a positive turn about Y lowers X, which reads −g·sin θ (~3300 counts)
+    expected = -step.world.mount.sign * SF["HNX"] * step.world.gravity * math.sin(THETA)
     assert after[3] - before[3] == pytest.approx(expected, rel=0.05)
     assert abs(after[4] - before[4]) < 0.05 * abs(expected)  # HNY unmoved

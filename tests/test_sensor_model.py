@@ -20,9 +20,13 @@ T0 = 1_700_000_000.0
 THETA_STEP = math.asin((1.0 / 3.0) * 1.0 / 405.0)  # one 1 mm step on the lever, 8.23e-4 rad
 
 
-def make(serial: str = "0083", params: NoiseParams | None = None, seed: int = 1) -> tuple[World, SensorModel]:
+def make(serial: str = "0083", params: NoiseParams | None = None, seed: int = 1,
+         drift: bool = True) -> tuple[World, SensorModel]:
     clock = ManualClock(start=T0)
     truth = sensor_truth(serial)
+    if not drift:  # no bias drift: stated or drawn within the data sheet's limits
+        truth = dataclasses.replace(truth, bias_drift={}, limits={k: v for k, v in truth.limits.items()
+                                                                  if not k.endswith("_drift")})
     world = World(clock, truth)
     return world, SensorModel(truth, world, FS, seed, params=params, t0=T0)
 
@@ -72,8 +76,9 @@ def test_white_noise_gives_the_configured_arw():
     no_artefacts = dataclasses.replace(
         NoiseParams(), comb_amplitude_rad_s=0.0, fog_bias_instability_deg_h=0.0,
         accel_bias_instability_ug=0.0, accel_rrw_ug_sqrt_s=0.0, fog_rrw_deg_h_sqrt_h=0.0,
+        accel_low_frequency_ug=0.0,
     )
-    _, model = make(params=no_artefacts)
+    _, model = make(params=no_artefacts, drift=False)  # a bias drifting by 0.1 mg/d moves 4000 s of HNY by 4 µg
     n = 400_000
     counts, _ = model.generate(n)
     sf = np.array([sensor_truth("0083").scale_factors[c] for c in ("HJX", "HJY", "HJZ", "HNX", "HNY", "HNZ")])
@@ -125,9 +130,9 @@ def test_tilt_step_integrates_to_scale_factor_times_angle_across_calls():
         integral = counts[:, i].sum() / FS  # counts·s
         expected = sf[ch] * (theta * axis[i] + earth[i] * n / FS)
         assert integral == pytest.approx(expected, abs=0.5 / FS)
-    # gravity follows the tilt onto X: g·sin θ after the move
+    # gravity follows the tilt onto X, right-handed: a positive turn about Y lowers X, which reads −g·sin θ
     after = counts[-100:, 3].mean()
-    assert after == pytest.approx(sf["HNX"] * world.gravity * math.sin(theta), abs=1.0)
+    assert after == pytest.approx(-sf["HNX"] * world.gravity * math.sin(theta), abs=1.0)
 
 
 def test_vertical_step_double_integrates_to_scale_factor_times_displacement():
@@ -143,7 +148,8 @@ def test_vertical_step_double_integrates_to_scale_factor_times_displacement():
 
 
 def test_noise_grows_with_temperature_on_fogs_and_shrinks_on_mems(monkeypatch):
-    world, model = make(params=dataclasses.replace(NoiseParams(), comb_amplitude_rad_s=0.0))
+    # the slow MEMS noise (minutes to hours) would hide the white noise's change in 5 min of samples
+    world, model = make(params=dataclasses.replace(NoiseParams(), comb_amplitude_rad_s=0.0, accel_low_frequency_ug=0.0))
     cold = model.white_sigma(15.0)
     hot = model.white_sigma(45.0)
     np.testing.assert_allclose(hot[:3] / cold[:3], 1 + 30 * 0.0025)

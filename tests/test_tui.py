@@ -133,8 +133,9 @@ async def test_run_prompt_pause_continue_abort_reaches_safe_state(tmp_path):
                        "live readings")
         assert app.bridge.live.setpoint_c == pytest.approx(32.0)
         assert len(app.bridge.live.traces["HJX"]) > 0
-        # physical units: the vertical accelerometer reads gravity in m/s^2, a gyro about nothing
-        assert 9.7 < app.bridge.live.traces["HNZ"][-1] < 9.9
+        # physical units: the vertical accelerometer reads gravity in m/s^2 (plus its bias, within the data
+        # sheet's ±15 mg), a gyro about nothing
+        assert 9.80782 - 0.148 < app.bridge.live.traces["HNZ"][-1] < 9.80782 + 0.148
         assert abs(app.bridge.live.traces["HJX"][-1]) < 1e-3
         assert app.bridge.live.frame_rate is not None and app.bridge.live.frame_rate > 50
 

@@ -62,6 +62,7 @@ class IMUSimulator:
         faults: FaultPlan | None = None,
         *,
         seed: int = 0,
+        constants_seed: int | None = None,
         in_process: bool | None = None,
         burst_s: float = 1.0,
         latency_s: float = 1e-3,
@@ -76,7 +77,7 @@ class IMUSimulator:
             self.model = sensor
         else:
             truth = sensor if sensor is not None else world.truth
-            self.model = SensorModel(truth, world, self.sample_rate, seed)
+            self.model = SensorModel(truth, world, self.sample_rate, seed, constants_seed=constants_seed)
         self.host = host
         self._port = port
         self.in_process = in_process

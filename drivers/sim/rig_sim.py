@@ -14,6 +14,7 @@ from typing import Any, Literal, Protocol
 from drivers.clock import Clock
 from drivers.register_maps import ControllerProfile
 from drivers.sim.controller_sim import ControllerSimulator
+from drivers.sim.imperfections import RigTolerances, draw
 from drivers.sim.multimeter_sim import MultimeterSimulator
 from drivers.sim.table_sim import TableSimulator
 from drivers.sim.world import FaultPlan, SensorTruth, World
@@ -54,10 +55,18 @@ class SimulatedRig:
         include_imu: bool = True,
         in_process: bool | None = None,
         imu_burst_s: float = 1.0,
+        tolerances: RigTolerances | None = None,
+        constants_seed: int | None = None,
         **world_kwargs: Any,
     ) -> None:
         self.clock = clock
         self.truth = truth
+        seed = int(world_kwargs.get("seed", 0))
+        # the rig's and the unit's constants come from the run's seed, the noise from ``seed`` (a
+        # resumed run continues with new noise on the same rig)
+        constants = seed if constants_seed is None else constants_seed
+        if tolerances is not None:
+            world_kwargs["imperfections"] = draw(tolerances, constants)
         self.world = World(clock, truth, **world_kwargs)
         ports = ports or {}
         self.sims: dict[str, Simulator] = {}
@@ -67,7 +76,7 @@ class SimulatedRig:
 
             self.sims["imu"] = IMUSimulator(
                 self.world, truth, clock, sample_rate=sample_rate, host=host, port=ports.get("imu", 0),
-                seed=int(world_kwargs.get("seed", 0)), in_process=in_process, burst_s=imu_burst_s,
+                seed=seed, constants_seed=constants, in_process=in_process, burst_s=imu_burst_s,
             )
         self.sims["table"] = TableSimulator(
             self.world, clock, device=table_device, axis=table_axis, host=host, port=ports.get("table", 0),
@@ -104,6 +113,7 @@ class SimulatedRig:
         if heading_deg is not None:
             m.heading_deg = heading_deg
         m.roll_deg = roll_deg
+        self.world.place(pier=setup == "pier")
 
     @property
     def urls(self) -> dict[str, str]:

@@ -59,9 +59,10 @@ class NoiseParams:
     """
 
     fog_arw_deg_sqrt_h: float = 0.002
-    fog_bias_deg_h: float = 0.1  # σ of each unit's constant (turn-on) bias per axis, ~0.1 count
+    fog_bias_deg_h: float = 0.1  # σ of each unit's constant (turn-on) bias per axis without data-sheet limits
     fog_bias_instability_deg_h: float = 0.002  # white noise stays dominant to ~1e4 s (section 3.2.1)
-    fog_rrw_deg_h_sqrt_h: float = 0.004
+    # small enough that the Allan deviation keeps its τ^-1/2 to ~1e4 s (section 3.2.1; 0.004 bent it at 700 s)
+    fog_rrw_deg_h_sqrt_h: float = 0.0005
     fog_bias_tempco_deg_h_per_k: float = 0.001
     fog_noise_tempco_per_k: float = 0.0025
     comb_freq_hz: float = 0.95
@@ -71,6 +72,10 @@ class NoiseParams:
     accel_noise_ug_sqrt_hz: float = 5.0
     accel_bias_ug: float = 80.0  # σ of each unit's constant bias per axis (~300 counts)
     accel_bias_instability_ug: float = 0.5  # flat only past ~100 s (Figure 6)
+    #: slow MEMS noise (Gauss-Markov, correlation times ACCEL_LF_TIMES): Table 5's 60 s sections of
+    #: gravity scatter by 17 counts of the scale factor, 41 µg of acceleration, where white noise of
+    #: 5 µg/√Hz alone gives 0.5 µg; kept below 1e-3 Hz so the step table's 1 s movements do not see it
+    accel_low_frequency_ug: float = 45.0
     accel_rrw_ug_sqrt_s: float = 0.002  # acceleration random walk
     accel_bias_tempco_ug_per_k: float = 5.0
     accel_noise_tempco_per_k: float = -0.003
@@ -96,6 +101,7 @@ class NoiseParams:
             accel_noise_ug_sqrt_hz=0.0,
             accel_bias_ug=0.0,
             accel_bias_instability_ug=0.0,
+            accel_low_frequency_ug=0.0,
             accel_rrw_ug_sqrt_s=0.0,
             accel_bias_tempco_ug_per_k=0.0,
             temperature_noise_c=0.0,
@@ -129,6 +135,7 @@ class SensorModel:
     #: Gauss-Markov correlation times (s) for the bias-instability banks
     FOG_GM_TIMES = (30.0, 300.0, 3000.0, 30000.0)
     ACCEL_GM_TIMES = (1.0, 10.0, 100.0, 1000.0, 10000.0)
+    ACCEL_LF_TIMES = (300.0, 3000.0, 30000.0)
 
     def __init__(
         self,
@@ -139,6 +146,7 @@ class SensorModel:
         *,
         params: NoiseParams | None = None,
         t0: float | None = None,
+        constants_seed: int | None = None,
     ) -> None:
         if not sample_rate > 0:
             raise ValueError(f"sample_rate must be > 0, got {sample_rate!r}")
@@ -154,12 +162,14 @@ class SensorModel:
         self._alive = np.array([truth.connected.get(ch, True) for ch in CHANNELS], dtype=bool)
         self._noise_scale = np.array([p.channel_noise_scale.get(ch, 1.0) for ch in CHANNELS])
 
-        # Per-unit constants come from their own generator so that changing noise settings does
-        # not reshuffle a unit's biases.
-        unit = np.random.default_rng(_unit_seed(seed, truth.serial))
-        self._bias = np.concatenate(
-            [unit.normal(0.0, p.fog_bias_deg_h * DEG / 3600.0, 3), unit.normal(0.0, p.accel_bias_ug * UG, 3)]
-        )
+        # Per-unit constants come from their own generator, seeded by the run's seed (``constants_seed``:
+        # a resumed run has the same unit), so that changing noise settings does not reshuffle them.
+        unit = np.random.default_rng(_unit_seed(seed if constants_seed is None else constants_seed, truth.serial))
+        lim = truth.limits
+        biased = (p.fog_bias_deg_h > 0, p.accel_bias_ug > 0)  # a quiet model has none of these constants
+        self._bias = self._constants(
+            unit, truth.bias, ("gyro_bias", "accelerometer_bias"),
+            (p.fog_bias_deg_h * DEG / 3600.0, p.accel_bias_ug * UG), biased)
         # the paper sees the comb strongest on one axis or another, so its strength varies by axis
         self._comb_amp = p.comb_amplitude_rad_s * unit.uniform(0.5, 2.0, 3)
         self._comb_freq = p.comb_freq_hz * (1.0 + unit.uniform(-0.01, 0.01, 3))
@@ -167,13 +177,22 @@ class SensorModel:
         self._comb_h = np.arange(1, nh + 1, dtype=np.float64)
         self._comb_psi = unit.uniform(0.0, 2.0 * math.pi, (3, nh))
         self._comb_phase0 = unit.uniform(0.0, 1.0, 3)  # cycles at sample 0
-        # Misalignment: drawn after every older per-unit constant, so those keep their values. Sensing
-        # axis i responds to (I + M)[i] · input; M has a zero diagonal (the scale factor is apart).
+        # Misalignment: sensing axis i responds to (I + M)[i] · input; M has a zero diagonal (the scale
+        # factor is apart). Within the data sheet's limits where it gives them.
         off = ~np.eye(3, dtype=bool)
         self._mis = np.zeros((2, 3, 3))
-        self._mis[0][off] = unit.normal(0.0, p.gyro_misalignment_rad, 6)
-        self._mis[1][off] = unit.normal(0.0, p.accel_misalignment_rad, 6)
+        for k, (name, sigma) in enumerate((("gyro_misalignment", p.gyro_misalignment_rad),
+                                           ("accelerometer_misalignment", p.accel_misalignment_rad))):
+            if name in lim and sigma > 0:
+                self._mis[k][off] = unit.uniform(-lim[name], lim[name], 6)
+            else:
+                self._mis[k][off] = unit.normal(0.0, sigma, 6)
         self._cross = bool((self._mis != 0.0).any())
+        # bias drift (per second since power-up) and the scale factor's temperature coefficient (per K)
+        self._drift = self._constants(unit, truth.bias_drift, ("gyro_bias_drift", "accelerometer_bias_drift"),
+                                      (0.0, 0.0), biased)
+        self._sf_tempco = self._constants(unit, truth.tempco, ("gyro_tempco", "accelerometer_tempco"), (0.0, 0.0),
+                                          biased)
         # harmonic h: amplitude / h**1.5 and its own phase, as one complex coefficient per (axis, h)
         self._comb_coef = (self._comb_amp[:, None] / self._comb_h[None, :] ** 1.5) * np.exp(1j * self._comb_psi)
         self._tempco = np.array(
@@ -200,15 +219,39 @@ class SensorModel:
         self._drawn = 0  # noise samples drawn so far
 
     # ------------------------------------------------------------------ set-up
+    def _constants(self, rng: np.random.Generator, stated: dict[str, float], limits: tuple[str, str],
+                   sigmas: tuple[float, float], enabled: tuple[bool, bool] = (True, True)) -> np.ndarray:
+        """One constant per channel (gyros, then accelerometers): as the inventory states it, else drawn
+        uniformly within the data sheet's limit, else normal with the model's σ; zero for a triad not
+        ``enabled`` (a quiet model). All six are drawn whatever is stated, so that a stated value does
+        not reshuffle the others."""
+        out = np.zeros(6)
+        lim = self.truth.limits
+        for k, (name, sigma) in enumerate(zip(limits, sigmas, strict=True)):
+            sl = slice(3 * k, 3 * k + 3)
+            if name in lim:
+                out[sl] = rng.uniform(-lim[name], lim[name], 3)
+            elif sigma > 0:
+                out[sl] = rng.normal(0.0, sigma, 3)
+        for i, ch in enumerate(CHANNELS):
+            if ch in stated:
+                out[i] = stated[ch]
+            if not enabled[i // 3]:
+                out[i] = 0.0
+        return out
+
     def _make_gm_bank(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
         """(φ, per-channel drive σ, state) per Gauss-Markov process; states start stationary."""
         p = self.params
         fog_q = p.fog_bias_instability_deg_h * DEG / 3600.0 * _GM_SIGMA_PER_B
         acc_q = p.accel_bias_instability_ug * UG * _GM_SIGMA_PER_B
+        # the slow MEMS processes share its σ equally, so their sum has the stated σ
+        lf_q = p.accel_low_frequency_ug * UG / math.sqrt(len(self.ACCEL_LF_TIMES))
         bank: list[tuple[float, np.ndarray, np.ndarray]] = []
         for times, q, sl in (
             (self.FOG_GM_TIMES, fog_q, slice(0, 3)),
             (self.ACCEL_GM_TIMES, acc_q, slice(3, 6)),
+            (self.ACCEL_LF_TIMES, lf_q, slice(3, 6)),
         ):
             if q == 0.0:
                 continue
@@ -250,8 +293,22 @@ class SensorModel:
 
     @property
     def bias(self) -> np.ndarray:
-        """The unit's constant biases (rad/s ×3, m/s² ×3), without temperature effects."""
+        """The unit's turn-on biases (rad/s ×3, m/s² ×3), without temperature effects and drift."""
         return self._bias.copy()
+
+    @property
+    def bias_drift(self) -> np.ndarray:
+        """The unit's bias drift rates (rad/s and m/s² per second since power-up)."""
+        return self._drift.copy()
+
+    def bias_at(self, t: float) -> np.ndarray:
+        """The unit's bias at clock time ``t`` (turn-on value plus drift; no noise, no temperature)."""
+        return self._bias + self._drift * (t - self.t0)
+
+    @property
+    def scale_factor_tempco(self) -> np.ndarray:
+        """Relative change of each channel's scale factor per kelvin of the sensor's temperature."""
+        return self._sf_tempco.copy()
 
     def sample_edges(self, k0: int, n: int) -> np.ndarray:
         """Clock times of the edges of samples k0 .. k0+n (n+1 values)."""
@@ -368,13 +425,16 @@ class SensorModel:
             theta = w.tilt_rad(edges)
             dtheta = np.diff(theta)
             phys = np.empty((n, 6))
-            phys[:, :3] = w.earth_rate_sensor()[None, :] + (dtheta * fs)[:, None] * axis[None, :]
+            # the IMU's oscillator: a sample integrates over 1/(fs·time_base) of true time, so what the
+            # motion adds to it (not a constant rate) is time_base times larger, per integration
+            tb = w.time_base
+            phys[:, :3] = w.earth_rate_sensor()[None, :] + (dtheta * fs * tb)[:, None] * axis[None, :]
             g_edges = w.gravity_sensor(theta)
             phys[:, 3:] = 0.5 * (g_edges[:-1] + g_edges[1:])
             mids = self.t0 + (k0 - 0.5 + np.arange(n + 2, dtype=np.float64)) / fs
             z = w.vertical_displacement_m(mids)
             if np.any(z != z[0]):
-                phys[:, 3 + w.vertical_axis_index()] += (z[2:] - 2.0 * z[1:-1] + z[:-2]) * fs * fs
+                phys[:, 3 + w.vertical_axis_index()] += (z[2:] - 2.0 * z[1:-1] + z[:-2]) * (fs * tb) ** 2
             phys = self._misalign(phys)
             phys += self._bias[None, :]
         else:
@@ -384,8 +444,11 @@ class SensorModel:
             steady = steady + self._bias
             phys = np.broadcast_to(steady, (n, 6)).copy()
 
-        # Bias temperature coefficient.
+        # Bias temperature coefficient, and the bias's drift since power-up.
         phys += (temp - p.reference_temp_c)[:, None] * self._tempco
+        if self._drift.any():
+            since = t_a - self.t0 + (np.arange(n) + 0.5) / fs
+            phys += since[:, None] * self._drift[None, :]
 
         # White noise, scaled with the mean temperature of the batch; bias instability and random walk.
         phys += white * self.white_sigma(float(temp.mean()))[None, :]
@@ -409,7 +472,10 @@ class SensorModel:
             else:
                 phys[:, :3] += comb
 
-        counts = self._quantise(phys * self._sf[None, :])
+        sf = self._sf[None, :]
+        if self._sf_tempco.any():  # the scale factor itself changes with the sensor's temperature
+            sf = sf * (1.0 + (temp - p.reference_temp_c)[:, None] * self._sf_tempco[None, :])
+        counts = self._quantise(phys * sf)
         counts[:, ~self._alive] = 0
 
         temps = temp[:, None] + self._temp_offsets

@@ -18,9 +18,10 @@ from typing import Literal
 import numpy as np
 
 from drivers.clock import Clock
+from drivers.sim.imperfections import RigImperfections
 
 EARTH_RATE = 7.292115e-5  # rad/s
-Setup = Literal["tilt_lever", "tilt_direct", "vertical"]
+Setup = Literal["tilt_lever", "tilt_direct", "vertical", "pier"]
 
 
 @dataclass
@@ -35,6 +36,17 @@ class SensorTruth:
     scale_factors: dict[str, float]
     connected: dict[str, bool]
     noise_scale: dict[str, float] = field(default_factory=dict)
+    #: the unit's stated constants (rad/s or m/s², per channel) where the inventory gives them: turn-on
+    #: bias, bias drift per second, scale-factor temperature coefficient (per K); the others are drawn
+    #: within ``limits``
+    bias: dict[str, float] = field(default_factory=dict)
+    bias_drift: dict[str, float] = field(default_factory=dict)
+    tempco: dict[str, float] = field(default_factory=dict)
+    #: the model's data-sheet bounds the other units are drawn within (rectangular half-widths):
+    #: gyro_bias (rad/s), gyro_bias_drift (rad/s per s), accelerometer_bias (m/s²),
+    #: accelerometer_bias_drift (m/s² per s), gyro_misalignment, accelerometer_misalignment (rad),
+    #: gyro_tempco, accelerometer_tempco (1/K)
+    limits: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -42,7 +54,8 @@ class Mount:
     """How the sensor sits on the rig right now.
 
     ``setup``: ``tilt_lever`` (bridge on the rolling lever, θ = arcsin(a·z/L)), ``tilt_direct`` (bridge
-    on the table, a = 1), ``vertical`` (sensor on the table: it moves up and down, no tilt).
+    on the table, a = 1), ``vertical`` (sensor on the table: it moves up and down, no tilt), ``pier``
+    (level on the pier at ``heading_deg``: the table does not move it).
     ``axis``: the sensor axis the tilt acts about (``X``, ``Y``, ``Z``); ``sign``: position 1 (+1) or
     position 2 (-1, turned by 180°). ``misalignment_rad`` leaks a little of the tilt into the next axis.
     ``roll_deg``: the sensor turned about its own X axis before it is set down (90: on its side, Y up),
@@ -55,6 +68,9 @@ class Mount:
     misalignment_rad: float = 2e-3
     heading_deg: float = 30.0
     roll_deg: float = 0.0
+    level_x_rad: float = 0.0  # how far this placement is off level: a small turn about X, then Y
+    level_y_rad: float = 0.0
+    yaw_rad: float = 0.0  # how far this placement is turned from the heading it states (about the vertical)
 
 
 @dataclass
@@ -66,6 +82,8 @@ class _Move:
     z0: float
     z1: float
     stop: float | None = None
+    r0: float | None = None  # the real (mechanical) heights at its ends, where they differ from z0, z1
+    r1: float | None = None
 
     @property
     def end(self) -> float:
@@ -81,6 +99,12 @@ class _Move:
     def z_end(self) -> float:
         """Where the table rests after the move."""
         return self.z1 if self.stop is None else float(self.profile(np.array([self.stop]))[0])
+
+    def real(self) -> _Move:
+        """The same move in real (mechanical) heights."""
+        r0 = self.z0 if self.r0 is None else self.r0
+        r1 = self.z1 if self.r1 is None else self.r1
+        return _Move(self.t0, self.t1, r0, r1, self.stop)
 
 
 @dataclass
@@ -125,47 +149,61 @@ class World:
         probe_offset_c: float = -0.1,
         probe_noise_c: float = 0.02,
         seed: int = 0,
+        imperfections: RigImperfections | None = None,
     ) -> None:
         self.clock = clock
         self.truth = truth
-        self.latitude_deg = latitude_deg
-        self.gravity = gravity
-        self.lever_factor = lever_factor
-        self.bridge_length_mm = bridge_length_mm
+        self.imperfections = imperfections
+        im = imperfections
+        # the true rig: drawn within the rig file's tolerances where the rig gives them, else as stated
+        self.latitude_deg = latitude_deg if im is None else im.latitude_deg
+        self.gravity = gravity if im is None else im.gravity
+        self.lever_factor = lever_factor if im is None else im.lever
+        self.bridge_length_mm = bridge_length_mm if im is None else im.bridge_length_mm
+        self.heading_offset_deg = 0.0 if im is None else im.heading_offset_deg
+        self.time_base = 1.0 if im is None else im.time_base  # IMU oscillator: true / nominal rate
         self.table_speed_mm_s = table_speed_mm_s
         self.table_travel_mm = table_travel_mm
         self.mount = Mount()
         self.thermal = thermal or ThermalParams()
         self.controller = ControllerState(setpoint_c=self.thermal.ambient_c)
-        self.probe_offset_c = probe_offset_c
+        self.probe_offset_c = probe_offset_c + (0.0 if im is None else im.probe_offset_c)
         self.probe_noise_c = probe_noise_c
         self.rng = np.random.default_rng(seed)
         self.table_homed = False
         self._moves: list[_Move] = []
         self._z_rest = 0.0
+        self._real_rest = 0.0  # the real height after the last move (differs from the commanded one)
         t = clock.now()
         self._thermal_t = t
         self._chamber_c = self.thermal.ambient_c
         self._sensor_c = self.thermal.ambient_c
 
     # ---------------------------------------------------------------- table
-    def table_move_to(self, z_mm: float, t: float | None = None) -> float:
+    def table_move_to(self, z_mm: float, t: float | None = None, *, homing: bool = False) -> float:
         """Start a move to ``z_mm`` at time ``t`` (default now); returns its duration in seconds.
 
         Raises ``ValueError`` outside the travel limits. A move started while moving continues
-        from the current height.
+        from the current height. The real stroke is the commanded one times the rig's stroke error
+        plus a per-move variation (:mod:`drivers.sim.imperfections`); homing finds the real zero.
         """
         lo, hi = self.table_travel_mm
         if not lo <= z_mm <= hi:
             raise ValueError(f"target {z_mm} mm outside travel {lo}..{hi} mm")
         t = self.clock.now() if t is None else t
         z0 = float(self.table_z_mm(np.array([t]))[0])
+        r0 = float(self.table_real_mm(np.array([t]))[0])
         self._truncate(t, z0)
         dz = abs(z_mm - z0)
         if dz == 0:
             return 0.0
         duration = max(0.3, dz / self.table_speed_mm_s)
-        self._moves.append(_Move(t, t + duration, z0, z_mm))
+        im = self.imperfections
+        if homing or im is None:
+            r1 = z_mm
+        else:
+            r1 = r0 + (z_mm - z0) * im.step_scale + im.step_error_mm()
+        self._moves.append(_Move(t, t + duration, z0, z_mm, r0=r0, r1=r1))
         return duration
 
     def table_stop(self, t: float | None = None) -> None:
@@ -176,7 +214,7 @@ class World:
     def table_home(self, t: float | None = None) -> float:
         """Move to 0 and mark the table homed; returns the move duration."""
         self.table_homed = True
-        return self.table_move_to(0.0, t)
+        return self.table_move_to(0.0, t, homing=True)
 
     def _truncate(self, t: float, z_now: float) -> None:
         for m in self._moves:
@@ -194,19 +232,28 @@ class World:
         return any(m.t0 <= t_b and m.end >= t_a and m.z1 != m.z0 for m in self._moves)
 
     def table_z_mm(self, t: np.ndarray) -> np.ndarray:
-        """Table height (mm) at times ``t`` (vectorised), with a raised-cosine motion profile."""
+        """Table height (mm) at times ``t`` (vectorised), with a raised-cosine motion profile, as the
+        controller knows it (its encoder: the commanded heights)."""
+        return self._profile(t, real=False)
+
+    def table_real_mm(self, t: np.ndarray) -> np.ndarray:
+        """The table's real (mechanical) height (mm) at times ``t``: what tilts the bridge."""
+        return self._profile(t, real=True)
+
+    def _profile(self, t: np.ndarray, *, real: bool) -> np.ndarray:
         t = np.asarray(t, dtype=np.float64)
         if not self._moves:
-            return np.full(t.shape, self._z_rest)
+            return np.full(t.shape, self._real_rest if real else self._z_rest)
         lo, hi = (float(t.min()), float(t.max())) if t.size else (0.0, 0.0)
+        moves = [m.real() for m in self._moves] if real else self._moves
         # only the moves that overlap the times asked about, after the last one ended before them
         first = 0
-        for i, m in enumerate(self._moves):
+        for i, m in enumerate(moves):
             if m.end <= lo:
                 first = i
-        m0 = self._moves[first]
+        m0 = moves[first]
         z = np.full(t.shape, m0.z_end if m0.end <= lo else m0.z0)
-        for m in self._moves[first:]:
+        for m in moves[first:]:
             if m.t0 > hi:
                 break
             after = t >= m.end
@@ -221,11 +268,23 @@ class World:
         t = self.clock.now() if t is None else t
         return int(round(float(self.table_z_mm(np.array([t]))[0]) * 1000.0))
 
+    def place(self, pier: bool = False) -> None:
+        """The operator has set the sensor down anew, on the pier by a heading or on the tilt bridge:
+        this placement's levelling and its turn (from the heading, or from the tilt axis) are drawn
+        within the rig file's tolerances (nothing changes on an exact rig)."""
+        if self.imperfections is None:
+            return
+        lx, ly, yaw = self.imperfections.placement(pier)
+        # one turn about the vertical: it turns the sensing axis from the tilt axis (the tilt leaks into
+        # the next axis) and the heading from the one stated
+        self.mount.level_x_rad, self.mount.level_y_rad, self.mount.misalignment_rad = lx, ly, yaw
+        self.mount.yaw_rad = yaw
+
     # ---------------------------------------------------------------- geometry
     def tilt_rad(self, t: np.ndarray) -> np.ndarray:
         """Tilt angle of the sensor (rad) at times ``t``; zero in the ``vertical`` setup."""
-        z = self.table_z_mm(t)
-        if self.mount.setup == "vertical":
+        z = self.table_real_mm(t)
+        if self.mount.setup in ("vertical", "pier"):
             return np.zeros_like(z)
         a = self.lever_factor if self.mount.setup == "tilt_lever" else 1.0
         return np.arcsin(a * z / self.bridge_length_mm)
@@ -239,7 +298,7 @@ class World:
         """Vertical displacement of the sensor (m): the table's height in the ``vertical`` setup."""
         if self.mount.setup != "vertical":
             return np.zeros(np.shape(t))
-        return self.table_z_mm(t) * 1e-3
+        return self.table_real_mm(t) * 1e-3
 
     def tilt_axis_vector(self) -> np.ndarray:
         """Unit vector (sensor frame X, Y, Z) of the tilt axis, including the misalignment."""
@@ -250,12 +309,15 @@ class World:
         return v / math.hypot(1.0, self.mount.misalignment_rad)
 
     def earth_rate_sensor(self) -> np.ndarray:
-        """Earth rotation (rad/s) along sensor X, Y, Z for a level sensor at the mount's heading."""
+        """Earth rotation (rad/s) along sensor X, Y, Z at the mount's heading, roll and levelling.
+
+        Right-handed, Z up: X at heading ψ (clockwise from north), Y at ψ − 90°, so a level sensor
+        with X north has Y west; the earth rate in north-east-up is (Ω cos φ, 0, Ω sin φ)."""
         phi = math.radians(self.latitude_deg)
-        psi = math.radians(self.mount.heading_deg)
+        psi = math.radians(self.mount.heading_deg + self.heading_offset_deg) + self.mount.yaw_rad
         horizontal = EARTH_RATE * math.cos(phi)
-        level = np.array([horizontal * math.cos(psi), -horizontal * math.sin(psi), EARTH_RATE * math.sin(phi)])
-        return self._rolled(level[None, :])[0]
+        level = np.array([horizontal * math.cos(psi), horizontal * math.sin(psi), EARTH_RATE * math.sin(phi)])
+        return self._placed(self._rolled(level[None, :]))[0]
 
     def _rolled(self, v: np.ndarray) -> np.ndarray:
         """Vectors (n, 3) of the level frame expressed in the frame of the sensor rolled about X."""
@@ -268,10 +330,19 @@ class World:
         out[:, 2] = -s * v[:, 1] + c * v[:, 2]
         return out
 
+    def _placed(self, v: np.ndarray) -> np.ndarray:
+        """Vectors (n, 3) in the frame of a sensor placed off level by the mount's small tilts about X
+        and Y (v − δ × v, first order: a few mrad at most)."""
+        dx, dy = self.mount.level_x_rad, self.mount.level_y_rad
+        if dx == 0.0 and dy == 0.0:
+            return v
+        return v - np.cross(np.array([dx, dy, 0.0])[None, :], v)
+
     def gravity_sensor(self, tilt: np.ndarray) -> np.ndarray:
         """Specific force of gravity (m/s², shape (n, 3)) on a sensor tilted by ``tilt`` rad about the tilt axis.
 
-        A level sensor reads +g on Z. Tilting by θ about X moves g·sin θ onto Y, about Y onto X.
+        A level sensor reads +g on Z. Right-handed: tilting by +θ about X raises Y, which then reads
+        +g·sin θ; tilting by +θ about Y lowers X, which reads −g·sin θ.
         """
         tilt = np.asarray(tilt, dtype=np.float64)
         out = np.zeros((tilt.size, 3))
@@ -281,10 +352,10 @@ class World:
         out[:, 2] = self.gravity * np.cos(tilt)
         axis = self.mount.axis
         if axis == "X":
-            out[:, 1] = -self.gravity * np.sin(tilt) * self.mount.sign
+            out[:, 1] = self.gravity * np.sin(tilt) * self.mount.sign
         elif axis == "Y":
-            out[:, 0] = self.gravity * np.sin(tilt) * self.mount.sign
-        return self._rolled(out)
+            out[:, 0] = -self.gravity * np.sin(tilt) * self.mount.sign
+        return self._placed(self._rolled(out))
 
     # ---------------------------------------------------------------- thermal
     def _advance_thermal(self, t: float) -> None:

@@ -24,9 +24,18 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel
 
+from analysis.calibration_earth import INDICATIVE
 from analysis.io import AnalysisInputError
 from analysis.results import EarthRotationResult, GravityResult, SectionScaleFactor, StepCalibrationResult
-from analysis.uncertainty import STATEMENT_K2, UncertaintyBudget, UncertaintyComponent, combine, type_a
+from analysis.section_stats import section_type_a
+from analysis.uncertainty import (
+    STATEMENT_K2,
+    UncertaintyBudget,
+    UncertaintyComponent,
+    combine,
+    component,
+    type_a,
+)
 from analysis.uncertainty import type_a_component as _type_a_line
 from rig.calibration_context import CalibrationContext
 from rig.certificate.beyond import collect_beyond
@@ -138,15 +147,12 @@ def _collect(runs: list[_Run]) -> _Collected:
 
 
 # ------------------------------------------------------------------------------------------- combining
-def _pooled_budget(measurand: str, mean: float, unit: str, values: np.ndarray, type_a_name: str,
+def _pooled_budget(measurand: str, mean: float, unit: str, type_a_line: UncertaintyComponent | None,
                    budgets: list[tuple[float, UncertaintyBudget]]) -> UncertaintyBudget:
     """Type A from all pooled observations; each Type B line once, from the part where it weighs most
     (geometry and references are common to the parts, so they are not averaged down), rescaled to the
     pooled mean when it is a relative effect."""
-    st = type_a(values)
-    lines: list[UncertaintyComponent] = []
-    if st.u is not None:
-        lines.append(_type_a_line(type_a_name, st, unit))
+    lines: list[UncertaintyComponent] = [type_a_line] if type_a_line is not None else []
     best: dict[str, tuple[float, UncertaintyComponent, float]] = {}
     for sf, b in budgets:
         for comp in b.components:
@@ -157,7 +163,7 @@ def _pooled_budget(measurand: str, mean: float, unit: str, values: np.ndarray, t
     for _, comp, sf in best.values():
         scale = 1.0 if comp.unit == unit else mean / sf  # absolute lines (in the result unit) stay as they are
         lines.append(comp.model_copy(update={"sensitivity": comp.sensitivity * scale}))
-    return combine(measurand, st.mean, unit, lines)
+    return combine(measurand, mean, unit, lines)
 
 
 def _method_result(method: str, channel: str, budget: UncertaintyBudget, n: int, std: float | None,
@@ -178,16 +184,19 @@ def combine_steps(channel: str, parts: list[tuple[str, StepCalibrationResult]]) 
         raise CertificateInputError(f"{channel}: no accepted steps in {', '.join(s for s, _ in parts)}")
     mean = float(values.mean())
     unit = parts[0][1].unit
+    st = type_a(values)
+    line = _type_a_line("repeatability of the steps, all positions (Type A)", st, unit) if st.u is not None else None
     budget = _pooled_budget(f"scale factor {channel} ({method}, {len(parts)} position(s), {values.size} steps)",
-                            mean, unit, values, "repeatability of the steps, all positions (Type A)",
-                            [(r.scale_factor, r.uncertainty) for _, r in parts])
+                            mean, unit, line, [(r.scale_factor, r.uncertainty) for _, r in parts])
     positions = [PositionValue(label=_position_label(src), scale_factor=r.scale_factor, n=r.n_steps, std=r.std)
                  for src, r in parts]
     notes = []
     if len(parts) == 2:
         d = parts[0][1].scale_factor - parts[1][1].scale_factor
         notes.append(f"difference between the positions {d:+.0f} {unit} "
-                     f"({d / mean:+.2%}); both positions are pooled as in the paper (misalignment averages out)")
+                     f"({d / mean:+.2%}); both positions are pooled as in the paper (the tilt leaking into the "
+                     "other axes changes sign with the turn; the alignment's cosine error does not, and is in "
+                     "the budget)")
     std = float(values.std(ddof=1)) if values.size > 1 else None
     return _method_result(method, channel, budget, int(values.size), std, positions, notes, [s for s, _ in parts])
 
@@ -198,23 +207,37 @@ def _position_label(src: str) -> str:
 
 
 def combine_sections(method: str, channel: str, parts: list[tuple[str, SectionScaleFactor]], unit: str) -> MethodResult:
-    """Several quiet streams (earth rotation or gravity) as one set of sections."""
+    """Several quiet streams (earth rotation or gravity) as one set of sections: the Type A of batch
+    means over the streams, each Type B line (the bias limits among them) once. Indicative if any
+    stream is (a bias neither separated nor bounded)."""
     values = np.concatenate([np.asarray(p.values) for _, p in parts])
     mean = float(values.mean())
-    budget = _pooled_budget(f"scale factor {channel} ({method}, {values.size} sections)", mean, unit, values,
-                            "scatter of the sections, all streams (Type A)",
-                            [(p.scale_factor, p.uncertainty) for _, p in parts])
     positions = [PositionValue(label=src.rsplit("/", 1)[-1].removesuffix(".json"), scale_factor=p.scale_factor,
                                n=p.n_sections, std=p.std) for src, p in parts]
     std = float(values.std(ddof=1)) if values.size > 1 else None
+    sources = [s for s, _ in parts]
+    indicative = next((p.indicative or INDICATIVE for _, p in parts if p.uncertainty is None), None)
+    if indicative is not None:
+        return MethodResult(method=method, channel=channel, scale_factor=mean, expanded_uncertainty=None, k=None,
+                            unit=unit, result=f"{mean:.0f} ({indicative})", n=int(values.size), std=std,
+                            positions=positions, budget=None, indicative=indicative,
+                            notes=["the sensor bias is neither separated nor bounded: no uncertainty, no verdict"],
+                            sources=sources)
+    ta = section_type_a([p.values for _, p in parts])
+    st = ta.stats
+    line = component("scatter of the sections, all streams (Type A, batch means)", st.mean, unit, st.u or 0.0,
+                     "normal", 1.0, divisor=1.0, dof=float(st.dof), type="A", note=ta.note) if st.u is not None else None
+    budget = _pooled_budget(f"scale factor {channel} ({method}, {values.size} sections)", mean, unit, line,
+                            [(p.scale_factor, p.uncertainty) for _, p in parts if p.uncertainty is not None])
     return _method_result(method, channel, budget, int(values.size), std, positions,
-                          ["sensor bias is not separated from the earth signal in a static recording; assumed zero"],
-                          [s for s, _ in parts])
+                          ["the sensor bias is not separated from the earth signal in one orientation: its limits "
+                           "are in the budget"], sources)
 
 
 def _gravity_as_sections(g: GravityResult) -> SectionScaleFactor:
     return SectionScaleFactor(scale_factor=g.scale_factor, std=g.std, n_sections=g.n_sections, reference=g.g,
-                              reference_unit="m/s²", values=g.values, uncertainty=g.uncertainty)
+                              reference_unit="m/s²", values=g.values, uncertainty=g.uncertainty,
+                              indicative=g.indicative)
 
 
 def _axis(channel: str, primary: MethodResult, secondary: MethodResult | None) -> AxisResult:
@@ -222,7 +245,8 @@ def _axis(channel: str, primary: MethodResult, secondary: MethodResult | None) -
     diff = en = None
     if secondary is not None:
         diff = primary.scale_factor - secondary.scale_factor
-        en = diff / math.hypot(primary.expanded_uncertainty, secondary.expanded_uncertainty)
+        if primary.expanded_uncertainty is not None and secondary.expanded_uncertainty is not None:
+            en = diff / math.hypot(primary.expanded_uncertainty, secondary.expanded_uncertainty)
     return AxisResult(channel=channel, quantity="rotation rate" if gyro else "acceleration",
                       input_units="rad/s" if gyro else "m/s**2", primary=primary, secondary=secondary,
                       difference=diff, difference_en=en)
@@ -250,8 +274,9 @@ def _results(c: _Collected) -> tuple[list[AxisResult], list[MethodResult]]:
     for channel in CHANNELS:
         methods = by_channel.get(channel)
         if methods:
-            # the table methods first: they are the primary calibration, the earth signal the check
-            methods.sort(key=lambda m: 0 if m.method.endswith("table") else 1)
+            # the table methods first: they are the primary calibration, the earth signal the check (and
+            # an indicative result, without an uncertainty, never before one with)
+            methods.sort(key=lambda m: (0 if m.method.endswith("table") else 1, m.budget is None))
             axes.append(_axis(channel, methods[0], methods[1] if len(methods) > 1 else None))
     return axes, other
 
@@ -414,6 +439,8 @@ def _conformity(axes: list[AxisResult], noise: NoiseSection, limits: Limits) -> 
         lim = limits.scale_factor(a.channel)
         if lim is None:
             continue
+        if a.primary.expanded_uncertainty is None:  # indicative: no verdict
+            continue
         lo, hi = lim.nominal * (1 - lim.tolerance), lim.nominal * (1 + lim.tolerance)
         w = limits.guard_band_k * a.primary.expanded_uncertainty
         out.append(ConformityItem(channel=a.channel, quantity=f"scale factor ({a.primary.method})",
@@ -532,6 +559,12 @@ def _shown(path: Path, repo: Path) -> str:
         return str(path.resolve().relative_to(repo))
     except ValueError:
         return str(path)
+
+
+def method_results(run_dirs: list[Path]) -> tuple[list[AxisResult], list[MethodResult]]:
+    """The certificate's scale-factor results of these runs (per axis, and those of no one axis), pooled
+    as the certificate pools them: what ``bench/bench_coverage.py`` checks against the simulator's truth."""
+    return _results(_collected_or_fail([load_run(Path(d)) for d in run_dirs]))
 
 
 def _collected_or_fail(runs: list[_Run]) -> _Collected:

@@ -60,8 +60,11 @@ def results_figure(cert: Certificate, path: Path) -> Path:
         ref = lim[ch] if ch in lim else None
         nominal = 0.5 * (ref.lower + ref.upper) if ref and ref.lower and ref.upper else m.scale_factor
         rel = (m.scale_factor / nominal - 1) * 100
-        err = m.expanded_uncertainty / nominal * 100
-        ax.errorbar([rel], [i], xerr=[err], fmt="o", color=COLOURS[ch[-1]], capsize=3)
+        if m.expanded_uncertainty is None:  # indicative: the value alone, hollow
+            ax.plot([rel], [i], "o", mfc="none", color=COLOURS[ch[-1]])
+        else:
+            err = m.expanded_uncertainty / nominal * 100
+            ax.errorbar([rel], [i], xerr=[err], fmt="o", color=COLOURS[ch[-1]], capsize=3)
         if ref and ref.lower and ref.upper:
             tol = (ref.upper / nominal - 1) * 100
             ax.fill_betweenx([i - 0.4, i + 0.4], -tol, tol, color="0.9", zorder=0)

@@ -86,14 +86,15 @@ class MethodResult(BaseModel):
     method: str  # "tilt table", "step table", "earth rotation (vertical)", "gravity"
     channel: str
     scale_factor: float
-    expanded_uncertainty: float
-    k: float
+    expanded_uncertainty: float | None  # None: indicative (no uncertainty stated, no verdict)
+    k: float | None
     unit: str
     result: str  # rounded "200410 ± 370"
     n: int  # steps or sections
     std: float | None
     positions: list[PositionValue] = []
-    budget: UncertaintyBudget
+    budget: UncertaintyBudget | None
+    indicative: str | None = None  # why no uncertainty is stated (a bias neither separated nor bounded)
     notes: list[str] = []
     sources: list[str]  # run_id/results/name.json
 

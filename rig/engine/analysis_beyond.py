@@ -30,7 +30,7 @@ _RUN = re.compile(r"^(tilt|step)/(H[JN][XYZ])/pos([12])$")
 #: relative standard uncertainty given to inventory scale factors used as the cross-check's references
 INVENTORY_REL_U = 1e-3
 
-Method = Callable[[Action, Path, CalibrationContext, list], tuple[BaseModel, str]]
+Method = Callable[[Action, Path, CalibrationContext, list, SensorInventory], tuple[BaseModel, str]]
 
 
 def _position_segments(segments: list[Segment], pattern: str, kind: str) -> list[tuple[str, int, Segment]]:
@@ -59,7 +59,8 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
     """The engine function of method ``name``, with the unit's inventory scale factors as the nominal ones."""
     nominal = {c: inventory.scale_factor(sensor, c) for c in (*GYROS, *ACCELS) if sensor.is_connected(c)}
 
-    def accel_tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+    def accel_tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+                   _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
         from analysis.cross_axis import accelerometer_tilt_scale_factor
 
         channel = action.args.channel or "HNX"
@@ -68,7 +69,8 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
         return accelerometer_tilt_scale_factor(runs, channel, ctx.gravity, g_tol=ctx.gravity_uncertainty,
                                                geometry=ctx.tilt), channel
 
-    def crosscheck(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+    def crosscheck(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+                   _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
         from analysis.cross_axis import PERPENDICULAR
         from analysis.tilt_crosscheck import tilt_crosscheck
 
@@ -82,7 +84,8 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
         res.notes.append(f"scale factors from the sensor inventory, taken as ±{INVENTORY_REL_U:.1%} (1σ)")
         return res, f"{axis},{acc}"
 
-    def cross_axis(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+    def cross_axis(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+                   _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
         from analysis.cross_axis import (
             accelerometer_sensitivity_matrix,
             accelerometer_tilt_scale_factor,
@@ -91,7 +94,7 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
         )
 
         runs = tilt_runs(run_dir, segments, action.args.segments or "tilt/*", ctx)
-        gyro = gyro_sensitivity_matrix(runs, nominal)
+        gyro = gyro_sensitivity_matrix(runs, nominal, mount_tol_rad=ctx.tilt.alignment_tol_rad)
         measured: dict[str, float] = {}
         for ch in ("HNX", "HNY"):
             try:
@@ -107,17 +110,24 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
             data = {ch: read_channel([run_dir], ch) for ch in ACCELS}
             for axis, _pos, seg in step_segs:
                 steps.append(measure_step_run({ch: select_pieces(p, [seg], seg.label) for ch, p in data.items() if p}, axis))
-        acc = accelerometer_sensitivity_matrix(runs, ctx.gravity, nominal, step_runs=steps, measured=measured)
+        acc = accelerometer_sensitivity_matrix(runs, ctx.gravity, nominal, step_runs=steps, measured=measured,
+                                               mount_tol_rad=ctx.tilt.alignment_tol_rad)
         return CrossAxisResult(gyro=gyro, accelerometer=acc), "HJ*,HN*"
 
-    def multiposition(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+    def multiposition(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+                      _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
         from analysis.earth_multiposition import earth_multiposition, group_positions
 
         pattern = action.args.segments or "earth-mp/*"
         groups = group_positions(segments, pattern)
         data = [read_channel([run_dir], ch) for ch in GYROS]
         positions = [(o, [select_pieces(p, segs, pattern) for p in data]) for o, segs in groups]
-        return earth_multiposition(positions, ctx.latitude_deg, latitude_tol_deg=ctx.latitude_tol_deg), "HJ*"
+        ds = inventory.datasheet
+        return earth_multiposition(positions, ctx.latitude_deg, latitude_tol_deg=ctx.latitude_tol_deg,
+                                   heading_tol_deg=ctx.heading_tol_deg, level_tol_deg=ctx.level_tol_deg,
+                                   misalignment_tol_rad=ds.gyro_misalignment or 1e-3,
+                                   placement_tol_deg=ctx.placement_tol_deg,
+                                   bias_drift_tol=ds.gyro_bias_drift or 0.0), "HJ*"
 
     table: dict[str, Method] = {"accelerometer-tilt": accel_tilt, "tilt-crosscheck": crosscheck,
                                 "cross-axis": cross_axis, "earth-multiposition": multiposition}

@@ -22,23 +22,25 @@ from rig.engine.analysis_beyond import make_method as make_beyond_method
 from rig.engine.channel_pool import map_channels
 from rig.engine.runstore import RunIndex
 from rig.procedure.plan import Action, AnalyzeArgs
-from rig.run_segments import load_segments, no_segments, segment_temperature
+from rig.run_segments import load_segments, no_segments, power_on_before, segment_temperature
 
 
-def _tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+def _tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+          inventory: SensorInventory) -> tuple[BaseModel, str]:
     from analysis.calibration_tilt import analyze_tilt
 
     channel = action.args.channel or "HJY"
     # as written: 'tilt/HJY/pos1' selects the whole position
     pattern = choose_pattern(segments, action.args.segments, "tilt", channel)
-    angle = action.args.angle_rad
-    res = analyze_tilt([run_dir], channel, segments=segments, pattern=pattern, geometry=ctx.tilt,
-                       angle_rad=angle, angle_tol_rad=ctx.angle_tolerance(angle),
+    # the set-up's angle from the geometry (an explicit angle_rad is the procedure's own, taken as exact)
+    res = analyze_tilt([run_dir], channel, segments=segments, pattern=pattern,
+                       geometry=ctx.geometry_of(action.args.setup or "lever"), angle_rad=action.args.angle_rad,
                        time_base_ppm=ctx.time_base_ppm, with_figure=False)
     return res, channel
 
 
-def _step(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+def _step(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+          inventory: SensorInventory) -> tuple[BaseModel, str]:
     from analysis.calibration_step import analyze_step
 
     channel = action.args.channel or "HNZ"
@@ -50,23 +52,38 @@ def _step(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list
     return res, channel
 
 
-def _earth(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+def _power_on(run_dir: Path, segments: list, pattern: str) -> float | None:
+    from analysis.selection import select_segments
+
+    chosen = select_segments(segments, pattern)
+    return power_on_before(run_dir, min(s.start for s in chosen)) if chosen else None
+
+
+def _earth(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+           inventory: SensorInventory) -> tuple[BaseModel, str]:
     from analysis.calibration_earth import analyze_earth_rotation
 
-    res = analyze_earth_rotation([run_dir], ctx.latitude_deg, segments=segments,
-                                 pattern=choose_pattern(segments, action.args.segments, "earth-rotation"),
-                                 latitude_tol_deg=ctx.latitude_tol_deg, with_figure=False)
+    pattern = choose_pattern(segments, action.args.segments, "earth-rotation")
+    ds = inventory.datasheet
+    res = analyze_earth_rotation([run_dir], ctx.latitude_deg, segments=segments, pattern=pattern,
+                                 latitude_tol_deg=ctx.latitude_tol_deg, level_tol_deg=ctx.level_tol_deg,
+                                 bias_limits=ds.bias_limits("gyro"), misalignment_tol_rad=ds.gyro_misalignment or 0.0,
+                                 power_on=_power_on(run_dir, segments, pattern), with_figure=False)
     return res, "HJ*"
 
 
-def _gravity(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+def _gravity(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+             inventory: SensorInventory) -> tuple[BaseModel, str]:
     from analysis.calibration_earth import analyze_gravity
 
     channel = action.args.channel or "HNZ"
-    res = analyze_gravity([run_dir], channel, ctx.gravity, segments=segments,
-                          pattern=choose_pattern(segments, action.args.segments, "gravity", channel),
-                          g_tol=ctx.gravity_uncertainty,
-                          with_figure=False)
+    pattern = choose_pattern(segments, action.args.segments, "gravity", channel)
+    ds = inventory.datasheet
+    res = analyze_gravity([run_dir], channel, ctx.gravity, segments=segments, pattern=pattern,
+                          g_tol=ctx.gravity_uncertainty, level_tol_deg=ctx.level_tol_deg,
+                          bias_limits=ds.bias_limits("accelerometer"),
+                          misalignment_tol_rad=ds.accelerometer_misalignment or 0.0,
+                          power_on=_power_on(run_dir, segments, pattern), with_figure=False)
     return res, channel
 
 
@@ -74,7 +91,8 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
     """Allan deviation, PSD, ORD or temperature dependence of every connected channel (or the one
     named), in SI units with the inventory's scale factors."""
 
-    def run(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list) -> tuple[BaseModel, str]:
+    def run(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+            inventory: SensorInventory = inventory) -> tuple[BaseModel, str]:
         from analysis.selection import select_segments
         from analysis.self_noise import TemperatureSegment
         from rig.engine.channel_jobs import noise_of_channel
@@ -107,7 +125,7 @@ class _ChannelResults(BaseModel):
     results: dict[str, Any]
 
 
-METHODS: dict[str, Callable[[Action, Path, CalibrationContext, list], tuple[BaseModel, str]]] = {
+METHODS: dict[str, Callable[[Action, Path, CalibrationContext, list, SensorInventory], tuple[BaseModel, str]]] = {
     "tilt": _tilt,
     "step": _step,
     "earth-rotation": _earth,
@@ -147,7 +165,7 @@ def make_runner(
         if fn is None:
             return {"name": name, "status": "skipped", "reason": f"analysis '{method}' is not available in the engine yet"}
         # the run's own rig file is the context of record, as for `rig analyze RUN_DIR`
-        result, channel = fn(action, run_dir, CalibrationContext.of_run(run_dir), load_segments(run_dir))
+        result, channel = fn(action, run_dir, CalibrationContext.of_run(run_dir), load_segments(run_dir), inventory)
         payload = result.model_dump(mode="json", exclude={"figure"})
         (out_dir / f"{name}.json").write_text(json.dumps(payload, indent=2))
         value, expanded = _headline(result)

@@ -97,6 +97,7 @@ async def open_rig(
     inventory: SensorInventory | None = None,
     sensor: SensorSpec | None = None,
     seed: int = 0,
+    constants_seed: int | None = None,
 ) -> RigConnection:
     """Start the simulators (for a simulated rig) and connect the ``needed`` instruments."""
     sim = None
@@ -107,8 +108,8 @@ async def open_rig(
         if inventory is None or sensor is None:
             raise ValueError("a simulated rig needs the sensor being simulated (--sensor)")
         # on virtual time the simulators live in this process, reached over socketpairs
-        sim = SimulatedRig(clock, truth_of(inventory, sensor), seed=seed, in_process=is_virtual(),
-                           **sim_kwargs(rig))
+        sim = SimulatedRig(clock, truth_of(inventory, sensor), seed=seed, constants_seed=constants_seed,
+                           in_process=is_virtual(), **sim_kwargs(rig))
         await sim.start()
         for name, cfg in rig.instruments.items():
             role = KINDS[cfg.kind].sim_role

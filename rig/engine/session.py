@@ -110,6 +110,7 @@ async def _execute(
     unattended: bool,
     on_engine: Callable[[Engine], None] | None = None,
     seed: int = 0,
+    constants_seed: int | None = None,
 ) -> RunOutcome:
     from rig.engine.analysis_steps import NOISE_METHODS, make_runner
 
@@ -122,7 +123,8 @@ async def _execute(
     engine: Engine | None = None
     try:
         try:
-            conn = await open_rig(rig, clock, needed, inventory=inventory, sensor=sensor, seed=seed)
+            conn = await open_rig(rig, clock, needed, inventory=inventory, sensor=sensor, seed=seed,
+                                  constants_seed=constants_seed)
         except Exception as exc:
             message = f"could not connect the rig: {exc}"  # the finally below stores it in the index
             journal.write("error", message=message)
@@ -361,4 +363,5 @@ async def _resume_locked(
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
                               run_dir=run_dir, index=index, operator=operator, observers=observers,
                               start_after=done, unattended=unattended, on_engine=on_engine,
-                              seed=int(meta.get("seed", 0)) + 1)
+                              # new noise, the same rig and unit (a crash does not change them)
+                              seed=int(meta.get("seed", 0)) + 1, constants_seed=int(meta.get("seed", 0)))

@@ -45,7 +45,8 @@ class PlainSteps(Parameters):
             return
         mount: MountArgs | None = None
         if args.mount is not None:
-            self.check_channel(doc, (*loc, "mount", "axis"), args.mount.axis)
+            if args.mount.setup != "pier":  # on the pier no axis is under test: a dead one does not matter
+                self.check_channel(doc, (*loc, "mount", "axis"), args.mount.axis)
             mount = MountArgs(**args.mount.model_dump())
         self.emit(doc, loc, "prompt", args=PromptArgs(message=args.message, choices=args.choices, mount=mount),
                   description=f"{args.message} [{'/'.join(args.choices)}]", resume=resume)

@@ -63,6 +63,7 @@ class AnalyzeArgs(PlannedArgs):
     channel: str | None = None
     channels: list[str] | None = None
     segments: str | None = None
+    setup: str | None = None
     angle_rad: float | None = None
     height: float | None = None
     name: str | None = None

@@ -132,7 +132,9 @@ class Record(Strict):
 class Mount(Strict):
     """How the operator mounts the sensor (the simulator follows it)."""
 
-    setup: Literal["tilt_lever", "tilt_direct", "vertical"] = "tilt_lever"
+    # tilt_lever / tilt_direct: on the tilt bridge; vertical: standing on the step table; pier: level on the
+    # pier by a heading (the earth references)
+    setup: Literal["tilt_lever", "tilt_direct", "vertical", "pier"] = "tilt_lever"
     axis: str = "HJY"
     position: Literal[1, 2] = 1
     heading_deg: float = 0.0
@@ -175,6 +177,9 @@ class Analyze(Strict):
     channel: str | None = None
     channels: list[str] | None = None
     segments: str | None = None
+    # the tilt set-up: ``lever`` (the rolling lever, section 2.1; the default) or ``direct`` (the bridge on
+    # the table, the temperature set-up of section 2.4); its angle comes from the rig file's geometry
+    setup: Literal["lever", "direct"] | None = None
     angle_rad: float | None = None
     height: PositiveLength | None = None
     name: str | None = None

@@ -126,7 +126,7 @@ against local gravity; self-noise by Allan deviation and Welch PSD.
 #section[Uncertainty budgets]
 #for a in data.results {
   for m in (a.primary, a.secondary) {
-    if m != none {
+    if m != none and m.budget != none {
       block(breakable: false)[
         *#m.budget.measurand* — #m.result #m.unit, u#sub[c] = #sig(m.budget.combined),
         ν#sub[eff] = #if m.budget.dof_eff == none or m.budget.dof_eff > 1e4 { "∞" } else { str(calc.round(m.budget.dof_eff)) }, k = #m.budget.k
