@@ -65,6 +65,26 @@ class RunLock:
         self.release()
 
 
+def lock_holder(run_dir: str | Path) -> str | None:
+    """Who holds the run's lock (as the refusal names it), or None: probed without taking it.
+
+    A shared lock on a read-only descriptor, dropped at once, so the lock file (the holder's name)
+    is left as it is. flock locks belong to the open file, so a lock this process holds on another
+    descriptor (the run's own engine) counts as held too.
+    """
+    try:
+        fd = os.open(Path(run_dir) / LOCK_NAME, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return _describe(os.pread(fd, 4096, 0))
+    finally:
+        os.close(fd)  # also drops our probe lock
+    return None
+
+
 def _describe(raw: bytes) -> str:
     try:
         info = json.loads(raw.decode("utf-8"))

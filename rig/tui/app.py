@@ -55,10 +55,12 @@ from rig.engine.events import (
     SegmentStart,
     Stable,
 )
+from rig.engine.run_state import run_state
 from rig.engine.runstore import RunIndex
 from rig.engine.session import RunOutcome
 from rig.procedure import Plan
 from rig.run_files import check_resumable
+from rig.run_segments import is_run_dir
 from rig.tui.bridge import CHANNELS, RunBridge
 from rig.tui.catalog import Catalog, ProcedureEntry
 from rig.tui.closing import while_shown
@@ -70,33 +72,20 @@ from rig.yaml_source import Diagnostic, DiagnosticError
 SHOWN: tuple[type[JournalEvent], ...] = (
     ActionStart, Prompt, Answer, Pause, Continue, Interlock, InterlockClear, Error, Abort, SafeState, RunEnd,
     Analysis, Stable, SegmentStart, Resume, Repair, Recording)
-RESUMABLE = {"running", "paused"}  # an index status left behind by a process that died
-
-
-def run_in_use(run_dir: Path) -> bool:
-    """True while some process holds the run's lock (see :mod:`rig.engine.runlock`). Probed with a
-    shared lock on a read-only descriptor, so the lock file (the holder's name) is left as it is."""
-    import fcntl
-    import os
-
-    try:
-        fd = os.open(run_dir / "run.lock", os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)  # also drops our probe lock
-    return False
 
 
 def shown_status(row: dict[str, Any], active_id: str | None) -> str:
-    """The index status, with 'interrupted' for a run left 'running' by a process that died."""
+    """The run's status as its directory tells it: 'interrupted' for a run whose process died (the
+    index still says 'running'), the journal's end where the index missed it; else the index status."""
     status = row["status"]
-    if status in RESUMABLE and row["id"] != active_id and not run_in_use(Path(row["directory"])):
+    run_dir = Path(row["directory"])
+    if row["id"] == active_id or not is_run_dir(run_dir):
+        return status
+    state = run_state(run_dir)
+    if state.state == "interrupted":
         return "interrupted"
+    if state.state == "ended" and state.status:
+        return state.status
     return status
 
 

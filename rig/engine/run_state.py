@@ -1,0 +1,87 @@
+"""Whether a run is going, was interrupted or is over, decided from its directory alone.
+
+Running: a process holds its OS lock (:func:`~rig.engine.runlock.lock_holder`). Interrupted: nobody
+holds it and its journal's last run_start or resume has no run_end after it (the process died; a
+crash never writes run_end, and ``rig resume`` writes a resume line before it goes on). Ended: the
+last of those lines is a run_end. The index's status is not asked: it is a cache that a dead process
+leaves at 'running'. The TUI's history, ``rig certificate`` and the index rebuild use this one test.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from rig.engine.runlock import lock_holder
+
+#: the journal lines that open or close a run's process
+_MARKERS = ("run_start", "resume", "run_end")
+_BLOCK = 1 << 16
+
+
+@dataclass(frozen=True)
+class RunState:
+    """``state`` with what names it: the lock's ``holder`` while running, the run_end's ``status``,
+    ``message`` and time (``ended``, ISO 8601) once ended."""
+
+    state: Literal["running", "interrupted", "ended"]
+    holder: str | None = None
+    status: str | None = None
+    message: str = ""
+    ended: str | None = None
+
+    def why_not_complete(self) -> str | None:
+        """A short reason when the run is not over, else None."""
+        if self.state == "running":
+            return f"it is still running, held by {self.holder}"
+        if self.state == "interrupted":
+            return "it was interrupted (its journal has no run_end: the process died); rig resume continues it"
+        return None
+
+
+def run_state(run_dir: Path) -> RunState:
+    """The state of the run in ``run_dir`` (see the module's docstring)."""
+    holder = lock_holder(run_dir)
+    if holder is not None:
+        return RunState("running", holder=holder)
+    last = last_marker(run_dir / "journal.jsonl")
+    if last is None or last.get("event") != "run_end":
+        return RunState("interrupted")
+    return RunState("ended", status=str(last.get("status", "")), message=str(last.get("message") or ""),
+                    ended=str(last["utc"]) if "utc" in last else None)
+
+
+def last_marker(journal: Path) -> dict | None:
+    """The record of the journal's last run_start, resume or run_end line, None if there is none.
+
+    Read backwards a block at a time: the answer is near the end of a finished run's journal, and a
+    campaign's journal has ~200,000 lines that a listing of every run must not parse.
+    """
+    try:
+        with open(journal, "rb") as fh:
+            pos = fh.seek(0, 2)
+            rest = b""
+            while pos > 0:
+                n = min(_BLOCK, pos)
+                pos -= n
+                fh.seek(pos)
+                lines = (fh.read(n) + rest).split(b"\n")
+                rest = lines.pop(0) if pos > 0 else b""  # the first piece may be the tail of an earlier line
+                for line in reversed(lines):
+                    if (record := _marker(line)) is not None:
+                        return record
+    except OSError:  # no journal (yet): no marker
+        return None
+    return None
+
+
+def _marker(line: bytes) -> dict | None:
+    if not any(m.encode() in line for m in _MARKERS):
+        return None
+    try:
+        record = json.loads(line)
+    except ValueError:  # a torn line (the process died while writing it)
+        return None
+    return record if isinstance(record, dict) and record.get("event") in _MARKERS else None
