@@ -2,9 +2,10 @@
 
 ``rig certificate RUN_DIR... [--sensor SERIAL] [--out DIR] [--limits FILE]`` composes the results of
 the runs of one sensor into one certificate (PDF, JSON, StationXML) with a new, never reused number;
-``rig certificate --all RUNS_DIR`` makes one per sensor found. ``rig history SERIAL`` prints the
-certified scale factors over time and the drift between calibrations. Bad input: one line naming the
-file (file:line:column for a limits file) and exit 2.
+``rig certificate --all RUNS_DIR`` makes one per sensor found. A run still running or interrupted is
+refused (``--all`` leaves it out) unless ``--provisional``, which marks the certificate PROVISIONAL.
+``rig history SERIAL`` prints the certified scale factors over time and the drift between
+calibrations. Bad input: one line naming the file (file:line:column for a limits file) and exit 2.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from analysis.io import AnalysisInputError
+from rig.engine.run_state import run_state
 from rig.history import History, drift_table, run_results
 from rig.run_segments import is_run_dir
 from rig.yaml_source import DiagnosticError
@@ -38,8 +40,14 @@ def index_path(run_dirs: list[Path]) -> Path:
 
 def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_dir: Path | None = None,
                       limits_path: Path | None = None, template: Path = DEFAULT_TEMPLATE,
-                      index: Path | None = None) -> tuple[Certificate, dict[str, Path]]:
-    """Compose, number, write and record one certificate; returns it and its files."""
+                      index: Path | None = None, provisional: bool = False,
+                      own_run: Path | None = None) -> tuple[Certificate, dict[str, Path]]:
+    """Compose, number, write and record one certificate; returns it and its files.
+
+    A run still running or interrupted is refused unless ``provisional``; such a certificate is
+    marked PROVISIONAL and enters no calibration history. ``own_run``: the run whose own last step
+    asks for this certificate (the engine's ``analyze: {method: certificate}``).
+    """
     from rig.certificate.compose import Issue, compose, history_entries
     from rig.certificate.limits import default_limits_path, load_limits
     from rig.certificate.render import write_certificate
@@ -54,13 +62,14 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     limits = load_limits(limits_path)
     # compose before drawing a number, so bad input does not use one up
     draft = compose(run_dirs, limits=limits, limits_path=limits_path, history=history,
-                    issue=Issue(number="DRAFT", issued=""), serial=serial)
+                    issue=Issue(number="DRAFT", issued=""), serial=serial, own_run=own_run, provisional=provisional)
     now = datetime.now(UTC)
     number = history.next_number(draft.item.serial, now)
     cert = draft.model_copy(update={"number": number,
                                     "dates": draft.dates.model_copy(update={"issued": now.date().isoformat()})})
     paths = write_certificate(cert, out_dir or run_dirs[-1], template)
-    history.record(history_entries(cert))
+    if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
+        history.record(history_entries(cert))
     return cert, paths
 
 
@@ -70,6 +79,14 @@ def _runs_by_sensor(runs_dir: Path) -> dict[str, list[Path]]:
         if is_run_dir(d) and (d / "run.json").is_file():
             out[str(json.loads((d / "run.json").read_text())["sensor"])].append(d)
     return out
+
+
+def _complete(run: Path) -> bool:
+    """``--all`` leaves out a run that is still running or was interrupted, and says so."""
+    why = run_state(run).why_not_complete()
+    if why is not None:
+        print(f"rig certificate: {run} left out: {why} (--provisional takes it in)", file=sys.stderr)
+    return why is None
 
 
 def _has_calibration(run: Path) -> bool:
@@ -85,8 +102,8 @@ def cmd_certificate(args: argparse.Namespace) -> int:
                 raise AnalysisInputError("give either RUN_DIR... or --all RUNS_DIR, not both")
             if not args.all.is_dir():
                 raise AnalysisInputError(f"{args.all}: no such directory")
-            groups = {s: [r for r in runs if _has_calibration(r)] for s, runs in _runs_by_sensor(args.all).items()
-                      if args.sensor is None or s == args.sensor}
+            groups = {s: [r for r in runs if _has_calibration(r) and (args.provisional or _complete(r))]
+                      for s, runs in _runs_by_sensor(args.all).items() if args.sensor is None or s == args.sensor}
             groups = {s: r for s, r in groups.items() if r}
             if not groups:
                 raise AnalysisInputError(f"{args.all}: no run with a scale-factor result")
@@ -101,9 +118,10 @@ def cmd_certificate(args: argparse.Namespace) -> int:
         for serial, runs in groups.items():
             t0 = time.perf_counter()
             cert, paths = issue_certificate(runs, serial=serial or None, out_dir=args.out, limits_path=args.limits,
-                                            template=args.template, index=index)
+                                            template=args.template, index=index, provisional=args.provisional)
             took = time.perf_counter() - t0
-            print(f"certificate {cert.number} for sensor {cert.item.serial} ({took:.1f} s):", file=sys.stderr)
+            print(f"certificate {cert.number} for sensor {cert.item.serial} ({took:.1f} s)"
+                  + (f", {cert.provisional}" if cert.provisional else "") + ":", file=sys.stderr)
             for kind in ("pdf", "json", "xml"):
                 print(paths[kind])
     except DiagnosticError as exc:
@@ -163,6 +181,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="acceptance limits (default: config/limits/<MODEL>.yaml of the sensor's model)")
     p.add_argument("--template", type=Path, default=DEFAULT_TEMPLATE,
                    help="Typst template of the PDF (files beside it, e.g. a logo, are available to it)")
+    p.add_argument("--provisional", action="store_true",
+                   help="certify runs that are still running or were interrupted: the certificate is marked "
+                        "PROVISIONAL on every page and in its JSON, and enters no calibration history")
     p.set_defaults(func=cmd_certificate)
 
     p = sub.add_parser("history", help="certified scale factors of a sensor over time, with the drift")

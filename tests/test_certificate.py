@@ -55,6 +55,8 @@ def test_the_engine_step_makes_a_certificate(campaign):
         assert (campaign / files[kind]).stat().st_size > 1000
     cert = Certificate.model_validate_json((campaign / files["json"]).read_text())
     assert cert.number == ev[0].result["number"]
+    # the run is still running at its last step (run_end comes after it): the run's own, not provisional
+    assert cert.provisional is None and cert.procedures[0].status == "running its last step (this certificate)"
 
 
 def test_pdf_text_has_serial_number_on_every_page_results_and_verdicts(issued):

@@ -52,9 +52,10 @@ from rig.certificate.model import (
     TemperatureCurve,
 )
 from rig.config import CHANNELS, GYRO_CHANNELS, load_sensors
-from rig.engine.events import Analysis, JournalEvent, Reading, RunEnd, RunStart
+from rig.engine.events import ActionStart, Analysis, JournalEvent, Reading, RunStart
 from rig.engine.journal import read_journal
 from rig.engine.recorder import station_code
+from rig.engine.run_state import run_state
 from rig.history import History, HistoryEntry, drift_values
 from rig.run_segments import instruments_of_kind, is_run_dir
 
@@ -110,6 +111,52 @@ def load_run(path: Path) -> _Run:
     with open(path / "procedure.yaml", encoding="utf-8") as fh:
         plan = YAML(typ="safe").load(fh)
     return _Run(path=path, meta=meta, events=list(read_journal(path)), plan=plan)
+
+
+@dataclass(frozen=True)
+class _Completeness:
+    status: str  # as the certificate shows it
+    missing: str | None = None  # why the run is not complete (None: it is)
+    own: bool = False  # the run's own certificate step asks (--provisional is no answer there)
+
+
+def _completeness(run: _Run, own_run: Path | None) -> _Completeness:
+    """Whether ``run`` is over (:func:`~rig.engine.run_state.run_state`).
+
+    ``own_run`` is the run whose own ``analyze: {method: certificate}`` step makes this certificate:
+    it is running (its engine holds the lock) and has no run_end yet, and that is complete enough
+    when the certificate is its last step, so that nothing it measures comes after the certificate.
+    """
+    state = run_state(run.path)
+    if state.state == "ended":
+        return _Completeness(state.status or "ended")
+    if state.state == "running" and own_run is not None and run.path.resolve() == own_run.resolve():
+        last = max((int(a["index"]) for a in run.plan.get("actions", [])), default=0)
+        now = max((e.index for e in run.events if isinstance(e, ActionStart)), default=0)
+        if now == last:
+            return _Completeness("running its last step (this certificate)")
+        return _Completeness("running", f"a run's own certificate step must be its last; this is step {now}, "
+                                        f"and the run goes on to step {last}", own=True)
+    return _Completeness(state.state, state.why_not_complete())
+
+
+def _refuse_incomplete(runs: list[_Run], own_run: Path | None, provisional: bool) -> tuple[dict[str, str], str | None]:
+    """Each run's status as shown, and the provisional mark (None: every run is complete).
+
+    A run that is still running or was interrupted is refused (naming it) unless ``provisional``:
+    a certificate of part of a run would otherwise look like the calibration of record.
+    """
+    done = {r.run_id: _completeness(r, own_run) for r in runs}
+    missing = [r for r in runs if done[r.run_id].missing is not None]
+    if missing and not provisional:
+        r, why = missing[0], done[missing[0].run_id]
+        raise CertificateInputError(f"{r.path}: not certified: {why.missing}" + ("" if why.own else (
+            "; certify it when it has ended, or give --provisional for a certificate marked PROVISIONAL on every page")))
+    mark = None
+    if missing:
+        ids = ", ".join(r.run_id for r in missing)
+        mark = f"PROVISIONAL — run{'s' if len(missing) > 1 else ''} {ids} not complete"
+    return {k: c.status for k, c in done.items()}, mark
 
 
 def _rel(run: _Run, p: Path) -> str:
@@ -377,13 +424,11 @@ def _same(a: str, b: str) -> bool:
     return "".join(a.split()) == "".join(b.split())
 
 
-def _procedure(run: _Run, repo: Path) -> ProcedureRun:
+def _procedure(run: _Run, repo: Path, status: str) -> ProcedureRun:
     params = {k: _as_text(v) for k, v in (run.plan.get("parameters") or {}).items()}
     defaults = _defaults(str(run.meta.get("procedure_file", "")), repo)
     dev = [f"{k} = {v} (default {defaults[k]})" for k, v in params.items()
            if k in defaults and not _same(defaults[k], v)]
-    # a certificate made by the procedure's own last step sees its run before run_end
-    status = next((e.status for e in reversed(run.events) if isinstance(e, RunEnd)), "in progress")
     return ProcedureRun(run_id=run.run_id, procedure=str(run.plan.get("procedure")), title=str(run.plan.get("title", "")),
                         revision=str(run.plan.get("revision", "")), status=status, parameters=params, deviations=dev,
                         sha256=sha256_file(run.path / "procedure.yaml"))
@@ -459,8 +504,13 @@ class Issue(BaseModel):
 
 
 def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history: History | None,
-            issue: Issue, serial: str | None = None) -> Certificate:
-    """The certificate of one sensor from ``run_dirs`` (all of that sensor)."""
+            issue: Issue, serial: str | None = None, own_run: Path | None = None,
+            provisional: bool = False) -> Certificate:
+    """The certificate of one sensor from ``run_dirs`` (all of that sensor).
+
+    A run that is still running or was interrupted is refused, unless ``provisional`` (the
+    certificate is then marked so); ``own_run``: the run whose last step makes this certificate.
+    """
     from rig.config import REPO_ROOT
 
     runs = [load_run(Path(p)) for p in run_dirs]
@@ -473,6 +523,7 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
         raise CertificateInputError(f"the runs are of several sensors ({', '.join(serials)}): give --sensor")
     serial = str(runs[0].meta["sensor"])
     runs.sort(key=lambda r: next((e.ts for e in r.events if isinstance(e, RunStart)), 0.0))
+    statuses, mark = _refuse_incomplete(runs, own_run, provisional)
     ctx = CalibrationContext.of_run(runs[0].path)
     inventory = load_sensors(runs[0].path / "sensors.yaml")
     spec = inventory.get(serial)
@@ -501,6 +552,9 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
     ]
     if ctx.simulated:
         statements.insert(0, "Made on the SIMULATED rig: the values describe the simulator, not a physical item.")
+    if mark is not None:
+        statements.insert(0, f"{mark}: issued before the run ended (see the status under methods and procedures); "
+                             "its results may change, and it is not entered in the calibration history.")
     traceability = (
         "The tilt-table input angle is traceable to the SI metre through the table gauge and the bridge length, "
         "the time base through the observatory GNSS clock, and the temperatures through the calibrated "
@@ -516,7 +570,7 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
                   not_connected=[c for c in CHANNELS if c not in connected],
                   condition="as received; no adjustment made by the laboratory"),
         dates=Dates(calibration_start=start, calibration_end=end, issued=issue.issued),
-        procedures=[_procedure(r, REPO_ROOT) for r in runs],
+        procedures=[_procedure(r, REPO_ROOT, statuses[r.run_id]) for r in runs], provisional=mark,
         references=refs, environment=_environment(runs), results=axes, other_results=other,
         not_calibrated=[c for c in connected if c not in {a.channel for a in axes}],
         noise=noise, limits_file=_shown(limits_path, REPO_ROOT), limits_sha256=sha256_file(limits_path),

@@ -273,6 +273,8 @@ class Certificate(BaseModel):
     schema_version: int = 1
     title: str = "Calibration Certificate"
     number: str
+    # "PROVISIONAL — run … not complete": made with a run still running or interrupted (shown on every page)
+    provisional: str | None = None
     laboratory: Laboratory
     item: Item
     dates: Dates

@@ -164,10 +164,14 @@ def make_runner(
 
 
 def _certificate(run_dir: Path) -> dict[str, Any]:
-    """The certificate of this run's sensor from this run's results, written into the run directory."""
+    """The certificate of this run's sensor from this run's results, written into the run directory.
+
+    The run is still running (this process holds its lock, run_end comes after this step): it is
+    named as the certificate's own run, which the composer accepts at the run's last step.
+    """
     from rig.cli_certificate import issue_certificate
 
-    cert, paths = issue_certificate([run_dir])
+    cert, paths = issue_certificate([run_dir], own_run=run_dir)
     return {"name": "certificate", "number": cert.number, "sensor": cert.item.serial,
             "files": {k: str(p.relative_to(run_dir)) for k, p in paths.items()},
             "verdicts": {v: sum(1 for c in cert.conformity if c.verdict == v) for v in ("pass", "marginal", "fail")}}

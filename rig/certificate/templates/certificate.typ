@@ -35,13 +35,23 @@
   table.header(..header.map(h => text(weight: "bold", h))), ..rows)
 
 // ---------------------------------------------------------------- page
+// a certificate of a run that had not ended says so on every page: in the header and across the page
+// (in the foreground, translucent: the figures would hide a background)
+#let provisional = data.at("provisional", default: none)
+#let provisional-red = rgb("#cf222e")
 #set document(title: "Calibration Certificate " + data.number)
 #set text(font: "Libertinus Serif", size: 9pt, lang: "en")
 #set par(justify: false)
 #set page(
   paper: "a4",
   margin: (x: 1.8cm, top: 2.4cm, bottom: 2.2cm),
-  header: [#lab-letterhead #h(1fr) Certificate #strong(data.number) #line(length: 100%, stroke: 0.5pt)],
+  header: [
+    #if provisional != none [#text(fill: provisional-red, weight: "bold")[#provisional] \ ]
+    #lab-letterhead #h(1fr) Certificate #strong(data.number) #line(length: 100%, stroke: 0.5pt)],
+  foreground: if provisional != none {
+    align(center + horizon, rotate(-50deg, text(size: 72pt, weight: "bold",
+      fill: provisional-red.transparentize(85%))[PROVISIONAL]))
+  },
   footer: context [
     #line(length: 100%, stroke: 0.5pt)
     #text(size: 8pt)[Certificate #data.number #h(1fr) Sixcal #data.software.version
@@ -53,6 +63,11 @@
   #text(size: 20pt, weight: "bold")[#data.title] \
   #v(0.2em)
   #text(size: 12pt)[No. #strong(data.number)]
+]
+#if provisional != none [
+  #block(fill: provisional-red.lighten(88%), stroke: 0.8pt + provisional-red, inset: 6pt, width: 100%, radius: 2pt)[
+    #text(fill: provisional-red, weight: "bold")[#provisional.] The certificate was issued before the run
+    ended; its results may change, and it is not entered in the calibration history.]
 ]
 #if data.laboratory.simulated [
   #block(fill: rgb("#fff4d6"), inset: 6pt, width: 100%, radius: 2pt)[
