@@ -16,6 +16,7 @@ from rig import (
     cli_validate,
 )
 from rig.cli_sim import register as register_sim
+from rig.engine.runstore import IndexUnavailable
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,6 +44,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except IndexUnavailable as exc:  # any command: a damaged or locked index in one line, never a traceback
+        print(f"rig {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 from analysis.io import AnalysisInputError
 from rig.engine.run_state import run_state
+from rig.engine.runstore import INDEX_WAIT_S
 from rig.history import History, drift_table, run_results
 from rig.run_segments import is_run_dir
 from rig.yaml_source import DiagnosticError
@@ -40,8 +41,8 @@ def index_path(run_dirs: list[Path]) -> Path:
 
 def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_dir: Path | None = None,
                       limits_path: Path | None = None, template: Path = DEFAULT_TEMPLATE,
-                      index: Path | None = None, provisional: bool = False,
-                      own_run: Path | None = None) -> tuple[Certificate, dict[str, Path]]:
+                      index: Path | None = None, provisional: bool = False, own_run: Path | None = None,
+                      index_wait: float = INDEX_WAIT_S) -> tuple[Certificate, dict[str, Path]]:
     """Compose, number, write and record one certificate; returns it and its files.
 
     A run still running or interrupted is refused unless ``provisional``; such a certificate is
@@ -52,7 +53,7 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     from rig.certificate.limits import default_limits_path, load_limits
     from rig.certificate.render import write_certificate
 
-    history = History(index or index_path(run_dirs))
+    history = History(index or index_path(run_dirs), timeout=index_wait)
     if limits_path is None:
         from rig.certificate.compose import load_run
         from rig.config import load_sensors

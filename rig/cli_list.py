@@ -1,16 +1,15 @@
 """Listings: ``rig sensors``, ``rig procedures``, ``rig runs`` and ``rig show RUN``, each with ``--json``.
 
 They only read: the sensor inventory, the procedure files, ``runs/index.sqlite`` and a run's own
-directory. A missing or damaged file is one line naming it and exit 2.
+directory. A missing or damaged file is one line naming it and exit 2 (a damaged index: see
+:mod:`rig.cli`).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sqlite3
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -106,18 +105,9 @@ def cmd_procedures(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------- runs
-class RunIndexUnreadable(Exception):
-    """The run index exists but cannot be read."""
-
-
 def _index(runs_dir: Path) -> RunIndex | None:
     path = runs_dir / "index.sqlite"
-    if not path.is_file():
-        return None
-    try:
-        return RunIndex(path)
-    except sqlite3.Error as exc:
-        raise RunIndexUnreadable(f"{path}: the run index cannot be read: {exc}") from None
+    return RunIndex(path) if path.is_file() else None
 
 
 def cmd_runs(args: argparse.Namespace) -> int:
@@ -207,17 +197,6 @@ def cmd_show(args: argparse.Namespace) -> int:
     return _emit(args, d, lines)
 
 
-def _guard(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-    def run(args: argparse.Namespace) -> int:
-        try:
-            return cmd(args)
-        except RunIndexUnreadable as exc:
-            print(f"rig {args.command}: error: {exc}", file=sys.stderr)
-            return 2
-
-    return run
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rig sensors``, ``rig procedures``, ``rig runs`` and ``rig show``."""
     json_help = "print JSON on stdout instead of a table"
@@ -237,10 +216,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--status", type=_statuses, action="append", metavar="STATUS[,STATUS]",
                    help=f"only runs that ended so ({', '.join(STATUSES)}; repeatable)")
     p.add_argument("--json", action="store_true", help=json_help)
-    p.set_defaults(func=_guard(cmd_runs))
+    p.set_defaults(func=cmd_runs)
 
     p = sub.add_parser("show", help="one run: plan, status, reason, results")
     p.add_argument("run", help="run directory, or run id with --runs-dir")
     p.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where runs are stored (default runs/)")
     p.add_argument("--json", action="store_true", help=json_help)
-    p.set_defaults(func=_guard(cmd_show))
+    p.set_defaults(func=cmd_show)

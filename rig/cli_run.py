@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import os
 import signal
-import sqlite3
 import sys
 from collections.abc import Coroutine
 from pathlib import Path
@@ -22,7 +22,7 @@ from rig.engine.engine import Engine
 from rig.engine.operator import Operator, ScriptedOperator, TerminalOperator
 from rig.engine.progress import ProgressPrinter
 from rig.engine.runlock import RunLock, RunLocked
-from rig.engine.runstore import RunIndex
+from rig.engine.runstore import IndexBusy, RunIndex
 from rig.engine.session import RunOutcome, last_completed, resume_run, space_problem, start_run
 from rig.procedure.plan import Plan, PromptArgs
 from rig.run_files import check_resumable
@@ -89,10 +89,10 @@ def _runs_dir_error(runs_dir: Path, rig_path: Path) -> Diagnostic | None:
         return Diagnostic(option_mark("--runs-dir"), f"{runs_dir} is not writable")
     if (problem := space_problem(runs_dir, load_rig(rig_path))) is not None:
         return Diagnostic(option_mark("--runs-dir"), problem)
-    try:  # a damaged index would stop the run after its directory was made
-        RunIndex(runs_dir / "index.sqlite")
-    except sqlite3.Error as exc:
-        return Diagnostic(Mark(str(runs_dir / "index.sqlite"), 1, 1), f"the run index cannot be used: {exc}")
+    # a damaged index is refused before the run directory is made (rig.cli says so in one line); a
+    # locked one is no reason not to run (the run's writes wait for it, or catch up at its end)
+    with contextlib.suppress(IndexBusy):
+        RunIndex(runs_dir / "index.sqlite", timeout=0.0).check()
     return None
 
 

@@ -16,7 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from rig.engine.runstore import SqliteStore
+from rig.engine.runstore import RunIndex, SqliteStore
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS certificate_numbers (
@@ -66,30 +66,22 @@ class History(SqliteStore):
     def next_number(self, serial: str, when: datetime | None = None) -> str:
         """A new certificate number, ``SXC-2026-000007``: the counter is global and never reused."""
         when = when or datetime.now(UTC)
-        db = self._connect()
-        try:
+        with self._db() as db:
             # BEGIN IMMEDIATE takes the write lock first, so two processes cannot draw the same number
             db.execute("BEGIN IMMEDIATE")
             cur = db.execute("INSERT INTO certificate_numbers (serial, issued) VALUES (?, ?)",
                              (serial, when.isoformat()))
             n = int(cur.lastrowid or 0)
-            db.commit()
-        finally:
-            db.close()
         return f"{NUMBER_PREFIX}-{when:%Y}-{n:06d}"
 
     def record(self, entries: list[HistoryEntry]) -> None:
         """Store the certified results of one certificate."""
-        with self._connect() as db:
-            db.executemany(
-                "INSERT OR REPLACE INTO calibration_history VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [(e.certificate, e.serial, e.channel, e.method, e.scale_factor, e.expanded_uncertainty, e.unit,
-                  e.calibration_start, e.calibration_end, e.issued, json.dumps(e.runs)) for e in entries],
-            )
+        with self._db() as db:
+            _insert_entries(db, entries)
 
     def entries(self, serial: str) -> list[HistoryEntry]:
         """Every certified result of a sensor, oldest calibration first."""
-        with self._connect() as db:
+        with self._db() as db:
             rows = db.execute("SELECT * FROM calibration_history WHERE serial = ? "
                               "ORDER BY calibration_end, certificate, channel, method", (serial,)).fetchall()
         return [_entry(r) for r in rows]
@@ -100,7 +92,7 @@ class History(SqliteStore):
         Only calibrations that ended before this one started count, so re-issuing a certificate from the
         same runs shows the same previous calibration, not itself.
         """
-        with self._connect() as db:
+        with self._db() as db:
             row = db.execute(
                 "SELECT * FROM calibration_history WHERE serial = ? AND channel = ? AND calibration_end < ? "
                 "ORDER BY calibration_end DESC, certificate DESC LIMIT 1", (serial, channel, before)).fetchone()
@@ -109,19 +101,16 @@ class History(SqliteStore):
 
 def run_results(index: str | Path, serial: str) -> list[dict[str, Any]]:
     """Every scale-factor result of every run of ``serial`` that the engine stored in the run store's
-    ``results`` table (read only; certified or not), oldest run first."""
-    db = sqlite3.connect(Path(index), timeout=30)
-    db.row_factory = sqlite3.Row
-    try:
-        rows = db.execute(
-            "SELECT r.run_id, r.name, r.channel, r.value, r.uncertainty, r.unit, u.started, u.procedure "
-            "FROM results r JOIN runs u ON u.id = r.run_id WHERE r.sensor = ? AND r.value IS NOT NULL "
-            "ORDER BY u.started, r.name", (serial,)).fetchall()
-    except sqlite3.OperationalError:  # an index without the run store's tables
-        return []
-    finally:
-        db.close()
-    return [dict(r) for r in rows]
+    ``results`` table (certified or not), oldest run first."""
+    return RunIndex(index).scale_factors(serial)
+
+
+def _insert_entries(db: sqlite3.Connection, entries: list[HistoryEntry]) -> None:
+    db.executemany(
+        "INSERT OR REPLACE INTO calibration_history VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        [(e.certificate, e.serial, e.channel, e.method, e.scale_factor, e.expanded_uncertainty, e.unit,
+          e.calibration_start, e.calibration_end, e.issued, json.dumps(e.runs)) for e in entries],
+    )
 
 
 def _entry(row: Any) -> HistoryEntry:

@@ -349,6 +349,20 @@ async def test_history_resumes_an_interrupted_run(tmp_path, interrupted_run):
     assert "resume" in journal and journal[-1] == "run_end"
 
 
+async def test_history_on_a_damaged_index_says_so(tmp_path):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    (runs / "index.sqlite").write_bytes(b"no sqlite file\n" * 40)
+    app = _app(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:  # was: a sqlite3.DatabaseError from the History tab
+        await pilot.press("4")
+        await pilot.pause()
+        assert app.query_one("#runs", DataTable).row_count == 0
+        shown = str(app.query_one("#run-detail", Static).render())
+        assert f"{runs}/index.sqlite is damaged: file is not a database" in shown
+        assert "rig runs --repair" in shown
+
+
 def test_journal_lines_in_plain_words():
     from datetime import UTC, datetime
 

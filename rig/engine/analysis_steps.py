@@ -2,13 +2,16 @@
 
 Each method reads the run directory (SDS archive + journal segments) through the same functions
 ``rig analyze`` uses, writes ``results/<name>.json`` and a row in the run index, and returns a short
-summary for the journal. Methods whose analysis is not available yet are recorded as skipped.
+summary for the journal. The result file is the record: a row the index refuses is said in the
+summary (``index``) and written at the end of the run (:mod:`rig.engine.index_sync`). Methods whose
+analysis is not available yet are recorded as skipped.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +23,7 @@ from rig.config import CHANNELS, GYRO_CHANNELS, RigConfig, SensorInventory, Sens
 from rig.engine.analysis_beyond import METHODS as BEYOND_METHODS
 from rig.engine.analysis_beyond import make_method as make_beyond_method
 from rig.engine.channel_pool import map_channels
-from rig.engine.runstore import RunIndex
+from rig.engine.index_sync import CATCH_UP, IndexSync, result_row
 from rig.procedure.plan import Action, AnalyzeArgs
 from rig.run_segments import load_segments, no_segments, segment_temperature
 
@@ -115,17 +118,8 @@ METHODS: dict[str, Callable[[Action, Path, CalibrationContext, list], tuple[Base
 }
 
 
-def _headline(result: BaseModel) -> tuple[float | None, float | None]:
-    sf = getattr(result, "scale_factor", None)
-    if sf is None and hasattr(result, "total"):
-        sf = result.total.scale_factor
-    unc = getattr(result, "uncertainty", None)
-    expanded = getattr(unc, "expanded", None) if unc is not None else None
-    return (float(sf) if sf is not None else None, float(expanded) if isinstance(expanded, int | float) else None)
-
-
 def make_runner(
-    *, rig: RigConfig, inventory: SensorInventory, sensor: SensorSpec, index: RunIndex, run_id: str
+    *, rig: RigConfig, inventory: SensorInventory, sensor: SensorSpec, sync: IndexSync, run_id: str
 ) -> Callable[[Action, Path], dict[str, Any]]:
     """A function the engine calls (in a worker thread) for each ``analyze`` action."""
 
@@ -138,7 +132,7 @@ def make_runner(
         out_dir = run_dir / "results"
         out_dir.mkdir(exist_ok=True)
         if method == "certificate":
-            return _certificate(run_dir)
+            return _certificate(run_dir, index_wait=sync.index.timeout)
         fn = METHODS.get(method)
         if method in NOISE_METHODS:
             fn = _noise(method, inventory, sensor)
@@ -150,20 +144,21 @@ def make_runner(
         result, channel = fn(action, run_dir, CalibrationContext.of_run(run_dir), load_segments(run_dir))
         payload = result.model_dump(mode="json", exclude={"figure"})
         (out_dir / f"{name}.json").write_text(json.dumps(payload, indent=2))
-        value, expanded = _headline(result)
-        index.add_result(run_id, name, payload, sensor=sensor.serial, channel=channel, value=value,
-                         uncertainty=expanded, unit=getattr(result, "unit", None))
+        row = result_row(name, payload, sensor=sensor.serial, channel=channel, created=datetime.now(UTC).isoformat())
+        refused = sync.attempt(lambda: sync.index.add_result(run_id, row))
         summary: dict[str, Any] = {"name": name, "channels": channel, "file": f"results/{name}.json",
                                    "segments": action.args.segments}
-        if value is not None:
+        if row.value is not None:
             unit = "counts/(rad/s)" if channel in GYRO_CHANNELS or channel == "HJ*" else "counts/(m/s^2)"
-            summary.update(scale_factor=value, expanded_uncertainty=expanded, unit=unit)
+            summary.update(scale_factor=row.value, expanded_uncertainty=row.uncertainty, unit=unit)
+        if refused is not None:
+            summary["index"] = f"not in the run index: {refused}; {CATCH_UP}"
         return summary
 
     return run
 
 
-def _certificate(run_dir: Path) -> dict[str, Any]:
+def _certificate(run_dir: Path, *, index_wait: float) -> dict[str, Any]:
     """The certificate of this run's sensor from this run's results, written into the run directory.
 
     The run is still running (this process holds its lock, run_end comes after this step): it is
@@ -171,7 +166,7 @@ def _certificate(run_dir: Path) -> dict[str, Any]:
     """
     from rig.cli_certificate import issue_certificate
 
-    cert, paths = issue_certificate([run_dir], own_run=run_dir)
+    cert, paths = issue_certificate([run_dir], own_run=run_dir, index_wait=index_wait)
     return {"name": "certificate", "number": cert.number, "sensor": cert.item.serial,
             "files": {k: str(p.relative_to(run_dir)) for k, p in paths.items()},
             "verdicts": {v: sum(1 for c in cert.conformity if c.verdict == v) for v in ("pass", "marginal", "fail")}}

@@ -314,6 +314,17 @@ class Analysis(JournalEvent):
     reason: str | None = None
 
 
+class IndexWrite(JournalEvent):
+    """The run index (``runs/index.sqlite``) refused a write of this run (locked past its bounded
+    wait, or damaged: ``ok`` false), or the run's rows were written again from the run directory
+    (``write`` 'catch-up'). The run goes on either way: its directory is the record."""
+
+    event: Literal["index"] = "index"
+    write: str  # what was written: 'run', 'status', 'catch-up'
+    ok: bool
+    message: str
+
+
 class UnknownEvent(JournalEvent):
     """A line of an event type this version does not know (another version wrote it): kept, not used."""
 
@@ -325,7 +336,7 @@ EVENT_TYPES: tuple[type[JournalEvent], ...] = (
     ActionStart, ActionEnd, SegmentStart, SegmentEnd, Command, Reading, Stable, ImuCheck, Recording,
     Prompt, Answer, Setup, Pause, Continue, Abort,
     Interlock, InterlockClear, SafeState, Error,
-    Analysis,
+    Analysis, IndexWrite,
 )
 EVENTS: dict[str, type[JournalEvent]] = {t.model_fields["event"].default: t for t in EVENT_TYPES}
 

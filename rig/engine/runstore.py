@@ -1,12 +1,21 @@
-"""Run directories and the run index (``runs/index.sqlite``): every run, sensor and result."""
+"""Run directories and the run index (``runs/index.sqlite``): every run, sensor and result.
+
+The index is a cache of the run directories (journal.jsonl, run.json, results/*.json are the record):
+a write waits for another process's lock at most ``timeout`` seconds, and whatever the index refuses
+is one of the :class:`IndexUnavailable` errors below, never a bare ``sqlite3`` one.
+"""
 
 from __future__ import annotations
 
 import json
 import sqlite3
+from collections.abc import Iterator
+from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
+
+from pydantic import BaseModel
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
@@ -46,22 +55,101 @@ def new_run_id(runs_dir: Path, procedure: str, sensor: str | None, when: datetim
     return run_id
 
 
+#: how long an index access waits for another process's lock before it gives up (seconds)
+INDEX_WAIT_S = 30.0
+
+REPAIR_HINT = "rig runs --repair rebuilds it from the run directories"
+
+
+class IndexUnavailable(RuntimeError):
+    """The run index refused an access; the message names the file and says why."""
+
+
+class IndexBusy(IndexUnavailable):
+    """Another process held the index's lock for longer than the bounded wait."""
+
+
+class IndexDamaged(IndexUnavailable):
+    """The index file is not a (whole) SQLite database."""
+
+
+def index_error(path: Path, exc: sqlite3.Error, waited: float) -> IndexUnavailable:
+    """The :class:`IndexUnavailable` of a ``sqlite3`` error on the index at ``path``."""
+    code = getattr(exc, "sqlite_errorcode", None)
+    if code in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED):
+        return IndexBusy(f"{path} is locked by another process (waited {waited:g} s): {exc}")
+    if code in (sqlite3.SQLITE_NOTADB, sqlite3.SQLITE_CORRUPT):
+        return IndexDamaged(f"{path} is damaged: {exc} ({REPAIR_HINT})")
+    return IndexUnavailable(f"{path} cannot be used: {exc}")
+
+
 class SqliteStore:
     """A part of ``runs/index.sqlite`` with its own tables (``SCHEMA``); one short transaction per
-    call, so several processes can share the file."""
+    call, so several processes can share the file.
+
+    Nothing is opened until the first call, so making a store never fails; its tables are created
+    then. ``timeout``: the bounded wait for another process's lock, in seconds.
+    """
 
     SCHEMA = ""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, timeout: float = INDEX_WAIT_S) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with self._connect() as db:
-            db.executescript(self.SCHEMA)
+        self.timeout = timeout
+        self._ready = False
 
-    def _connect(self) -> sqlite3.Connection:
-        db = sqlite3.connect(self.path, timeout=30)
-        db.row_factory = sqlite3.Row
-        return db
+    @contextmanager
+    def _db(self) -> Iterator[sqlite3.Connection]:
+        """One connection and transaction: committed on success, closed in any case; every sqlite3
+        error comes out as an :class:`IndexUnavailable`."""
+        db: sqlite3.Connection | None = None
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            db = sqlite3.connect(self.path, timeout=self.timeout)
+            db.row_factory = sqlite3.Row
+            if not self._ready:
+                db.executescript(self.SCHEMA)
+                self._ready = True
+            with db:
+                yield db
+        except sqlite3.Error as exc:
+            raise index_error(self.path, exc, self.timeout) from None
+        finally:
+            if db is not None:
+                db.close()
+
+    def check(self) -> None:
+        """Read the index once: raises :class:`IndexUnavailable` if it cannot be used."""
+        with self._db() as db:
+            db.execute("SELECT count(*) FROM sqlite_master").fetchone()
+
+
+class RunRow(BaseModel):
+    """A run's row in the ``runs`` table."""
+
+    id: str
+    procedure: str
+    sensor: str | None
+    rig: str
+    simulated: bool
+    started: str  # ISO 8601
+    ended: str | None
+    status: str
+    directory: str
+    message: str | None
+
+
+class ResultRow(BaseModel):
+    """An analysis result's row in the ``results`` table (``json``: the result file's content)."""
+
+    name: str
+    sensor: str | None
+    channel: str | None
+    value: float | None
+    uncertainty: float | None
+    unit: str | None
+    created: str
+    payload: dict[str, Any]
 
 
 class RunIndex(SqliteStore):
@@ -69,10 +157,20 @@ class RunIndex(SqliteStore):
 
     SCHEMA = SCHEMA
 
+    def replace_run(self, run: RunRow, results: list[ResultRow]) -> None:
+        """Write a run's row and exactly these results (rows rebuilt from its directory), in one transaction."""
+        with self._db() as db:
+            db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                       (run.id, run.procedure, run.sensor, run.rig, int(run.simulated), run.started, run.ended,
+                        run.status, run.directory, run.message))
+            db.execute("DELETE FROM results WHERE run_id = ?", (run.id,))
+            db.executemany("INSERT INTO results VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                           [_result_values(run.id, r) for r in results])
+
     def add_run(self, run_id: str, *, procedure: str, sensor: str | None, rig: str, simulated: bool,
                 started: datetime, directory: Path) -> None:
         """Record a new run as 'running'."""
-        with self._connect() as db:
+        with self._db() as db:
             db.execute(
                 "INSERT OR REPLACE INTO runs (id, procedure, sensor, rig, simulated, started, status, directory)"
                 " VALUES (?, ?, ?, ?, ?, ?, 'running', ?)",
@@ -81,32 +179,26 @@ class RunIndex(SqliteStore):
 
     def set_status(self, run_id: str, status: str, *, ended: datetime | None = None, message: str = "") -> None:
         """Update a run's status (running, paused, completed, aborted, failed, unsafe)."""
-        with self._connect() as db:
+        with self._db() as db:
             db.execute(
                 "UPDATE runs SET status = ?, ended = ?, message = ? WHERE id = ?",
                 (status, ended.isoformat() if ended else None, message, run_id),
             )
 
-    def add_result(self, run_id: str, name: str, payload: dict[str, Any], *, sensor: str | None = None,
-                   channel: str | None = None, value: float | None = None, uncertainty: float | None = None,
-                   unit: str | None = None) -> None:
+    def add_result(self, run_id: str, row: ResultRow) -> None:
         """Store one analysis result (its JSON, and the headline value for drift queries)."""
-        with self._connect() as db:
-            db.execute(
-                "INSERT OR REPLACE INTO results VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (run_id, name, sensor, channel, value, uncertainty, unit,
-                 datetime.now(UTC).isoformat(), json.dumps(payload, default=str)),
-            )
+        with self._db() as db:
+            db.execute("INSERT OR REPLACE INTO results VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", _result_values(run_id, row))
 
     def run(self, run_id: str) -> dict[str, Any] | None:
         """One run's row."""
-        with self._connect() as db:
+        with self._db() as db:
             row = db.execute("SELECT * FROM runs WHERE id = ?", (run_id,)).fetchone()
         return dict(row) if row else None
 
     def runs(self, sensor: str | None = None) -> list[dict[str, Any]]:
         """All runs (of one sensor), oldest first."""
-        with self._connect() as db:
+        with self._db() as db:
             if sensor:
                 rows = db.execute("SELECT * FROM runs WHERE sensor = ? ORDER BY started", (sensor,)).fetchall()
             else:
@@ -115,6 +207,20 @@ class RunIndex(SqliteStore):
 
     def results(self, run_id: str) -> list[dict[str, Any]]:
         """The results of one run."""
-        with self._connect() as db:
+        with self._db() as db:
             rows = db.execute("SELECT * FROM results WHERE run_id = ? ORDER BY name", (run_id,)).fetchall()
         return [dict(r) for r in rows]
+
+    def scale_factors(self, sensor: str) -> list[dict[str, Any]]:
+        """Every result with a headline value of every run of ``sensor``, oldest run first."""
+        with self._db() as db:
+            rows = db.execute(
+                "SELECT r.run_id, r.name, r.channel, r.value, r.uncertainty, r.unit, u.started, u.procedure "
+                "FROM results r JOIN runs u ON u.id = r.run_id WHERE r.sensor = ? AND r.value IS NOT NULL "
+                "ORDER BY u.started, r.name", (sensor,)).fetchall()
+        return [dict(r) for r in rows]
+
+
+def _result_values(run_id: str, r: ResultRow) -> tuple[Any, ...]:
+    return (run_id, r.name, r.sensor, r.channel, r.value, r.uncertainty, r.unit, r.created,
+            json.dumps(r.payload, default=str))

@@ -10,7 +10,6 @@ from __future__ import annotations
 import asyncio
 import json
 import shutil
-import sqlite3
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -23,6 +22,7 @@ from rig.config import RigConfig, SensorInventory, SensorSpec, load_rig, load_se
 from rig.engine import channel_pool, safe_state
 from rig.engine.engine import Engine
 from rig.engine.events import ActionEnd, SegmentEnd, SegmentStart
+from rig.engine.index_sync import IndexSync, with_repair
 from rig.engine.instruments import open_rig
 from rig.engine.journal import Journal, read_journal
 from rig.engine.observer import RunObserver
@@ -30,7 +30,7 @@ from rig.engine.operator import Operator
 from rig.engine.repair import repair_archive, repair_journal
 from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
-from rig.engine.runstore import RunIndex, new_run_id
+from rig.engine.runstore import INDEX_WAIT_S, RunIndex, new_run_id
 from rig.engine.storage import Storage, format_bytes, free_bytes, restore_spilled, spill_dir
 from rig.procedure.plan import AnalyzeArgs, Plan
 
@@ -103,7 +103,7 @@ async def _execute(
     clock: Clock,
     run_id: str,
     run_dir: Path,
-    index: RunIndex,
+    sync: IndexSync,
     operator: Operator,
     observers: Sequence[RunObserver],
     start_after: int,
@@ -134,7 +134,7 @@ async def _execute(
         try:
             engine = Engine(plan=plan, rig=rig, conn=conn, clock=clock, run_dir=run_dir, journal=journal,
                             operator=operator, sensor=sensor,
-                            analysis=make_runner(rig=rig, inventory=inventory, sensor=sensor, index=index,
+                            analysis=make_runner(rig=rig, inventory=inventory, sensor=sensor, sync=sync,
                                                  run_id=run_id),
                             start_after=start_after, unattended=unattended, storage=storage)
             if on_engine is not None:
@@ -158,14 +158,18 @@ async def _execute(
             except TimeoutError:
                 journal.write("error", message="closing the instrument links timed out")
     finally:
+        ended = datetime.now(UTC)
+        # what the index refused during the run is written from the run directory now, while the
+        # journal can still say whether that worked
+        sync.catch_up(journal, status=status, ended=ended.isoformat(), message=message)
         journal.close()
         if storage.failure is not None:
             message = _storage_report(message, engine, journal, storage)
         storage.close()
-        try:
-            index.set_status(run_id, status, ended=datetime.now(UTC), message=message)
-        except (sqlite3.Error, OSError) as exc:  # the run directory stays the record
-            message += f"; the run index {index.path} was not updated: {exc}"
+        refused = sync.behind or sync.attempt(
+            lambda: sync.index.set_status(run_id, status, ended=ended, message=message))
+        if refused is not None:  # the run directory stays the record
+            message = "; ".join(m for m in (message, f"the run index was not updated: {with_repair(refused)}") if m)
     return RunOutcome(run_id, run_dir, status, message, aborted_by)
 
 
@@ -202,13 +206,15 @@ async def start_run(
     unattended: bool = False,
     seed: int = 0,
     start_time: float | None = None,
+    index_wait: float = INDEX_WAIT_S,
 ) -> RunOutcome:
     """Create the run directory and execute ``plan``.
 
     ``observers`` (the progress display, the TUI: :class:`~rig.engine.observer.RunObserver`) receive
     every journal event and progress report of the run. ``speed`` is recorded in ``run.json`` (the cap a simulated run ran at; the caller's loop
     applies it). ``start_time`` (UNIX seconds) sets a simulated run's clock, for runs that must
-    repeat to the bit; default the wall time.
+    repeat to the bit; default the wall time. ``index_wait``: how long an index write waits for
+    another process's lock before the run goes on without it (seconds).
     """
     rig = load_rig(rig_path)
     inventory = load_sensors(sensors_path)
@@ -231,7 +237,7 @@ async def start_run(
                                    sensors_path=sensors_path, inventory=inventory, sensor=sensor, clock=clock,
                                    runs_dir=runs_dir, operator=operator, speed=speed, observers=observers,
                                    on_started=on_started, on_engine=on_engine, unattended=unattended, seed=seed,
-                                   started=started)
+                                   started=started, index_wait=index_wait)
 
 
 async def _start_locked(
@@ -254,6 +260,7 @@ async def _start_locked(
     unattended: bool,
     seed: int,
     started: datetime,
+    index_wait: float,
 ) -> RunOutcome:
     (run_dir / "data").mkdir()
     (run_dir / "results").mkdir()
@@ -263,18 +270,20 @@ async def _start_locked(
     (run_dir / "run.json").write_text(json.dumps(
         {"run_id": run_id, "sensor": sensor.serial, "speed": speed, "rig_file": str(rig_path),
          "procedure_file": plan.source, "parameters": plan.parameters, "seed": seed}, indent=2))
-    index = RunIndex(runs_dir / "index.sqlite")
-    index.add_run(run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name, simulated=rig.simulated,
-                  started=started, directory=run_dir)
+    sync = IndexSync(RunIndex(runs_dir / "index.sqlite", timeout=index_wait), run_id, run_dir)
+    refused = sync.attempt(lambda: sync.index.add_run(
+        run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name, simulated=rig.simulated,
+        started=started, directory=run_dir))
     if on_started is not None:
         on_started(run_id, run_dir)
     journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
     journal.write("run_start", run_id=run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name,
                   simulated=rig.simulated, speed=speed, parameters=plan.parameters, actions=plan.last_index)
+    sync.report(journal, "run", refused)
     journal.close()
     with run_log(run_dir / "run.log"):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
-                              run_dir=run_dir, index=index, operator=operator, observers=observers,
+                              run_dir=run_dir, sync=sync, operator=operator, observers=observers,
                               start_after=0, unattended=unattended, on_engine=on_engine, seed=seed)
 
 
@@ -301,6 +310,7 @@ async def resume_run(
     observers: Sequence[RunObserver] = (),
     on_engine: Callable[[Engine], None] | None = None,
     unattended: bool = False,
+    index_wait: float = INDEX_WAIT_S,
 ) -> RunOutcome:
     """Continue a run whose process died, after its last completed step, on the rig it recorded.
 
@@ -308,7 +318,7 @@ async def resume_run(
     """
     with RunLock(run_dir, "resume"):
         return await _resume_locked(run_dir, operator=operator, speed=speed, observers=observers,
-                                    on_engine=on_engine, unattended=unattended)
+                                    on_engine=on_engine, unattended=unattended, index_wait=index_wait)
 
 
 async def _resume_locked(
@@ -319,6 +329,7 @@ async def _resume_locked(
     observers: Sequence[RunObserver],
     on_engine: Callable[[Engine], None] | None,
     unattended: bool,
+    index_wait: float,
 ) -> RunOutcome:
     meta = json.loads((run_dir / "run.json").read_text())
     run_id = meta["run_id"]
@@ -339,12 +350,18 @@ async def _resume_locked(
     repairs += repair_archive(run_dir / "data", run_dir)
     # simulated time must continue after what the crashed run already recorded
     clock = make_clock(rig, start=max(last_ts + 1.0, datetime.now(UTC).timestamp()) if rig.simulated else None)
-    index = RunIndex(run_dir.parent / "index.sqlite")
-    if index.run(run_id) is None:
-        index.add_run(run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name,
-                      simulated=rig.simulated, started=clock.utcnow(), directory=run_dir)
-    index.set_status(run_id, "running")
+    # the process that died may have left the index behind the directory: rewritten at the end
+    sync = IndexSync(RunIndex(run_dir.parent / "index.sqlite", timeout=index_wait), run_id, run_dir, rewrite=True)
+
+    def running() -> None:
+        if sync.index.run(run_id) is None:
+            sync.index.add_run(run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name,
+                               simulated=rig.simulated, started=clock.utcnow(), directory=run_dir)
+        sync.index.set_status(run_id, "running")
+
+    refused = sync.attempt(running)
     journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
+    sync.report(journal, "status", refused)
     if restored is not None:
         journal.write("repair", what="spill_restored", file=str(spill_dir(run_id)),
                       action="appended what the disk had refused", **restored)
@@ -359,6 +376,6 @@ async def _resume_locked(
     journal.close()
     with run_log(run_dir / "run.log"):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
-                              run_dir=run_dir, index=index, operator=operator, observers=observers,
+                              run_dir=run_dir, sync=sync, operator=operator, observers=observers,
                               start_after=done, unattended=unattended, on_engine=on_engine,
                               seed=int(meta.get("seed", 0)) + 1)

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import concurrent.futures
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from rich.text import Text
 from textual import on, work
@@ -56,7 +57,7 @@ from rig.engine.events import (
     Stable,
 )
 from rig.engine.run_state import run_state
-from rig.engine.runstore import RunIndex
+from rig.engine.runstore import IndexUnavailable, RunIndex
 from rig.engine.session import RunOutcome
 from rig.procedure import Plan
 from rig.run_files import check_resumable
@@ -67,6 +68,8 @@ from rig.tui.closing import while_shown
 from rig.tui.screens import ConfirmScreen, HelpScreen, PromptScreen
 from rig.units import format_duration
 from rig.yaml_source import Diagnostic, DiagnosticError
+
+T = TypeVar("T")
 
 # journal events the run log shows, and how (the rest are counted, not shown: commands are many)
 SHOWN: tuple[type[JournalEvent], ...] = (
@@ -238,6 +241,7 @@ class SixcalApp(App[int]):
         self.end_reason = ""
         self._shown: dict[str, Any] = {}  # what each live widget shows now
         self._run_row: dict[str, Any] | None = None  # the History row under the cursor
+        self._index_problem: str | None = None  # why the run index could not be read (damaged, locked)
 
     # ------------------------------------------------------------------ layout
     def compose(self) -> ComposeResult:
@@ -624,12 +628,24 @@ class SixcalApp(App[int]):
         path = self.cfg.runs_dir / "index.sqlite"
         return RunIndex(path) if path.is_file() else None
 
+    def _read_index(self, read: Callable[[RunIndex], T], default: T) -> T:
+        """``read(index)``, or ``default`` when there is no index or it cannot be read (then said in
+        the run detail, e.g. "runs/index.sqlite is damaged: ... (rig runs --repair rebuilds it ...)")."""
+        idx = self._index()
+        if idx is None:
+            return default
+        try:
+            return read(idx)
+        except IndexUnavailable as exc:
+            self._index_problem = str(exc)
+            return default
+
     def reload_history(self, select: str | None = None) -> None:
         """The past runs of the index, newest first."""
-        idx = self._index()
         table = self.query_one("#runs", DataTable)
         table.clear()
-        rows = list(reversed(idx.runs())) if idx is not None else []
+        self._index_problem = None
+        rows = list(reversed(self._read_index(lambda idx: idx.runs(), [])))
         active = self.run_id if self.bridge.active else None
         for r in rows:
             status = r["shown"] = shown_status(r, active)
@@ -644,15 +660,14 @@ class SixcalApp(App[int]):
         return self._run_row
 
     def _read_selected_run(self) -> dict[str, Any] | None:
-        idx = self._index()
         table = self.query_one("#runs", DataTable)
-        if idx is None or table.row_count == 0:
+        if table.row_count == 0:
             return None
         try:
             key = table.coordinate_to_cell_key(table.cursor_coordinate).row_key.value
         except Exception:  # noqa: BLE001 - no row under the cursor
             return None
-        return idx.run(str(key)) if key else None
+        return self._read_index(lambda idx: idx.run(str(key)), None) if key else None
 
     @on(DataTable.RowHighlighted, "#runs")
     @while_shown
@@ -664,14 +679,14 @@ class SixcalApp(App[int]):
         row = self._run_row = self._read_selected_run()
         detail = self.query_one("#run-detail", Static)
         if row is None:
-            detail.update(f"no runs in {self.cfg.runs_dir}/index.sqlite yet" if self._index() is None else "")
+            empty = f"no runs in {self.cfg.runs_dir}/index.sqlite yet" if self._index() is None else ""
+            detail.update(self._index_problem or empty)
             self._update_history_buttons()
             return
         row["shown"] = shown_status(row, self.run_id if self.bridge.active else None)
         lines = [f"{row['procedure']}  sensor {row['sensor']}  {row['shown']}"
                  + (f": {row['message']}" if row.get("message") else "")]
-        idx = self._index()
-        for r in idx.results(row["id"]) if idx is not None else []:
+        for r in self._read_index(lambda idx: idx.results(row["id"]), []):
             if r["value"] is not None:
                 u = f" +/- {r['uncertainty']:.1f}" if r["uncertainty"] is not None else ""
                 lines.append(f"  {r['name']}: {r['value']:.1f}{u} (U, k=2) {r['unit'] or ''}")

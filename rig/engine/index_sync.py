@@ -1,0 +1,134 @@
+"""A run's rows in the run index, kept up with its directory.
+
+The run directory is the record (``journal.jsonl``, ``run.json``, ``results/*.json``); the index
+(``runs/index.sqlite``) is a cache of it for the listings and the history. A write the index refuses
+(another process held its lock past the bounded wait, or the file is damaged) must not fail the
+analysis or the run that made it: it is journalled (an ``index`` event, or the ``index`` field of the
+analysis' summary) and, at the end of the run, the run's rows are written again from its directory.
+``rig runs --repair`` rebuilds every run's rows the same way (:func:`rows_of_run`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from rig.engine.events import Analysis, RunStart
+from rig.engine.journal import JournalTail
+from rig.engine.observer import EventBus
+from rig.engine.run_state import run_state
+from rig.engine.runstore import REPAIR_HINT, IndexUnavailable, ResultRow, RunIndex, RunRow
+
+#: what the rows are rebuilt from (the other journal lines are not parsed)
+_ROW_EVENTS = ("run_start", "analysis")
+
+
+def headline(payload: dict[str, Any]) -> tuple[float | None, float | None]:
+    """The index's value and uncertainty columns of a result file's content: its scale factor (an
+    earth-rotation result's total) and expanded uncertainty, where it has them."""
+    sf = payload.get("scale_factor")
+    if sf is None and isinstance(payload.get("total"), dict):
+        sf = payload["total"].get("scale_factor")
+    unc = payload.get("uncertainty")
+    expanded = unc.get("expanded") if isinstance(unc, dict) else None
+    return (float(sf) if isinstance(sf, int | float) else None,
+            float(expanded) if isinstance(expanded, int | float) else None)
+
+
+def result_row(name: str, payload: dict[str, Any], *, sensor: str | None, channel: str | None,
+               created: str) -> ResultRow:
+    """The index row of one result file."""
+    value, expanded = headline(payload)
+    unit = payload.get("unit")
+    return ResultRow(name=name, sensor=sensor, channel=channel, value=value, uncertainty=expanded,
+                     unit=unit if isinstance(unit, str) else None, created=created, payload=payload)
+
+
+def rows_of_run(run_dir: Path) -> tuple[RunRow, list[ResultRow]]:
+    """A run's index rows from its directory alone: the run from ``run.json`` and the journal (its
+    status from :func:`~rig.engine.run_state.run_state`: a run without run_end stays 'running', as a
+    process that died leaves it), a result per analysis the journal records with a result file."""
+    meta = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
+    events, _ = JournalTail(run_dir, wanted=_ROW_EVENTS).new_events()
+    start = next((e for e in events if isinstance(e, RunStart)), None)
+    if start is None:
+        raise ValueError(f"{run_dir / 'journal.jsonl'}: no run_start line")
+    state = run_state(run_dir)
+    sensor = str(meta.get("sensor") or start.sensor)
+    results: dict[str, ResultRow] = {}
+    for ev in events:
+        res = (ev.result or {}) if isinstance(ev, Analysis) and ev.status == "ok" else {}
+        path = run_dir / str(res.get("file", ""))
+        if res.get("file") and res.get("name") and path.is_file():
+            # a later analysis of the same name (after a resume) replaces the earlier
+            results[str(res["name"])] = result_row(
+                str(res["name"]), json.loads(path.read_text(encoding="utf-8")), sensor=sensor,
+                channel=res.get("channels"), created=ev.utc)
+    ended = state.state == "ended"
+    row = RunRow(id=str(meta["run_id"]), procedure=start.procedure, sensor=sensor, rig=start.rig,
+                 simulated=start.simulated, started=start.utc, ended=state.ended if ended else None,
+                 status=(state.status or "running") if ended else "running",
+                 directory=str(run_dir), message=state.message if ended else None)
+    return row, list(results.values())
+
+
+class IndexSync:
+    """The index writes of one run's process; what the index refuses is journalled, not raised.
+
+    ``rewrite``: write the run's rows from its directory at the end even if this process had no
+    refusal (a resumed run: the process that died may have left the index behind).
+    """
+
+    def __init__(self, index: RunIndex, run_id: str, run_dir: Path, *, rewrite: bool = False) -> None:
+        self.index = index
+        self.run_id = run_id
+        self.run_dir = run_dir
+        self.rewrite = rewrite
+        #: why the index does not have all of the run (its latest refusal), or None
+        self.behind: str | None = None
+
+    def attempt(self, write: Callable[[], None]) -> str | None:
+        """Do one index write; None, or why the index refused it (the run is then behind)."""
+        try:
+            write()
+        except IndexUnavailable as exc:
+            self.behind = str(exc)
+            return self.behind
+        return None
+
+    @staticmethod
+    def report(journal: EventBus, what: str, refused: str | None) -> None:
+        """Journal a refused write (``refused``: the reason :meth:`attempt` gave, None: nothing to say)."""
+        if refused is not None:
+            journal.write("index", write=what, ok=False, message=f"{refused}; {CATCH_UP}")
+
+    def catch_up(self, journal: EventBus, *, status: str, ended: str, message: str) -> None:
+        """At the end of the run: write its rows again from its directory, with how it ended, if the
+        index refused anything (or ``rewrite``); journal a failure, and a success that made good a
+        refusal. Never raises: the run is over, and its directory says all."""
+        refused = self.behind
+        if refused is None and not self.rewrite:
+            return
+        try:
+            row, results = rows_of_run(self.run_dir)
+        except (OSError, ValueError) as exc:  # the disk refused the run's files: rig runs --repair later
+            self.behind = f"the run's rows could not be read back from {self.run_dir}: {exc}"
+        else:
+            row = row.model_copy(update={"status": status, "ended": ended, "message": message})
+            if self.attempt(lambda: self.index.replace_run(row, results)) is None:
+                self.behind = None
+                if refused is not None:
+                    journal.write("index", write="catch-up", ok=True, message=(
+                        f"the run's row and {len(results)} result(s) written from the run directory"))
+                return
+        journal.write("index", write="catch-up", ok=False, message=with_repair(self.behind))
+
+
+CATCH_UP = "written again from the run directory at the end of the run"
+
+
+def with_repair(reason: str) -> str:
+    """``reason`` an index refused a run's rows, with how to get them in later."""
+    return reason if REPAIR_HINT in reason else f"{reason}; {REPAIR_HINT}"
