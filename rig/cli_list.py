@@ -1,8 +1,8 @@
 """Listings: ``rig sensors``, ``rig procedures``, ``rig runs`` and ``rig show RUN``, each with ``--json``.
 
 They only read: the sensor inventory, the procedure files, ``runs/index.sqlite`` and a run's own
-directory. A missing or damaged file is one line naming it and exit 2 (a damaged index: see
-:mod:`rig.cli`).
+directory (``rig runs --repair`` rebuilds the index from the run directories). A missing or damaged
+file is one line naming it and exit 2 (a damaged index: see :mod:`rig.cli`).
 """
 
 from __future__ import annotations
@@ -111,7 +111,16 @@ def _index(runs_dir: Path) -> RunIndex | None:
 
 
 def cmd_runs(args: argparse.Namespace) -> int:
-    """Past runs from ``runs/index.sqlite``, oldest first, with how each ended and why."""
+    """Past runs from ``runs/index.sqlite``, oldest first, with how each ended and why (``--repair``:
+    rebuild the index from the run directories first)."""
+    if args.repair:
+        from rig.index_repair import repair_index
+
+        if not args.runs_dir.is_dir():
+            print(f"rig runs: error: {args.runs_dir}: no such directory", file=sys.stderr)
+            return 2
+        report = repair_index(args.runs_dir)
+        print("\n".join(report.lines()), file=sys.stderr)
     index = _index(args.runs_dir)
     rows = index.runs(args.sensor) if index is not None else []
     wanted = {s for group in (args.status or []) for s in group}
@@ -215,6 +224,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sensor", help="only the runs of this serial number")
     p.add_argument("--status", type=_statuses, action="append", metavar="STATUS[,STATUS]",
                    help=f"only runs that ended so ({', '.join(STATUSES)}; repeatable)")
+    p.add_argument("--repair", action="store_true",
+                   help="rebuild runs/index.sqlite from the run directories first (a damaged file is kept aside)")
     p.add_argument("--json", action="store_true", help=json_help)
     p.set_defaults(func=cmd_runs)
 

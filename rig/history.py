@@ -79,6 +79,15 @@ class History(SqliteStore):
         with self._db() as db:
             _insert_entries(db, entries)
 
+    def restore(self, issued: list[tuple[str, str, str]], entries: list[HistoryEntry]) -> None:
+        """Put back what certificate files hold into a rebuilt index: their numbers ((number, serial,
+        issued) each), so the counter continues after the highest and none is handed out again, and
+        their certified results."""
+        with self._db() as db:
+            db.executemany("INSERT OR IGNORE INTO certificate_numbers (number, serial, issued) VALUES (?, ?, ?)",
+                           [(number_of(n), serial, when) for n, serial, when in issued])
+            _insert_entries(db, entries)
+
     def entries(self, serial: str) -> list[HistoryEntry]:
         """Every certified result of a sensor, oldest calibration first."""
         with self._db() as db:
@@ -103,6 +112,11 @@ def run_results(index: str | Path, serial: str) -> list[dict[str, Any]]:
     """Every scale-factor result of every run of ``serial`` that the engine stored in the run store's
     ``results`` table (certified or not), oldest run first."""
     return RunIndex(index).scale_factors(serial)
+
+
+def number_of(certificate: str) -> int:
+    """The counter value of a certificate number: ``SXC-2026-000007`` -> 7."""
+    return int(certificate.rsplit("-", 1)[1])
 
 
 def _insert_entries(db: sqlite3.Connection, entries: list[HistoryEntry]) -> None:

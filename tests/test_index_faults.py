@@ -174,3 +174,33 @@ def test_every_command_on_a_damaged_index_says_so_in_one_line(damaged, tmp_path,
         err = capsys.readouterr().err
         assert err == f"rig {argv[0]}: error: {line}\n", (what, err)
     assert sorted(runs.iterdir()) == before  # `rig run` refused before it made a run directory
+
+
+def test_repair_rebuilds_the_index_from_the_run_directories_and_keeps_certificate_numbers(damaged, tmp_path, capsys):
+    runs, run_dir = _copy(damaged, tmp_path)
+    capsys.readouterr()
+    assert main(["runs", "--repair", "--runs-dir", str(runs), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert f"{runs}/index.sqlite: rebuilt the rows of 1 run(s) and 2 result(s) from the run directories" in captured.err
+    (aside,) = runs.glob("index.sqlite.damaged-*")
+    assert aside.read_bytes() == GARBAGE  # kept, not deleted
+    (row,) = json.loads(captured.out)
+    assert (row["id"], row["status"], row["directory"]) == (run_dir.name, "completed", str(run_dir))
+    assert main(["show", str(run_dir), "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    payload = json.loads((run_dir / "results" / f"{FIRST}.json").read_text())
+    assert {(r["name"], r["value"]) for r in shown["results"]} == {
+        (FIRST, payload["scale_factor"]), ("tilt-again", payload["scale_factor"])}
+
+    # a certificate, then the index is lost again: its number and certified values come back
+    assert main(["certificate", str(run_dir)]) == 0
+    (first,) = [Path(p) for p in capsys.readouterr().out.split() if p.endswith(".json")]
+    number = json.loads(first.read_text())["number"]
+    (runs / "index.sqlite").write_bytes(GARBAGE)
+    assert main(["runs", "--repair", "--runs-dir", str(runs)]) == 0
+    assert f"1 certificate file(s) found, numbers continue after {number}" in capsys.readouterr().err
+    assert main(["history", "0083", "--runs-dir", str(runs), "--json"]) == 0
+    assert [c["certificate"] for c in json.loads(capsys.readouterr().out)["calibrations"]] == [number]
+    assert main(["certificate", str(run_dir), "--out", str(tmp_path / "next")]) == 0
+    (second,) = (tmp_path / "next").glob("*.json")
+    assert int(json.loads(second.read_text())["number"].rsplit("-", 1)[1]) == int(number.rsplit("-", 1)[1]) + 1
