@@ -1,16 +1,15 @@
 """Listings: ``rig sensors``, ``rig procedures``, ``rig runs`` and ``rig show RUN``, each with ``--json``.
 
 They only read: the sensor inventory, the procedure files, ``runs/index.sqlite`` and a run's own
-directory. A missing or damaged file is one line naming it and exit 2.
+directory (``rig runs --repair`` rebuilds the index from the run directories). A missing or damaged
+file is one line naming it and exit 2 (a damaged index: see :mod:`rig.cli`).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sqlite3
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -106,22 +105,22 @@ def cmd_procedures(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------- runs
-class RunIndexUnreadable(Exception):
-    """The run index exists but cannot be read."""
-
-
 def _index(runs_dir: Path) -> RunIndex | None:
     path = runs_dir / "index.sqlite"
-    if not path.is_file():
-        return None
-    try:
-        return RunIndex(path)
-    except sqlite3.Error as exc:
-        raise RunIndexUnreadable(f"{path}: the run index cannot be read: {exc}") from None
+    return RunIndex(path) if path.is_file() else None
 
 
 def cmd_runs(args: argparse.Namespace) -> int:
-    """Past runs from ``runs/index.sqlite``, oldest first, with how each ended and why."""
+    """Past runs from ``runs/index.sqlite``, oldest first, with how each ended and why (``--repair``:
+    rebuild the index from the run directories first)."""
+    if args.repair:
+        from rig.index_repair import repair_index
+
+        if not args.runs_dir.is_dir():
+            print(f"rig runs: error: {args.runs_dir}: no such directory", file=sys.stderr)
+            return 2
+        report = repair_index(args.runs_dir)
+        print("\n".join(report.lines()), file=sys.stderr)
     index = _index(args.runs_dir)
     rows = index.runs(args.sensor) if index is not None else []
     wanted = {s for group in (args.status or []) for s in group}
@@ -207,17 +206,6 @@ def cmd_show(args: argparse.Namespace) -> int:
     return _emit(args, d, lines)
 
 
-def _guard(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-    def run(args: argparse.Namespace) -> int:
-        try:
-            return cmd(args)
-        except RunIndexUnreadable as exc:
-            print(f"rig {args.command}: error: {exc}", file=sys.stderr)
-            return 2
-
-    return run
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rig sensors``, ``rig procedures``, ``rig runs`` and ``rig show``."""
     json_help = "print JSON on stdout instead of a table"
@@ -236,11 +224,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sensor", help="only the runs of this serial number")
     p.add_argument("--status", type=_statuses, action="append", metavar="STATUS[,STATUS]",
                    help=f"only runs that ended so ({', '.join(STATUSES)}; repeatable)")
+    p.add_argument("--repair", action="store_true",
+                   help="rebuild runs/index.sqlite from the run directories first (a damaged file is kept aside)")
     p.add_argument("--json", action="store_true", help=json_help)
-    p.set_defaults(func=_guard(cmd_runs))
+    p.set_defaults(func=cmd_runs)
 
     p = sub.add_parser("show", help="one run: plan, status, reason, results")
     p.add_argument("run", help="run directory, or run id with --runs-dir")
     p.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where runs are stored (default runs/)")
     p.add_argument("--json", action="store_true", help=json_help)
-    p.set_defaults(func=_guard(cmd_show))
+    p.set_defaults(func=cmd_show)
