@@ -150,7 +150,7 @@ def test_the_misalignment_angles_cover_the_truth(tilt_campaign):
             z.append(abs(e["misalignment_rad"] - true) / u)
             # sub-milliradian for the gyros; a few mrad for the accelerometers: the step table's Z column
             # (MEMS noise on a 0.66 s pulse), and the tilt columns, whose 20 s flats see the MEMS slow
-            # noise of Table 5 (45 µg) against g·sin θ = 820 µg
+            # noise of Table 5 (35 µg) against g·sin θ = 820 µg
             assert u < (1e-3 if triad == "gyro" else 5e-3), e["source"]
     # twelve estimates at 95 % coverage: three or more outside U has a 2 % chance; none far outside
     assert len(z) == 12 and sum(x > 1.0 for x in z) <= 2 and max(z) < 2.0, [round(x, 2) for x in z]

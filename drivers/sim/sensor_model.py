@@ -75,7 +75,7 @@ class NoiseParams:
     #: slow MEMS noise (Gauss-Markov, correlation times ACCEL_LF_TIMES): Table 5's 60 s sections of
     #: gravity scatter by 17 counts of the scale factor, 41 µg of acceleration, where white noise of
     #: 5 µg/√Hz alone gives 0.5 µg; kept below 1e-3 Hz so the step table's 1 s movements do not see it
-    accel_low_frequency_ug: float = 45.0
+    accel_low_frequency_ug: float = 35.0
     accel_rrw_ug_sqrt_s: float = 0.002  # acceleration random walk
     accel_bias_tempco_ug_per_k: float = 5.0
     accel_noise_tempco_per_k: float = -0.003
