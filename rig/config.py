@@ -25,6 +25,7 @@ from pydantic import (
 
 from drivers.base import CHANNELS  # the one channel list (the IMU50 frame order)
 from rig.limits import Limits
+from rig.names import name_problem
 from rig.units import CANONICAL, parse_quantity
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark, SourceDoc, load_yaml, validate_model
 
@@ -289,6 +290,13 @@ class SensorSpec(Strict):
 
     serial: str
     channels: dict[str, Annotated[ChannelSpec, BeforeValidator(_channel)]] = {}
+
+    @field_validator("serial")
+    @classmethod
+    def _serial(cls, v: str) -> str:
+        if (problem := name_problem(v)) is not None:
+            raise ValueError(f"{problem} (the serial names the unit's runs, archive station and certificates)")
+        return v
 
     @field_validator("channels")
     @classmethod

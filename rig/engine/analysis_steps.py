@@ -132,9 +132,7 @@ def make_runner(
     def run(action: Action, run_dir: Path) -> dict[str, Any]:
         assert isinstance(action.args, AnalyzeArgs)
         method = action.args.method
-        name = action.args.name or "-".join(
-            x for x in (method, action.args.channel, _slug(action.args.segments)) if x
-        )
+        name = action.args.result_name
         out_dir = run_dir / "results"
         out_dir.mkdir(exist_ok=True)
         if method == "certificate":
@@ -172,6 +170,3 @@ def _certificate(run_dir: Path) -> dict[str, Any]:
             "files": {k: str(p.relative_to(run_dir)) for k, p in paths.items()},
             "verdicts": {v: sum(1 for c in cert.conformity if c.verdict == v) for v in ("pass", "marginal", "fail")}}
 
-
-def _slug(pattern: str | None) -> str | None:
-    return pattern.replace("/", "_").replace("*", "all") if pattern else None

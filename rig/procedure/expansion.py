@@ -11,6 +11,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from rig.config import RigConfig
+from rig.names import label_problem
 from rig.procedure.instrument_steps import InstrumentSteps
 from rig.procedure.plain_steps import PlainSteps
 from rig.procedure.plan import SegmentArgs
@@ -123,8 +124,9 @@ class Expansion(PlainSteps, InstrumentSteps):
         extra = set(body) - {"label", "steps"}
         for k in sorted(extra):
             self.error(doc.mark((*loc, k), key=True), f"unknown key '{k}'")
-        label = self.substitute(doc, (*loc, "label"), body["label"], env)
-        label = str(label)
+        label = str(self.substitute(doc, (*loc, "label"), body["label"], env))
+        if (problem := label_problem(label)) is not None:  # filled in: a --set value can add '..'
+            self.error(doc.mark((*loc, "label")), f"label: {problem}")
         self.emit(doc, loc, "segment_start", args=SegmentArgs(label=label), description=label)
         self.segments.append(label)
         self.walk(doc, (*loc, "steps"), body["steps"], env, requires)

@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from rig.kinds.base import fmt_s
+from rig.names import name_problem
 from rig.procedure.parameters import Parameters
 from rig.procedure.plan import AnalyzeArgs, MountArgs, PromptArgs, RecordArgs, WaitArgs
 from rig.procedure.schema import Analyze, Prompt, Record, Wait
@@ -59,5 +60,10 @@ class PlainSteps(Parameters):
         for j, ch in enumerate(args.channels or []):
             self.check_channel(doc, (*loc, "channels", j), ch)
         desc = args.method + (f" {args.channel}" if args.channel else "") + (f" on {args.segments}" if args.segments else "")
-        self.emit(doc, loc, "analyze", args=AnalyzeArgs(**args.model_dump()), duration=ANALYZE_SECONDS,
-                  description=desc, resume=resume)
+        planned = AnalyzeArgs(**args.model_dump())
+        # a given name is checked by the schema; the one made of method, channel and segments here
+        if args.name is None and args.method != "certificate" and (problem := name_problem(planned.result_name)):
+            self.error(doc.mark((*loc, "segments") if args.segments else loc),
+                       f"the result name made of method, channel and segments {problem}: give the step "
+                       "a shorter 'name:'")
+        self.emit(doc, loc, "analyze", args=planned, duration=ANALYZE_SECONDS, description=desc, resume=resume)

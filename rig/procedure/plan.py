@@ -15,6 +15,7 @@ from pydantic import BaseModel, SerializeAsAny, ValidationInfo, WrapValidator, m
 
 from rig.kinds.base import InstrumentState, NoPlannedArgs, PlannedArgs
 from rig.kinds.registry import KINDS
+from rig.names import slug
 from rig.units import format_duration
 
 
@@ -66,6 +67,12 @@ class AnalyzeArgs(PlannedArgs):
     angle_rad: float | None = None
     height: float | None = None
     name: str | None = None
+
+    @property
+    def result_name(self) -> str:
+        """The name of its ``results/<name>.json``: ``name``, else method, channel and segments."""
+        return self.name or "-".join(
+            x for x in (self.method, self.channel, slug(self.segments) if self.segments else None) if x)
 
 
 PLAIN_ARGS: dict[str, type[PlannedArgs]] = {

@@ -12,6 +12,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from rig.config import ACCEL_CHANNELS, CHANNELS, GYRO_CHANNELS, PositiveDuration, PositiveLength, StepDuration
+from rig.names import label_problem, name_problem
 from rig.units import Quantity, UnitError, parse_quantity
 
 PARAM_TYPES = (
@@ -56,6 +57,20 @@ class ProcedureFile(Strict):
     parameters: dict[str, ParameterSpec] = {}
     requires: list[str] = []
     steps: list[Any] = Field(min_length=1)
+
+    @field_validator("procedure")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        if (problem := name_problem(v)) is not None:
+            raise ValueError(f"{problem} (the procedure's name is part of its runs' directory names)")
+        return v
+
+
+def check_label(label: str) -> str:
+    """A segment label as a validator: its patterns name result files (see rig/names.py)."""
+    if (problem := label_problem(label)) is not None:
+        raise ValueError(problem)
+    return label
 
 
 def convert_parameter(spec: ParameterSpec, raw: Any, *, from_text: bool) -> Any:
@@ -128,6 +143,11 @@ class Record(Strict):
     duration: PositiveDuration
     label: str | None = None
 
+    @field_validator("label")
+    @classmethod
+    def _label(cls, v: str | None) -> str | None:
+        return None if v is None else check_label(v)
+
 
 class Mount(Strict):
     """How the operator mounts the sensor (the simulator follows it)."""
@@ -195,6 +215,13 @@ class Analyze(Strict):
         for c in v or []:
             if c not in CHANNELS:
                 raise ValueError(f"unknown channel {c!r} (channels: {', '.join(CHANNELS)})")
+        return v
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str | None) -> str | None:
+        if v is not None and (problem := name_problem(v)) is not None:
+            raise ValueError(f"{problem} (it names the file results/<name>.json)")
         return v
 
 
