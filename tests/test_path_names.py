@@ -8,14 +8,20 @@ Before the fix, ``analyze: {name: ../run}`` passed ``rig validate`` and overwrot
 
 from __future__ import annotations
 
+import json
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pytest
 
 from rig.cli import main
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG
-from rig.names import MAX_NAME_LENGTH
-from rig.procedure.plan import AnalyzeArgs
+from rig.engine.journal import read_journal
+from rig.engine.recorder import Recorder
+from rig.engine.runstore import new_run_id
+from rig.names import MAX_NAME_LENGTH, UnsafeName, inside
+from rig.procedure.plan import AnalyzeArgs, Plan
+from tests.engine_runs import plan_for, run
 
 REPO = Path(__file__).resolve().parent.parent
 CHARS = "a name may have only letters, digits, '.', '_', '-' and '+'"
@@ -124,3 +130,51 @@ def test_default_result_names_of_shipped_patterns_are_unchanged():
 def test_every_shipped_procedure_is_still_valid(capsys):
     for f in sorted((REPO / "procedures").glob("*.yaml")):
         assert main(["validate", str(f), "--sensor", "0083"]) == 0, capsys.readouterr().err
+
+
+def test_run_ids_refuse_unsafe_procedure_names_and_serials(tmp_path):
+    when = datetime(2026, 12, 14, 2, 15, tzinfo=UTC)
+    assert new_run_id(tmp_path, "fog_tilt_table", "0083", when) == "20261214T021500Z-fog_tilt_table-0083"
+    with pytest.raises(UnsafeName, match=r"procedure name '\.\./\.\./x' has '/'"):
+        new_run_id(tmp_path, "../../x", "0083", when)
+    with pytest.raises(UnsafeName, match="sensor serial 'a/b' has '/'"):
+        new_run_id(tmp_path, "p", "a/b", when)
+
+
+def test_inside_resolves_symlinks_that_lead_out(tmp_path):
+    results = tmp_path / "run" / "results"
+    results.mkdir(parents=True)
+    (results / "elsewhere.json").symlink_to(tmp_path / "run.json")
+    assert inside(results, "ok", "analysis result name", ".json") == results / "ok.json"
+    with pytest.raises(UnsafeName, match="analysis result name 'elsewhere' would be outside .*: refused"):
+        inside(results, "elsewhere", "analysis result name", ".json")
+    with pytest.raises(UnsafeName, match="analysis result name '..' starts with '.'"):
+        inside(results, "..", "analysis result name")
+
+
+def test_the_recorder_refuses_a_station_code_that_is_a_path(tmp_path):
+    from drivers.clock import RealClock
+
+    with pytest.raises(UnsafeName, match="SEED station code 'I0/8' has '/'"):
+        Recorder(tmp_path / "data", RealClock(), station="I0/8")
+
+
+def test_a_plan_that_was_not_validated_still_cannot_write_outside_its_run(tmp_path):
+    # a plan read back from a run directory (a hand edit, an older version) bypasses validation:
+    # the analysis step refuses the name, the run's own files stay as they were
+    plan = plan_for(tmp_path, """
+        procedure: edited
+        requires: [imu]
+        steps:
+          - record: {duration: 2 min, label: noise/a}
+          - analyze: {method: allan, segments: noise/a, name: placeholder}
+        """)
+    edited = plan.model_dump(mode="json")
+    edited["actions"][-1]["args"]["name"] = "../run"  # as a hand edit of the run's procedure.yaml would
+    out = run(Plan.model_validate(edited), tmp_path)
+    assert out.status == "completed", out.message
+    failed = [e for e in read_journal(out.run_dir) if e.event == "analysis"]
+    assert [(e.status, e.message) for e in failed] == [
+        ("failed", f"analysis result name '../run' has '/': {CHARS}")]
+    assert json.loads((out.run_dir / "run.json").read_text())["run_id"] == out.run_id
+    assert sorted(p.name for p in (out.run_dir / "results").iterdir()) == []

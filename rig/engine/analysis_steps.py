@@ -21,6 +21,7 @@ from rig.engine.analysis_beyond import METHODS as BEYOND_METHODS
 from rig.engine.analysis_beyond import make_method as make_beyond_method
 from rig.engine.channel_pool import map_channels
 from rig.engine.runstore import RunIndex
+from rig.names import inside
 from rig.procedure.plan import Action, AnalyzeArgs
 from rig.run_segments import load_segments, no_segments, segment_temperature
 
@@ -137,6 +138,9 @@ def make_runner(
         out_dir.mkdir(exist_ok=True)
         if method == "certificate":
             return _certificate(run_dir)
+        # checked when the plan was made; this is for a plan that was not (an older run's, a hand
+        # edit), before the analysis takes its time
+        out_file = inside(out_dir, name, "analysis result name", ".json")
         fn = METHODS.get(method)
         if method in NOISE_METHODS:
             fn = _noise(method, inventory, sensor)
@@ -147,7 +151,7 @@ def make_runner(
         # the run's own rig file is the context of record, as for `rig analyze RUN_DIR`
         result, channel = fn(action, run_dir, CalibrationContext.of_run(run_dir), load_segments(run_dir))
         payload = result.model_dump(mode="json", exclude={"figure"})
-        (out_dir / f"{name}.json").write_text(json.dumps(payload, indent=2))
+        out_file.write_text(json.dumps(payload, indent=2))
         value, expanded = _headline(result)
         index.add_result(run_id, name, payload, sensor=sensor.serial, channel=channel, value=value,
                          uncertainty=expanded, unit=getattr(result, "unit", None))

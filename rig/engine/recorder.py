@@ -34,6 +34,7 @@ from drivers.frame_accounting import CounterTracker
 from drivers.virtual_time import offload
 from rig.engine.storage import Storage, StorageFailure, describe
 from rig.engine.timebase import LOCKED_RESIDUAL_S, TimeBase, Unwrapper, timing_quality
+from rig.names import check_name
 
 log = logging.getLogger(__name__)
 
@@ -100,6 +101,11 @@ class Recorder:
         fsync: bool = True,
         storage: Storage | None = None,
     ) -> None:
+        # the codes are folder and file names of the archive (sds_path): one with a '/' would write
+        # outside it
+        for what, code in (("network", network), ("station", station), ("location", location)):
+            if code:
+                check_name(code, f"SEED {what} code")
         self.root = Path(data_dir)
         self.root.mkdir(parents=True, exist_ok=True)
         self.storage = storage

@@ -8,6 +8,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from rig.names import check_name
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
     id TEXT PRIMARY KEY,
@@ -37,7 +39,13 @@ CREATE TABLE IF NOT EXISTS results (
 
 
 def new_run_id(runs_dir: Path, procedure: str, sensor: str | None, when: datetime) -> str:
-    """``20261214T021500Z-fog_tilt_table-0083`` (with a suffix if that directory exists)."""
+    """``20261214T021500Z-fog_tilt_table-0083`` (with a suffix if that directory exists).
+
+    :class:`~rig.names.UnsafeName` if the procedure's name or the serial cannot be part of a
+    directory name (validation refuses both; this is for callers that did not validate)."""
+    check_name(procedure, "procedure name")
+    if sensor:
+        check_name(sensor, "sensor serial")
     base = f"{when.astimezone(UTC):%Y%m%dT%H%M%SZ}-{procedure}" + (f"-{sensor}" if sensor else "")
     run_id, n = base, 1
     while (runs_dir / run_id).exists():

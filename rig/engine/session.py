@@ -32,6 +32,7 @@ from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
 from rig.engine.runstore import RunIndex, new_run_id
 from rig.engine.storage import Storage, format_bytes, free_bytes, restore_spilled, spill_dir
+from rig.names import inside
 from rig.procedure.plan import AnalyzeArgs, Plan
 
 
@@ -220,7 +221,7 @@ async def start_run(
     started = clock.utcnow()
     while True:  # mkdir claims the id atomically: two runs started in the same second get two directories
         run_id = new_run_id(runs_dir, plan.procedure, sensor.serial, started)
-        run_dir = runs_dir / run_id
+        run_dir = inside(runs_dir, run_id, "run id")
         try:
             run_dir.mkdir()
             break
