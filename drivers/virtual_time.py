@@ -33,6 +33,9 @@ T = TypeVar("T")
 
 #: a capped loop that falls this far behind real time forgets the debt instead of racing to catch up
 _MAX_LAG_REAL_S = 0.5
+#: the slowest speed cap: 100 s of real time per simulated second, so a one-minute procedure takes
+#: under two hours to watch; at 1e-300 a simulated second would outlast the universe
+MIN_SPEED = 0.01
 
 
 class _VirtualSelector(selectors.BaseSelector):
@@ -80,9 +83,9 @@ class VirtualTimeLoop(asyncio.SelectorEventLoop):
 
     def __init__(self, speed: float | None = None, start: float = 0.0) -> None:
         super().__init__(selectors.DefaultSelector())
-        if speed is not None and not speed > 0:
+        if speed is not None and not speed >= MIN_SPEED:
             self.close()
-            raise ValueError(f"speed must be > 0 (or None for as fast as possible), got {speed!r}")
+            raise ValueError(f"speed must be at least {MIN_SPEED:g} (or None for as fast as possible), got {speed!r}")
         self._selector = _VirtualSelector(self._selector, self)  # type: ignore[has-type]
         self._virtual = float(start)
         self.speed = speed

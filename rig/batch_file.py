@@ -7,6 +7,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from drivers.virtual_time import MIN_SPEED
 from rig.yaml_source import Diagnostic, DiagnosticError, load_yaml, pydantic_diagnostics
 
 
@@ -19,7 +20,7 @@ class BatchRun(BaseModel):
     sensor: str
     set: dict[str, str | int | float | bool] = {}
     rig: str | None = None
-    speed: float | None = Field(None, gt=0)
+    speed: float | None = Field(None, ge=MIN_SPEED)  # as rig run's --speed
     answers: str | None = None  # an answers file for this run's prompts (else the batch's --answers/--yes)
 
     @field_validator("sensor", mode="before")

@@ -14,7 +14,7 @@ from typing import Any
 
 from drivers.virtual_time import run_virtual
 from rig.batch_file import load_batch
-from rig.cli_types import positive_number, seed_number
+from rig.cli_types import seed_number, speed_factor
 from rig.cli_validate import add_plan_arguments, print_diagnostics, resolve_plan
 from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig, load_sensors
 from rig.diagnostics import option_mark
@@ -325,7 +325,7 @@ def _prompt_options(p: argparse.ArgumentParser) -> None:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--speed", type=positive_number, default=None,
+    p.add_argument("--speed", type=speed_factor, default=None,
                    help="cap a simulated run at this many times real time (default: as fast as the machine allows)")
     p.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where runs are stored (default runs/)")
 

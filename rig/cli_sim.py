@@ -17,6 +17,7 @@ from pathlib import Path
 
 from drivers.clock import ScaledClock
 from drivers.sim.rig_sim import SimulatedRig
+from rig.cli_types import speed_factor
 from rig.sim_rig import DEFAULT_SENSOR, rig_kwargs, sensor_truth
 
 
@@ -81,7 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--sensors", default=None, help="sensor inventory (default: config/sensors.yaml if present)"
     )
-    p.add_argument("--speed", type=float, default=1.0,
+    p.add_argument("--speed", type=speed_factor, default=1.0,
                    help="simulated seconds per real second, on the wall clock (default: 1)")
     p.add_argument("--json", action="store_true", help="print the URLs as one JSON object on one line")
     p.set_defaults(func=_run_with_default_rig)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from rig.cli_types import positive_number
+from rig.cli_types import speed_factor
 from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig
 from rig.yaml_source import DiagnosticError
 
@@ -58,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--rig", type=Path, default=None, help=f"rig configuration (default {DEFAULT_RIG})")
     where.add_argument("--sim", action="store_true", help="the built-in simulated rig (config/rig.sim.yaml)")
-    p.add_argument("--speed", type=positive_number, default=None,
+    p.add_argument("--speed", type=speed_factor, default=None,
                    help=f"simulated runs at this many times real time (default {DEFAULT_SIM_SPEED:g})")
     p.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where runs are stored (default runs/)")
     p.add_argument("--sensors", type=Path, default=DEFAULT_SENSORS, help="sensor inventory")

@@ -10,6 +10,8 @@ import argparse
 import math
 from collections.abc import Callable
 
+from drivers.virtual_time import MIN_SPEED
+
 
 def positive_number(text: str) -> float:
     """A finite number above zero (``--speed``, ``--scale``)."""
@@ -19,6 +21,16 @@ def positive_number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number above 0, got {text!r}") from None
     if not math.isfinite(value) or value <= 0:
         raise argparse.ArgumentTypeError(f"must be a finite number above 0, got {text!r}")
+    return value
+
+
+def speed_factor(text: str) -> float:
+    """``--speed``: simulated seconds per real second, at least ``MIN_SPEED`` (slower would be a run
+    nobody sees end: ``--speed 1e-300`` was accepted and never finished)."""
+    value = positive_number(text)
+    if value < MIN_SPEED:
+        raise argparse.ArgumentTypeError(
+            f"must be at least {MIN_SPEED:g} (100 s of real time per simulated second), got {text!r}")
     return value
 
 
@@ -55,4 +67,4 @@ gyro_channel = _channel_of("J", "a rotation-rate (gyro) channel")
 accelerometer_channel = _channel_of("N", "an accelerometer channel")
 
 
-__all__ = ["accelerometer_channel", "gyro_channel", "positive_number", "seed_number"]
+__all__ = ["accelerometer_channel", "gyro_channel", "positive_number", "seed_number", "speed_factor"]
