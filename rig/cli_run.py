@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import os
 import signal
 import sqlite3
@@ -118,8 +119,19 @@ def _run_on_loop(main: Coroutine[Any, Any, RunOutcome], *, simulated: bool, spee
     """A simulated rig runs on virtual time (capped at ``speed`` x real time if given), a real one
     on a plain asyncio loop."""
     if simulated:
-        return run_virtual(main, speed=speed)
-    return asyncio.run(main)
+        return run_virtual(_terminable(main), speed=speed)
+    return asyncio.run(_terminable(main))
+
+
+async def _terminable(main: Coroutine[Any, Any, RunOutcome]) -> RunOutcome:
+    """``main``, which a SIGTERM cancels until the engine takes the signal over (``_install_signals``):
+    Python's default would end the process at once, the run's index row left 'running'. The session
+    ends a run cancelled while it connects the rig as 'aborted', with its run_end."""
+    task = asyncio.current_task()
+    if task is not None:
+        with contextlib.suppress(NotImplementedError, RuntimeError):  # not on this platform
+            asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, task.cancel, "SIGTERM")
+    return await main
 
 
 def _speed_error(speed: float | None, simulated: bool, where: str) -> Diagnostic | None:

@@ -290,7 +290,7 @@ steps:
 
 
 class _ProcessDied(BaseException):
-    """Stands in for a kill -9 at the prompt (no run_end is written)."""
+    """Stands in for a kill -9 at the prompt (the fixture then removes the run_end it leaves)."""
 
 
 class _DyingOperator:
@@ -317,7 +317,12 @@ def interrupted_run(tmp_path: Path) -> Path:
                               runs_dir=tmp_path / "runs", operator=_DyingOperator(), speed=50.0,
                               on_started=lambda i, d: started.append((i, d))))
     run_id, run_dir = started[0]
-    RunIndex(tmp_path / "runs" / "index.sqlite").set_status(run_id, "running")  # as a dead process leaves it
+    # as a dead process leaves them: the index 'running', the journal without the run_end the
+    # exception still wrote on its way out
+    RunIndex(tmp_path / "runs" / "index.sqlite").set_status(run_id, "running")
+    journal = run_dir / "journal.jsonl"
+    journal.write_text("".join(line for line in journal.read_text().splitlines(keepends=True)
+                               if '"event": "run_end"' not in line))
     assert "run_end" not in [e.event for e in read_journal(run_dir)]
     return run_dir
 

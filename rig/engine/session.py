@@ -121,9 +121,19 @@ async def _execute(
     needed = sorted({a.instrument for a in plan.actions if a.instrument} | set(plan.requires))
     status, message, aborted_by = "failed", "", None
     engine: Engine | None = None
+    ended = False  # run_end written: every run that started ends with one, whatever ended it
+    decided = False  # the engine said how the run ended
     try:
         try:
             conn = await open_rig(rig, clock, needed, inventory=inventory, sensor=sensor, seed=seed)
+        except asyncio.CancelledError as exc:
+            # SIGTERM or Ctrl-C while connecting: the run is over, and says so like any other end
+            if (task := asyncio.current_task()) is not None:
+                task.uncancel()  # taken: the run ends here, the caller gets its outcome
+            status, aborted_by = "aborted", "operator"
+            message = f"{_interruption(exc)} while connecting the rig"
+            journal.write("abort", reason=message, by=aborted_by)
+            return RunOutcome(run_id, run_dir, status, message, aborted_by)
         except Exception as exc:
             message = f"could not connect the rig: {exc}"  # the finally below stores it in the index
             journal.write("error", message=message)
@@ -141,6 +151,7 @@ async def _execute(
             if on_engine is not None:
                 on_engine(engine)
             status = await engine.run()
+            decided = True
             # an unconfirmed heater-off is retried for a while more, the run's last duty before the links close
             status = await engine.finish_retrying(safe_state.UNSAFE_GRACE_S)
             message = engine.error
@@ -150,6 +161,7 @@ async def _execute(
             # the rig is already in its safe state and the data are written: the run is over even
             # if closing a link below were to hang
             journal.write("run_end", status=status, message=message)
+            ended = True
         finally:
             if engine is not None:  # whatever ended the run, no retry outlives the links
                 await engine.finish_retrying(0.0)
@@ -158,7 +170,16 @@ async def _execute(
                     await conn.close()
             except TimeoutError:
                 journal.write("error", message="closing the instrument links timed out")
+    except BaseException as exc:
+        if not ended and not decided:  # what ended the run before its engine could say
+            if isinstance(exc, asyncio.CancelledError | KeyboardInterrupt):
+                status, message = "aborted", message or _interruption(exc)
+            else:
+                message = message or f"{type(exc).__name__}: {exc}"
+        raise
     finally:
+        if not ended:
+            journal.write("run_end", status=status, message=message)
         journal.close()
         if storage.failure is not None:
             message = _storage_report(message, engine, journal, storage)
@@ -168,6 +189,12 @@ async def _execute(
         except (sqlite3.Error, OSError) as exc:  # the run directory stays the record
             message += f"; the run index {index.path} was not updated: {exc}"
     return RunOutcome(run_id, run_dir, status, message, aborted_by)
+
+
+def _interruption(exc: BaseException) -> str:
+    """What interrupted the run: a signal handler cancels with the signal's name (rig.cli_run), the
+    asyncio runner's Ctrl-C without one."""
+    return f"interrupted by {exc.args[0]}" if exc.args else "interrupted (Ctrl-C)"
 
 
 def _storage_report(message: str, engine: Engine | None, journal: Journal, storage: Storage) -> str:
