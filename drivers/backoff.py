@@ -8,6 +8,7 @@ from typing import TypeVar
 
 from drivers.base import InstrumentLinkLost
 from drivers.clock import Clock
+from drivers.link import LinkStatus
 
 T = TypeVar("T")
 
@@ -19,18 +20,25 @@ async def retry_with_backoff(
     attempts: int | None = 6,
     first_delay: float = 0.2,
     max_delay: float = 5.0,
+    link: LinkStatus | None = None,
 ) -> T:
     """``await attempt()`` until it does not raise :class:`InstrumentLinkLost`, waiting first_delay, 2x,
     4x ... up to max_delay (clock seconds) between tries; after ``attempts`` tries (None: forever) the last
-    failure is raised."""
+    failure is raised. ``link`` is told of the failure and of the success that ends it."""
     delay = first_delay
     tries = 0
     while True:
         try:
-            return await attempt()
-        except InstrumentLinkLost:
+            result = await attempt()
+        except InstrumentLinkLost as exc:
+            if link is not None:
+                link.lost(exc.detail)
             tries += 1
             if attempts is not None and tries >= attempts:
                 raise
+        else:
+            if link is not None:
+                link.restored()
+            return result
         await clock.sleep(delay)
         delay = min(max_delay, delay * 2)

@@ -15,6 +15,7 @@ import numpy as np
 from drivers.base import FrameBatch, InstrumentLinkLost, InstrumentTimeout
 from drivers.clock import Clock, RealClock
 from drivers.frame_accounting import CounterTracker
+from drivers.link import LinkStatus
 from drivers.stdbin import DecodedFrames, StdbinDecoder
 from drivers.transport import SerialSettings, SerialTransport, reconnect_with_backoff
 
@@ -68,6 +69,7 @@ class IMU50:
         self._undelivered = 0  # corrupted frames not yet reported in a delivered batch
         self._closed = True
         self.stats = IMUStats()
+        self.link = LinkStatus(name, url, self.clock)
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -137,9 +139,10 @@ class IMU50:
                 data = await self._transport.read_some(remaining)
             except InstrumentTimeout:
                 raise self._timeout(timeout) from None
-            except InstrumentLinkLost:
+            except InstrumentLinkLost as exc:
                 if self._closed:
                     raise
+                self.link.lost(exc.detail)
                 await self._reconnect()
                 # a reconnect that worked restarts the wait: the unit had no chance to send yet
                 deadline = self.clock.monotonic() + timeout
@@ -155,7 +158,7 @@ class IMU50:
         lost = self._decoder.reset()
         self.stats.corrupted += lost
         self._undelivered += lost
-        await reconnect_with_backoff(self._transport, attempts=self.reconnect_attempts)
+        await reconnect_with_backoff(self._transport, attempts=self.reconnect_attempts, link=self.link)
         self.stats.reconnects += 1
 
     def _timeout(self, timeout: float) -> InstrumentTimeout:

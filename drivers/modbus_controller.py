@@ -23,6 +23,7 @@ from pymodbus.framer import FramerType
 from drivers.backoff import retry_with_backoff
 from drivers.base import InstrumentError, InstrumentLinkLost, InstrumentRejected, InstrumentTimeout
 from drivers.clock import Clock, RealClock
+from drivers.link import LinkStatus
 from drivers.register_maps import ControllerProfile, RegisterSpec, load_profile
 from drivers.transport import SerialSettings
 
@@ -70,6 +71,7 @@ class ModbusTemperatureController:
         self._client: ModbusClient | None = None
         self._writes_enabled = False
         self._lock = asyncio.Lock()
+        self.link = LinkStatus(name, url, self.clock)
 
     # ------------------------------------------------------------ Instrument
     async def connect(self) -> None:
@@ -234,7 +236,7 @@ class ModbusTemperatureController:
 
         try:
             client = await retry_with_backoff(attempt, self.clock, attempts=self.reconnect_attempts,
-                                              first_delay=self.first_reconnect_delay)
+                                              first_delay=self.first_reconnect_delay, link=self.link)
         except InstrumentLinkLost:
             raise InstrumentLinkLost(self.name, self.url,
                                      f"cannot connect after {self.reconnect_attempts} tries") from None
@@ -270,6 +272,7 @@ class ModbusTemperatureController:
                     raise
                 except ConnectionException as exc:
                     last = InstrumentLinkLost(self.name, self.url, f"{what}: link lost: {exc}")
+                    self.link.lost(last.detail)
                     await self.close()
                     self.reconnects += 1
                     continue
@@ -279,6 +282,7 @@ class ModbusTemperatureController:
                         last = InstrumentLinkLost(
                             self.name, self.url, f"{what}: link lost while waiting: {exc}"
                         )
+                        self.link.lost(last.detail)
                         await self.close()
                         self.reconnects += 1
                         continue

@@ -20,6 +20,7 @@ from drivers.backoff import retry_with_backoff
 from drivers.base import InstrumentLinkLost, InstrumentTimeout
 from drivers.clock import Clock, RealClock
 from drivers.inproc import SCHEME as INPROC_SCHEME
+from drivers.link import LinkStatus
 
 if "drivers.urlhandler" not in serial.protocol_handler_packages:
     # pyserial looks up ``sim://`` as ``drivers.urlhandler.protocol_sim`` (so pymodbus' serial
@@ -298,11 +299,13 @@ async def reconnect_with_backoff(
     attempts: int = 6,
     first_delay: float = 0.2,
     max_delay: float = 5.0,
+    link: LinkStatus | None = None,
 ) -> None:
-    """Reopen ``transport``, waiting first_delay, 2x, 4x ... (clock seconds) between tries."""
+    """Reopen ``transport``, waiting first_delay, 2x, 4x ... (clock seconds) between tries; ``link``
+    (the driver's) is told when it works again."""
     try:
         await retry_with_backoff(transport.open, transport.clock, attempts=attempts, first_delay=first_delay,
-                                 max_delay=max_delay)
+                                 max_delay=max_delay, link=link)
     except InstrumentLinkLost as exc:
         raise InstrumentLinkLost(transport.name, transport.url,
                                  f"gave up reconnecting after {attempts} tries: {exc}") from None

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from drivers.base import InstrumentError, InstrumentLinkLost, InstrumentRejected, InstrumentTimeout
 from drivers.clock import Clock, RealClock
+from drivers.link import LinkStatus
 from drivers.transport import SerialSettings, SerialTransport, reconnect_with_backoff
 
 DEFAULT_SETTINGS = SerialSettings(baudrate=115200, bytesize=8, parity="N", stopbits=1)
@@ -131,6 +132,7 @@ class ZaberTable:
         self._lock = asyncio.Lock()
         self._msg_id = 0
         self._connected = False
+        self.link = LinkStatus(name, url, self.clock)
 
     # ------------------------------------------------------------ Instrument
     async def connect(self) -> None:
@@ -225,6 +227,7 @@ class ZaberTable:
                     reply = await self._read_reply(msg_id, wait_out_garbage=not repeatable)
                 except InstrumentLinkLost as exc:
                     self._connected = False
+                    self.link.lost(exc.detail)
                     last = exc
                     if sent and not repeatable:
                         raise InstrumentLinkLost(
@@ -262,7 +265,7 @@ class ZaberTable:
     async def _ensure_open(self) -> None:
         if self._connected and self._transport.is_open:
             return
-        await reconnect_with_backoff(self._transport, attempts=self.reconnect_attempts)
+        await reconnect_with_backoff(self._transport, attempts=self.reconnect_attempts, link=self.link)
         self.reconnects += 1
         self._connected = True
 

@@ -2,8 +2,9 @@
 
 Each analysis the journal records (in order) with its headline value, expanded uncertainty U and a
 guarded-acceptance verdict against the sensor model's limits (``config/limits/<MODEL>.yaml``, as the
-certificate judges it), the time the run took on the rig's clock, interlock trips, operator deviations
-(an answer other than the prompt's first choice, a pause, an abort, a resume), the recorder's account of
+certificate judges it), the time the run took on the rig's clock, interlock trips, instrument link
+outages and the intervals the interlocks had no temperature reading to judge, operator deviations (an
+answer other than the prompt's first choice, a pause, an abort, a resume), the recorder's account of
 the IMU frames (recorded, dropped, corrupted, gaps in the data), then the run directory
 and the certificate PDF where one was made. ``rig run``/``rig resume`` print it at the end; it reads
 the files again rather than trusting the process's memory, so it shows what a later reader will find.
@@ -22,12 +23,17 @@ from rig.engine.events import (
     Analysis,
     Answer,
     Interlock,
+    InterlockBlind,
+    InterlockSighted,
+    LinkLost,
+    LinkRestored,
     Pause,
     Prompt,
     Recording,
     Resume,
     RunEnd,
     RunStart,
+    utc_text,
 )
 from rig.engine.journal import read_journal
 
@@ -45,6 +51,8 @@ class _Journal:
     simulated: bool = False
     analyses: list[Analysis] = field(default_factory=list)
     trips: list[str] = field(default_factory=list)
+    outages: list[str] = field(default_factory=list)
+    blind: list[str] = field(default_factory=list)
     deviations: list[str] = field(default_factory=list)
     #: the recorder's frame accounting, summed over the processes of the run (each writes its own)
     recording: dict[str, int] = field(default_factory=dict)
@@ -53,8 +61,12 @@ class _Journal:
 def _read(run_dir: Path) -> _Journal:
     j = _Journal()
     choices: dict[str, list[str]] = {}
+    down: dict[str, LinkLost] = {}  # instrument -> the outage not yet over
+    blind: dict[str, InterlockBlind] = {}
+    last = 0.0
     for ev in read_journal(run_dir):
         when = ev.utc[:19]
+        last = max(last, ev.ts)
         match ev:
             case RunStart():
                 j.start = j.start if j.start is not None else ev.ts
@@ -65,6 +77,14 @@ def _read(run_dir: Path) -> _Journal:
                 j.analyses.append(ev)
             case Interlock():
                 j.trips.append(f"{when} {ev.name}: {ev.message} (reaction {ev.reaction})")
+            case LinkLost():
+                down.setdefault(ev.instrument, ev)
+            case LinkRestored() if ev.instrument in down:
+                j.outages.append(_outage(down.pop(ev.instrument), f"back after {ev.outage_s:.1f} s"))
+            case InterlockBlind():
+                blind.setdefault(ev.instrument, ev)
+            case InterlockSighted() if ev.instrument in blind:
+                j.blind.append(_blind(blind.pop(ev.instrument), ev.blind_s, ""))
             case Prompt():
                 choices[ev.message] = list(ev.choices)
             case Answer():
@@ -78,7 +98,21 @@ def _read(run_dir: Path) -> _Journal:
                     j.recording[k] = j.recording.get(k, 0) + int(getattr(ev, k))
             case Resume():
                 j.deviations.append(f"{when} resumed after the process stopped")
+    end = j.end if j.end is not None else last
+    j.outages += [_outage(ev, "not back when the run ended") for ev in down.values()]
+    j.blind += [_blind(ev, end - ev.since, " (until the run ended)") for ev in blind.values()]
+    j.outages.sort()  # each line starts with its UTC time: in the order they began
+    j.blind.sort()
     return j
+
+
+def _outage(lost: LinkLost, how: str) -> str:
+    return f"{lost.utc[:19]} {lost.instrument}: {lost.reason}; {how}"
+
+
+def _blind(ev: InterlockBlind, seconds: float, note: str) -> str:
+    return (f"{utc_text(ev.since)[:19]} {ev.instrument}: {', '.join(ev.interlocks)} had no reading for "
+            f"{max(0.0, seconds):.1f} s{note}")
 
 
 def _duration(seconds: float) -> str:
@@ -174,6 +208,10 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     lines += [_result_line(run_dir, ev, limits) for ev in j.analyses]
     lines.append(f"interlock trips: {len(j.trips)}")
     lines += [f"  {t}" for t in j.trips]
+    lines.append(f"link outages: {len(j.outages)}")
+    lines += [f"  {o}" for o in j.outages]
+    lines.append(f"interlocks without a reading: {len(j.blind)}")
+    lines += [f"  {b}" for b in j.blind]
     lines.append(f"operator deviations: {len(j.deviations)}")
     lines += [f"  {d}" for d in j.deviations]
     pdf = None

@@ -111,12 +111,18 @@ def test_every_event_written_anywhere_is_in_the_one_list():
     assert set(EVENTS) - names == set()
 
 
+#: event types added after tests/data/journal-v1.jsonl was written (issue 30: link outages, interlocks
+#: without a reading); tests/test_link_journal.py writes and reads them
+NEWER_THAN_V1 = {"link_lost", "link_restored", "interlock_blind", "interlock_sighted"}
+
+
 def test_a_journal_of_the_previous_version_still_reads(tmp_path):
     lines = OLD_JOURNAL.read_text().splitlines()
     events = list(read_journal(OLD_JOURNAL))
     assert len(events) == len(lines)
     known = [e for e in events if not isinstance(e, UnknownEvent)]
-    assert {e.event for e in known} == set(EVENTS)  # every type of the list has an old line here
+    # every type of the list has an old line here, but those added since, which no old journal has
+    assert {e.event for e in known} == set(EVENTS) - NEWER_THAN_V1
     for e in known:
         assert type(e) is EVENTS[e.event]
     newer = [e for e in events if isinstance(e, UnknownEvent) or e.extra]

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from drivers.backoff import retry_with_backoff
 from drivers.base import InstrumentError, InstrumentLinkLost, InstrumentTimeout, TemperatureReading
 from drivers.clock import Clock, RealClock
+from drivers.link import LinkStatus
 from drivers.metrahit.bd232 import BD232Codec
 from drivers.metrahit.reading import MeterReading, MultimeterCodec
 from drivers.metrahit.send_mode import SendModeCodec
@@ -69,6 +70,7 @@ class Metrahit:
         self._task: asyncio.Task[None] | None = None
         self._closing = False
         self._new = asyncio.Event()
+        self.link = LinkStatus(name, url, self.clock)
 
     @property
     def corrupted(self) -> int:
@@ -166,8 +168,9 @@ class Metrahit:
                     await self.clock.sleep(self.poll_interval)
             except InstrumentTimeout:
                 continue  # silence is reported by read_temperature, not here
-            except InstrumentLinkLost:
+            except InstrumentLinkLost as exc:
                 self.link_errors += 1
+                self.link.lost(exc.detail)
                 await self._transport.close()
 
     async def _ask(self, request: bytes, done: Callable[[list[MeterReading]], bool]) -> None:
@@ -184,6 +187,6 @@ class Metrahit:
 
     async def _reopen(self) -> None:
         # Keep trying for as long as the driver is connected; back off up to 5 s (clock).
-        await retry_with_backoff(self._transport.open, self.clock, attempts=None)
+        await retry_with_backoff(self._transport.open, self.clock, attempts=None, link=self.link)
         self.codec.reset()
         self.reconnects += 1

@@ -105,6 +105,7 @@ class Engine(Watchers, Teardown, Resume):
                 fsync=rig.recording.fsync, storage=storage,
             )
         self.conditions = interlocks.Conditions(now=clock.now())
+        self._sight = interlocks.ReadingWatch(rig.recording.reading_interval)
         self._running = asyncio.Event()
         self._running.set()
         self._control = asyncio.Event()  # set by a pause or abort request: wakes a waiting step

@@ -282,6 +282,40 @@ class InterlockClear(JournalEvent):
     name: str  # the interlock's
 
 
+class LinkLost(JournalEvent):
+    """An instrument's link failed; its driver reconnects with back-off (``link_restored`` when back)."""
+
+    event: Literal["link_lost"] = "link_lost"
+    instrument: str
+    reason: str
+
+
+class LinkRestored(JournalEvent):
+    """An instrument's link works again after an outage of ``outage_s`` clock seconds."""
+
+    event: Literal["link_restored"] = "link_restored"
+    instrument: str
+    outage_s: float
+
+
+class InterlockBlind(JournalEvent):
+    """The interlocks that judge temperatures (``interlocks``) have no fresh reading of ``instrument``:
+    the one due at ``since`` (clock time) did not come."""
+
+    event: Literal["interlock_blind"] = "interlock_blind"
+    instrument: str
+    interlocks: list[str]
+    since: float
+
+
+class InterlockSighted(JournalEvent):
+    """A reading of ``instrument`` came again; the interlocks could not judge it for ``blind_s`` seconds."""
+
+    event: Literal["interlock_sighted"] = "interlock_sighted"
+    instrument: str
+    blind_s: float
+
+
 class SafeState(JournalEvent):
     """An instrument was brought to its safe state (``confirmed``: read back)."""
 
@@ -324,7 +358,7 @@ EVENT_TYPES: tuple[type[JournalEvent], ...] = (
     RunStart, Connected, RunEnd, Resume, Repair, Restore, Resoak,
     ActionStart, ActionEnd, SegmentStart, SegmentEnd, Command, Reading, Stable, ImuCheck, Recording,
     Prompt, Answer, Setup, Pause, Continue, Abort,
-    Interlock, InterlockClear, SafeState, Error,
+    Interlock, InterlockClear, LinkLost, LinkRestored, InterlockBlind, InterlockSighted, SafeState, Error,
     Analysis,
 )
 EVENTS: dict[str, type[JournalEvent]] = {t.model_fields["event"].default: t for t in EVENT_TYPES}

@@ -7,11 +7,13 @@ the URL of the simulator started in this process.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from drivers.base import InertialSensor, StepTable, TemperatureController, Thermometer
 from drivers.clock import Clock
+from drivers.link import LinkListener, LinkStatus
 from drivers.virtual_time import is_virtual
 from rig.config import InstrumentConfig, RigConfig, SensorInventory, SensorSpec
 from rig.kinds.registry import KINDS
@@ -77,6 +79,18 @@ class RigConnection:
         self.sim.declare_setup(setup=mount["setup"], axis=mount["axis"], position=int(mount["position"]),
                                heading_deg=mount.get("heading_deg"), roll_deg=mount.get("roll_deg", 0.0))
         return True
+
+    def on_link_change(self, listener: LinkListener) -> Callable[[], None]:
+        """Call ``listener`` at every outage and recovery of an instrument's link (the drivers that
+        reconnect keep a ``link``); returns the function that stops it."""
+        stops = [link.subscribe(listener) for drv in self.drivers.values()
+                 if isinstance(link := getattr(drv, "link", None), LinkStatus)]
+
+        def stop_all() -> None:
+            for stop in stops:
+                stop()
+
+        return stop_all
 
     async def close(self) -> None:
         """Close every driver, then stop the simulators."""

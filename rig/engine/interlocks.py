@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Iterable
+from dataclasses import dataclass, field
 
 from rig.config import Safety
 from rig.engine.storage import format_bytes
@@ -29,6 +30,46 @@ class Conditions:
     lost_instrument: str | None = None
     free_disk: float | None = None  # bytes free on the runs directory's file system
     data_dir: str = ""  # where that is, for the message
+
+
+#: the interlocks that judge temperature readings
+TEMPERATURE_INTERLOCKS = ("over_temperature", "disagreement")
+#: readings are taken every reading interval; none for this many intervals is a missed one. Not
+#: sooner: a reading may wait its instrument's timeout (the multimeter's 3 s), which is no outage
+MISSED_AFTER_INTERVALS = 1.5
+
+
+@dataclass
+class ReadingWatch:
+    """When each temperature-reading instrument was last read, and those the interlocks are blind to.
+
+    The blind time of an instrument counts from when its missed reading was due (one interval after
+    the last) until the next reading comes.
+    """
+
+    interval: float
+    last: dict[str, float] = field(default_factory=dict)
+    blind: dict[str, float] = field(default_factory=dict)  # instrument -> since when
+
+    def start(self, instruments: Iterable[str], now: float) -> None:
+        """Watch ``instruments`` from ``now`` (a first reading is due an interval later)."""
+        for name in instruments:
+            self.last.setdefault(name, now)
+
+    def read(self, instrument: str, now: float) -> float | None:
+        """A reading of ``instrument`` came at ``now``; the seconds the interlocks were blind to it, if they were."""
+        self.last[instrument] = now
+        since = self.blind.pop(instrument, None)
+        return None if since is None else now - since
+
+    def overdue(self, now: float) -> list[tuple[str, float]]:
+        """The instruments the interlocks became blind to by ``now``, with when the missed reading was due."""
+        out = []
+        for name, last in self.last.items():
+            if name not in self.blind and now - last > MISSED_AFTER_INTERVALS * self.interval:
+                self.blind[name] = last + self.interval
+                out.append((name, self.blind[name]))
+        return out
 
 
 def check(safety: Safety, c: Conditions) -> list[Trip]:

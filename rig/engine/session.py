@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers.clock import Clock, RealClock, VirtualClock
+from drivers.link import LinkChange
 from drivers.virtual_time import is_virtual
 from rig.config import RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
 from rig.engine import channel_pool, safe_state
@@ -123,6 +124,7 @@ async def _execute(
     engine: Engine | None = None
     ended = False  # run_end written: every run that started ends with one, whatever ended it
     decided = False  # the engine said how the run ended
+    stop_links: Callable[[], None] | None = None  # the link watch, once the rig is connected
     try:
         try:
             conn = await open_rig(rig, clock, needed, inventory=inventory, sensor=sensor, seed=seed)
@@ -139,6 +141,7 @@ async def _execute(
             journal.write("error", message=message)
             return RunOutcome(run_id, run_dir, "failed", message)
         journal.write("connected", instruments={n: conn.urls[n] for n in needed})
+        stop_links = conn.on_link_change(lambda change: _journal_link(journal, change))
         if any(a.kind == "analyze" and isinstance(a.args, AnalyzeArgs) and a.args.method in NOISE_METHODS
                for a in plan.actions):
             channel_pool.warm_up()  # the analysis workers start on the other core while the rig records
@@ -160,6 +163,8 @@ async def _execute(
                 message = f"{message}; {storage.failure}" if message else storage.failure
             # the rig is already in its safe state and the data are written: the run is over even
             # if closing a link below were to hang
+            stop_links()
+            stop_links = None
             journal.write("run_end", status=status, message=message)
             ended = True
         finally:
@@ -178,6 +183,8 @@ async def _execute(
                 message = message or f"{type(exc).__name__}: {exc}"
         raise
     finally:
+        if stop_links is not None:
+            stop_links()
         if not ended:
             journal.write("run_end", status=status, message=message)
         journal.close()
@@ -195,6 +202,13 @@ def _interruption(exc: BaseException) -> str:
     """What interrupted the run: a signal handler cancels with the signal's name (rig.cli_run), the
     asyncio runner's Ctrl-C without one."""
     return f"interrupted by {exc.args[0]}" if exc.args else "interrupted (Ctrl-C)"
+
+
+def _journal_link(journal: Journal, change: LinkChange) -> None:
+    if change.up:
+        journal.write("link_restored", instrument=change.instrument, outage_s=change.down_s)
+    else:
+        journal.write("link_lost", instrument=change.instrument, reason=change.reason)
 
 
 def _storage_report(message: str, engine: Engine | None, journal: Journal, storage: Storage) -> str:

@@ -39,6 +39,7 @@ class Watchers:
     _lost: dict[str, str]
     _active_trips: set[str]
     _abort_reason: str | None
+    _sight: interlocks.ReadingWatch
     # and the control loop's paused, request_pause, request_resume, request_abort
 
     def _start_background(self) -> None:
@@ -46,6 +47,7 @@ class Watchers:
             self.conditions.imu_expected = True
             self.conditions.last_imu_frame = self.clock.now()
             self._tasks.append(asyncio.create_task(self._record_loop(), name="recorder"))
+        self._sight.start([name for name, *_ in self._temperature_instruments()], self.clock.now())
         self._tasks.append(asyncio.create_task(self._readings_loop(), name="readings"))
         self._tasks.append(asyncio.create_task(self._interlock_loop(), name="interlocks"))
 
@@ -96,20 +98,21 @@ class Watchers:
 
         The interlocks judge the hottest controller and the hottest thermometer.
         """
-        for kind in KINDS.values():
-            if kind.temperature is None:
-                continue
-            role, read = kind.temperature
-            for name, drv in self.conn.instances(kind.name):
-                value = await self._reading(name, lambda drv=drv, read=read: read(drv))
-                if value is not None:
-                    self.temperatures[name] = (role, value)
+        for name, drv, role, read in self._temperature_instruments():
+            value = await self._reading(name, lambda drv=drv, read=read: read(drv))
+            if value is not None:
+                self.temperatures[name] = (role, value)
         controllers = [v for r, v in self.temperatures.values() if r == "controller"]
         thermometers = [v for r, v in self.temperatures.values() if r == "thermometer"]
         if controllers:
             self.conditions.controller_c = max(controllers)
         if thermometers:
             self.conditions.thermometer_c = max(thermometers)
+
+    def _temperature_instruments(self) -> list[tuple[str, Any, str, Callable[[Any], Awaitable[Any]]]]:
+        """(name, driver, role, read) of every instrument whose kind reads a temperature."""
+        return [(name, drv, *kind.temperature) for kind in KINDS.values() if kind.temperature is not None
+                for name, drv in self.conn.instances(kind.name)]
 
     def temperatures_for(self, instrument: str) -> list[float]:
         """The latest readings that judge ``instrument``'s chamber: its own and every thermometer's."""
@@ -129,6 +132,8 @@ class Watchers:
         celsius = float(getattr(value, "celsius", value))
         self._mark_alive(name)
         self.journal.write("reading", instrument=name, quantity="temperature", value=celsius, unit="degC")
+        if (blind_s := self._sight.read(name, self.clock.now())) is not None:
+            self.journal.write("interlock_sighted", instrument=name, blind_s=blind_s)
         return celsius
 
     def _mark_lost(self, role: str, exc: Exception) -> None:
@@ -153,6 +158,7 @@ class Watchers:
                 next_disk_check = self.conditions.now + self.DISK_CHECK_S
                 with contextlib.suppress(OSError):
                     self.conditions.free_disk = float(free_bytes(self.run_dir))
+            self._note_blind()
             trips = interlocks.check(self.rig.safety, self.conditions)
             names = {t.name for t in trips}
             for trip in trips:
@@ -165,6 +171,18 @@ class Watchers:
                 self.journal.write("interlock_clear", name=name)
             if cleared and self.paused and not self._active_trips and self.unattended and self._abort_reason is None:
                 self.request_resume()
+
+    def _note_blind(self) -> None:
+        """Journal each temperature the interlocks have gone without (a link outage the driver's
+        back-off bridges raises nothing, yet nothing judges the chamber meanwhile)."""
+        overdue = self._sight.overdue(self.conditions.now)
+        if not overdue:
+            return
+        roles = {role for _, _, role, _ in self._temperature_instruments()}
+        judging = [n for n in interlocks.TEMPERATURE_INTERLOCKS
+                   if n != "disagreement" or roles >= {"controller", "thermometer"}]
+        for name, since in overdue:
+            self.journal.write("interlock_blind", instrument=name, interlocks=judging, since=since)
 
     async def _trip(self, trip: interlocks.Trip) -> None:
         self.journal.write("interlock", name=trip.name, message=trip.message, reaction=trip.reaction)

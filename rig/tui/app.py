@@ -43,8 +43,12 @@ from rig.engine.events import (
     Continue,
     Error,
     Interlock,
+    InterlockBlind,
     InterlockClear,
+    InterlockSighted,
     JournalEvent,
+    LinkLost,
+    LinkRestored,
     Pause,
     Prompt,
     Recording,
@@ -132,6 +136,14 @@ def describe(ev: JournalEvent) -> Text:
             msg, style = f"INTERLOCK {ev.name}: {ev.message} -> {ev.reaction}", "bold red"
         case InterlockClear():
             msg, style = f"interlock {ev.name} cleared", "green"
+        case LinkLost():
+            msg, style = f"LINK LOST {ev.instrument}: {ev.reason}", "red"
+        case LinkRestored():
+            msg, style = f"link {ev.instrument} back after {ev.outage_s:.1f} s", "green"
+        case InterlockBlind():
+            msg, style = f"INTERLOCKS BLIND: no reading of {ev.instrument} for {', '.join(ev.interlocks)}", "bold red"
+        case InterlockSighted():
+            msg, style = f"reading of {ev.instrument} again, after {ev.blind_s:.1f} s without", "green"
         case Error():
             msg, style = f"ERROR: {ev.message}", "bold red"
         case Abort():
