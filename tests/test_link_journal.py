@@ -66,6 +66,16 @@ def test_a_controller_outage_the_backoff_bridges_is_journalled_with_the_blind_in
                for x in blind_lines)
 
 
+def test_a_controller_outage_leaves_the_thermometer_read_at_its_interval(tmp_path):
+    # one reading loop per instrument: before, the controller's back-off held up the multimeter's
+    # reading too, and the over-temperature interlock had neither
+    out = go(plan_for(tmp_path, SOAK), DEFAULT_SIM_RIG, tmp_path, _outage("temperature", 8.0))
+    events = list(read_journal(out.run_dir))
+    meter = [e.ts for e in events if e.event == "reading" and e.instrument == "multimeter"]
+    assert max(b - a for a, b in zip(meter, meter[1:], strict=False)) == pytest.approx(10.0)
+    assert [e.instrument for e in events if isinstance(e, InterlockBlind)] == ["temperature"]
+
+
 def test_an_imu_link_outage_is_journalled(tmp_path):
     plan = plan_for(tmp_path, "procedure: quiet\nrequires: [imu]\nsteps:\n  - record: 5 min\n")
     out = go(plan, DEFAULT_SIM_RIG, tmp_path, _outage("imu", 2.0))

@@ -84,24 +84,36 @@ class Watchers:
         return next((name for name, _ in self.conn.instances("imu")), "imu")
 
     async def _readings_loop(self) -> None:
-        interval = self.rig.recording.reading_interval
+        # one loop per instrument: a driver backing off from a lost link holds its own readings for
+        # seconds, and must not hold up the others' (a thermometer still judges the chamber meanwhile)
+        await asyncio.gather(self._imu_readings(), *(self._instrument_readings(name, drv, role, read)
+                                                     for name, drv, role, read in self._temperature_instruments()))
+
+    async def _imu_readings(self) -> None:
         while True:
-            await self.read_temperatures()
             if self.recorder is not None and self.recorder.stats.last_temperatures:
                 fog, acc, board = (self.recorder.stats.last_temperatures + [None] * 3)[:3]
                 self.journal.write("reading", instrument=self._imu_name(), quantity="temperature", value=fog,
                                    accelerometer=acc, board=board, unit="degC")
-            await self.clock.sleep(interval)
+            await self.clock.sleep(self.rig.recording.reading_interval)
+
+    async def _instrument_readings(self, name: str, drv: Any, role: str,
+                                   read: Callable[[Any], Awaitable[Any]]) -> None:
+        while True:
+            await self._read_one(name, drv, role, read)
+            await self.clock.sleep(self.rig.recording.reading_interval)
 
     async def read_temperatures(self) -> None:
-        """Read every instrument whose kind reads a temperature (controllers, thermometers), once.
-
-        The interlocks judge the hottest controller and the hottest thermometer.
-        """
+        """Read every instrument whose kind reads a temperature (controllers, thermometers), once."""
         for name, drv, role, read in self._temperature_instruments():
-            value = await self._reading(name, lambda drv=drv, read=read: read(drv))
-            if value is not None:
-                self.temperatures[name] = (role, value)
+            await self._read_one(name, drv, role, read)
+
+    async def _read_one(self, name: str, drv: Any, role: str, read: Callable[[Any], Awaitable[Any]]) -> None:
+        """One reading of one instrument; the interlocks judge the hottest controller and the hottest thermometer."""
+        value = await self._reading(name, lambda: read(drv))
+        if value is None:
+            return
+        self.temperatures[name] = (role, value)
         controllers = [v for r, v in self.temperatures.values() if r == "controller"]
         thermometers = [v for r, v in self.temperatures.values() if r == "thermometer"]
         if controllers:
