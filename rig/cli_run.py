@@ -14,7 +14,7 @@ from typing import Any
 
 from drivers.virtual_time import run_virtual
 from rig.batch_file import load_batch
-from rig.cli_types import positive_number, seed_number
+from rig.cli_types import seed_number, speed_factor
 from rig.cli_validate import add_plan_arguments, print_diagnostics, resolve_plan
 from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig, load_sensors
 from rig.diagnostics import option_mark
@@ -118,8 +118,19 @@ def _run_on_loop(main: Coroutine[Any, Any, RunOutcome], *, simulated: bool, spee
     """A simulated rig runs on virtual time (capped at ``speed`` x real time if given), a real one
     on a plain asyncio loop."""
     if simulated:
-        return run_virtual(main, speed=speed)
-    return asyncio.run(main)
+        return run_virtual(_terminable(main), speed=speed)
+    return asyncio.run(_terminable(main))
+
+
+async def _terminable(main: Coroutine[Any, Any, RunOutcome]) -> RunOutcome:
+    """``main``, which a SIGTERM cancels until the engine takes the signal over (``_install_signals``):
+    Python's default would end the process at once, the run's index row left 'running'. The session
+    ends a run cancelled while it connects the rig as 'aborted', with its run_end."""
+    task = asyncio.current_task()
+    if task is not None:
+        with contextlib.suppress(NotImplementedError, RuntimeError):  # not on this platform
+            asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, task.cancel, "SIGTERM")
+    return await main
 
 
 def _speed_error(speed: float | None, simulated: bool, where: str) -> Diagnostic | None:
@@ -325,7 +336,7 @@ def _prompt_options(p: argparse.ArgumentParser) -> None:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--speed", type=positive_number, default=None,
+    p.add_argument("--speed", type=speed_factor, default=None,
                    help="cap a simulated run at this many times real time (default: as fast as the machine allows)")
     p.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where runs are stored (default runs/)")
 

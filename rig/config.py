@@ -29,6 +29,7 @@ from drivers.base import CHANNELS  # the one channel list (the IMU50 frame order
 if TYPE_CHECKING:
     from analysis.calibration_earth import BiasLimits
 from rig.limits import Limits
+from rig.names import name_problem
 from rig.units import CANONICAL, parse_quantity
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark, SourceDoc, load_yaml, validate_model
 
@@ -377,6 +378,13 @@ class SensorSpec(Strict):
         if not isinstance(v, dict):
             return v
         return {ch: _channel_constants(ch, _channel(spec)) for ch, spec in v.items()}
+
+    @field_validator("serial")
+    @classmethod
+    def _serial(cls, v: str) -> str:
+        if (problem := name_problem(v)) is not None:
+            raise ValueError(f"{problem} (the serial names the unit's runs, archive station and certificates)")
+        return v
 
     @field_validator("channels")
     @classmethod

@@ -111,7 +111,9 @@ def test_every_event_written_anywhere_is_in_the_one_list():
     assert set(EVENTS) - names == set()
 
 
-AFTER_V1 = {"index"}  # event types newer than tests/data/journal-v1.jsonl
+#: event types added after tests/data/journal-v1.jsonl was written: the index's refusals, link outages,
+#: interlocks without a reading (tests/test_index_faults.py and tests/test_link_journal.py write them)
+NEWER_THAN_V1 = {"index", "link_lost", "link_restored", "interlock_blind", "interlock_sighted"}
 
 
 def test_a_journal_of_the_previous_version_still_reads(tmp_path):
@@ -119,8 +121,8 @@ def test_a_journal_of_the_previous_version_still_reads(tmp_path):
     events = list(read_journal(OLD_JOURNAL))
     assert len(events) == len(lines)
     known = [e for e in events if not isinstance(e, UnknownEvent)]
-    # every type of the list has an old line here, but those that came after this journal
-    assert {e.event for e in known} == set(EVENTS) - AFTER_V1
+    # every type of the list has an old line here, but those added since, which no old journal has
+    assert {e.event for e in known} == set(EVENTS) - NEWER_THAN_V1
     for e in known:
         assert type(e) is EVENTS[e.event]
     newer = [e for e in events if isinstance(e, UnknownEvent) or e.extra]

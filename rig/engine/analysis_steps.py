@@ -24,6 +24,7 @@ from rig.engine.analysis_beyond import METHODS as BEYOND_METHODS
 from rig.engine.analysis_beyond import make_method as make_beyond_method
 from rig.engine.channel_pool import map_channels
 from rig.engine.index_sync import CATCH_UP, IndexSync, result_row
+from rig.names import inside
 from rig.procedure.plan import Action, AnalyzeArgs
 from rig.run_segments import load_segments, no_segments, power_on_before, segment_temperature
 
@@ -144,13 +145,14 @@ def make_runner(
     def run(action: Action, run_dir: Path) -> dict[str, Any]:
         assert isinstance(action.args, AnalyzeArgs)
         method = action.args.method
-        name = action.args.name or "-".join(
-            x for x in (method, action.args.channel, _slug(action.args.segments)) if x
-        )
+        name = action.args.result_name
         out_dir = run_dir / "results"
         out_dir.mkdir(exist_ok=True)
         if method == "certificate":
             return _certificate(run_dir, index_wait=sync.index.timeout)
+        # checked when the plan was made; this is for a plan that was not (an older run's, a hand
+        # edit), before the analysis takes its time
+        out_file = inside(out_dir, name, "analysis result name", ".json")
         fn = METHODS.get(method)
         if method in NOISE_METHODS:
             fn = _noise(method, inventory, sensor)
@@ -161,7 +163,7 @@ def make_runner(
         # the run's own rig file is the context of record, as for `rig analyze RUN_DIR`
         result, channel = fn(action, run_dir, CalibrationContext.of_run(run_dir), load_segments(run_dir), inventory)
         payload = result.model_dump(mode="json", exclude={"figure"})
-        (out_dir / f"{name}.json").write_text(json.dumps(payload, indent=2))
+        out_file.write_text(json.dumps(payload, indent=2))
         row = result_row(name, payload, sensor=sensor.serial, channel=channel, created=datetime.now(UTC).isoformat())
         refused = sync.attempt(lambda: sync.index.add_result(run_id, row))
         summary: dict[str, Any] = {"name": name, "channels": channel, "file": f"results/{name}.json",
@@ -189,6 +191,3 @@ def _certificate(run_dir: Path, *, index_wait: float) -> dict[str, Any]:
             "files": {k: str(p.relative_to(run_dir)) for k, p in paths.items()},
             "verdicts": {v: sum(1 for c in cert.conformity if c.verdict == v) for v in ("pass", "marginal", "fail")}}
 
-
-def _slug(pattern: str | None) -> str | None:
-    return pattern.replace("/", "_").replace("*", "all") if pattern else None

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers.clock import Clock, RealClock, VirtualClock
+from drivers.link import LinkChange
 from drivers.virtual_time import is_virtual
 from rig.config import RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
 from rig.engine import channel_pool, safe_state
@@ -32,6 +33,7 @@ from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
 from rig.engine.runstore import INDEX_WAIT_S, RunIndex, new_run_id
 from rig.engine.storage import Storage, format_bytes, free_bytes, restore_spilled, spill_dir
+from rig.names import inside
 from rig.procedure.plan import AnalyzeArgs, Plan
 
 
@@ -121,15 +123,27 @@ async def _execute(
     needed = sorted({a.instrument for a in plan.actions if a.instrument} | set(plan.requires))
     status, message, aborted_by = "failed", "", None
     engine: Engine | None = None
+    ended = False  # run_end written: every run that started ends with one, whatever ended it
+    decided = False  # the engine said how the run ended
+    stop_links: Callable[[], None] | None = None  # the link watch, once the rig is connected
     try:
         try:
             conn = await open_rig(rig, clock, needed, inventory=inventory, sensor=sensor, seed=seed,
                                   constants_seed=constants_seed)
+        except asyncio.CancelledError as exc:
+            # SIGTERM or Ctrl-C while connecting: the run is over, and says so like any other end
+            if (task := asyncio.current_task()) is not None:
+                task.uncancel()  # taken: the run ends here, the caller gets its outcome
+            status, aborted_by = "aborted", "operator"
+            message = f"{_interruption(exc)} while connecting the rig"
+            journal.write("abort", reason=message, by=aborted_by)
+            return RunOutcome(run_id, run_dir, status, message, aborted_by)
         except Exception as exc:
             message = f"could not connect the rig: {exc}"  # the finally below stores it in the index
             journal.write("error", message=message)
             return RunOutcome(run_id, run_dir, "failed", message)
         journal.write("connected", instruments={n: conn.urls[n] for n in needed})
+        stop_links = conn.on_link_change(lambda change: _journal_link(journal, change))
         if any(a.kind == "analyze" and isinstance(a.args, AnalyzeArgs) and a.args.method in NOISE_METHODS
                for a in plan.actions):
             channel_pool.warm_up()  # the analysis workers start on the other core while the rig records
@@ -142,6 +156,7 @@ async def _execute(
             if on_engine is not None:
                 on_engine(engine)
             status = await engine.run()
+            decided = True
             # an unconfirmed heater-off is retried for a while more, the run's last duty before the links close
             status = await engine.finish_retrying(safe_state.UNSAFE_GRACE_S)
             message = engine.error
@@ -150,7 +165,10 @@ async def _execute(
                 message = f"{message}; {storage.failure}" if message else storage.failure
             # the rig is already in its safe state and the data are written: the run is over even
             # if closing a link below were to hang
+            stop_links()
+            stop_links = None
             journal.write("run_end", status=status, message=message)
+            ended = True
         finally:
             if engine is not None:  # whatever ended the run, no retry outlives the links
                 await engine.finish_retrying(0.0)
@@ -159,20 +177,44 @@ async def _execute(
                     await conn.close()
             except TimeoutError:
                 journal.write("error", message="closing the instrument links timed out")
+    except BaseException as exc:
+        if not ended and not decided:  # what ended the run before its engine could say
+            if isinstance(exc, asyncio.CancelledError | KeyboardInterrupt):
+                status, message = "aborted", message or _interruption(exc)
+            else:
+                message = message or f"{type(exc).__name__}: {exc}"
+        raise
     finally:
-        ended = datetime.now(UTC)
+        if stop_links is not None:
+            stop_links()
+        if not ended:
+            journal.write("run_end", status=status, message=message)
+        ended_at = datetime.now(UTC)
         # what the index refused during the run is written from the run directory now, while the
         # journal can still say whether that worked
-        sync.catch_up(journal, status=status, ended=ended.isoformat(), message=message)
+        sync.catch_up(journal, status=status, ended=ended_at.isoformat(), message=message)
         journal.close()
         if storage.failure is not None:
             message = _storage_report(message, engine, journal, storage)
         storage.close()
         refused = sync.behind or sync.attempt(
-            lambda: sync.index.set_status(run_id, status, ended=ended, message=message))
+            lambda: sync.index.set_status(run_id, status, ended=ended_at, message=message))
         if refused is not None:  # the run directory stays the record
             message = "; ".join(m for m in (message, f"the run index was not updated: {with_repair(refused)}") if m)
     return RunOutcome(run_id, run_dir, status, message, aborted_by)
+
+
+def _interruption(exc: BaseException) -> str:
+    """What interrupted the run: a signal handler cancels with the signal's name (rig.cli_run), the
+    asyncio runner's Ctrl-C without one."""
+    return f"interrupted by {exc.args[0]}" if exc.args else "interrupted (Ctrl-C)"
+
+
+def _journal_link(journal: Journal, change: LinkChange) -> None:
+    if change.up:
+        journal.write("link_restored", instrument=change.instrument, outage_s=change.down_s)
+    else:
+        journal.write("link_lost", instrument=change.instrument, reason=change.reason)
 
 
 def _storage_report(message: str, engine: Engine | None, journal: Journal, storage: Storage) -> str:
@@ -228,7 +270,7 @@ async def start_run(
     started = clock.utcnow()
     while True:  # mkdir claims the id atomically: two runs started in the same second get two directories
         run_id = new_run_id(runs_dir, plan.procedure, sensor.serial, started)
-        run_dir = runs_dir / run_id
+        run_dir = inside(runs_dir, run_id, "run id")
         try:
             run_dir.mkdir()
             break
