@@ -145,10 +145,11 @@ def test_a_damaged_run_index(at_repo, capsys):
     (runs / "index.sqlite").write_text("not a database\n")
     rc, err = _run(["run", "procedures/self_noise.yaml", "--sim", "--sensor", "0083", "--runs-dir", str(runs)],
                    capsys)
-    assert rc == 2 and f"{runs / 'index.sqlite'}:1:1: the run index cannot be used: file is not a database" in err
+    assert rc == 2 and (f"{runs / 'index.sqlite'} is damaged: file is not a database (rig runs --repair rebuilds it "
+                        "from the run directories)") in err
     assert [p.name for p in runs.iterdir()] == ["index.sqlite"]  # no run directory was made
     rc, err = _run(["runs", "--runs-dir", str(runs)], capsys)
-    assert rc == 2 and "rig runs: error:" in err and "cannot be read" in err
+    assert rc == 2 and "rig runs: error:" in err and "is damaged: file is not a database" in err
 
 
 def test_a_negative_seed_is_refused_before_a_run_exists(at_repo, capsys):

@@ -318,7 +318,7 @@ def test_analyze_scale_refused(analysis, scale, tmp_path, capsys):
 BATCH_CASES = [
     ("speed-word", "- {procedure: p.yaml, sensor: '0083', speed: fast}\n",
      "1:46: speed: Input should be a valid number, unable to parse string as a number"),
-    ("speed-zero", "- {procedure: p.yaml, sensor: '0083', speed: 0}\n", "1:46: speed: Input should be greater than 0"),
+    ("speed-zero", "- {procedure: p.yaml, sensor: '0083', speed: 0}\n", "1:46: speed: Input should be greater than or equal to 0.01"),
     ("speed-nan", "- {procedure: p.yaml, sensor: '0083', speed: .nan}\n", "1:46: speed: Input should be a finite number"),
     ("set-list", "- {procedure: p.yaml, sensor: '0083', set: [a, b]}\n", "1:44: set: Input should be a valid dictionary"),
     ("set-nested", "- {procedure: p.yaml, sensor: '0083', set: {a: [1]}}\n", "1:48: set.a.str: Input should be a valid string"),

@@ -157,12 +157,17 @@ def test_include_fan_out(tmp_path, capsys):
 
 def test_label_width_override(tmp_path, capsys):
     p = tmp_path / "w.yaml"
-    p.write_text('procedure: p\nrequires: [imu]\nsteps:\n  - record: {duration: 1 s, label: "x{sensor:>300}"}\n',
-                 encoding="utf-8")
-    rc, err = validate(capsys, p)
-    assert rc == 2 and "width 300 in '>300' is above 256 (limits.max_label_width)" in err
-    rc, _ = validate(capsys, p, rig_with(tmp_path, "{max_label_width: 300}"))
+    p.write_text('procedure: p\nparameters:\n  s: {type: str, default: a}\nrequires: [imu]\nsteps:\n'
+                 '  - record: {duration: 1 s, label: "x{s:>90}"}\n', encoding="utf-8")
+    rc, _ = validate(capsys, p)
     assert rc == 0
+    rc, err = validate(capsys, p, rig_with(tmp_path, "{max_label_width: 50}"))
+    assert rc == 2 and "width 90 in '>90' is above 50 (limits.max_label_width)" in err
+    # a wider label passes the width limit it is given but not the rule for names that become paths
+    p.write_text('procedure: p\nparameters:\n  s: {type: str, default: a}\nrequires: [imu]\nsteps:\n'
+                 '  - record: {duration: 1 s, label: "x{s:>300}"}\n', encoding="utf-8")
+    rc, err = validate(capsys, p, rig_with(tmp_path, "{max_label_width: 300}"))
+    assert rc == 2 and "is 301 characters long, more than 100" in err
 
 
 def test_the_real_procedures_are_far_inside_the_limits():
