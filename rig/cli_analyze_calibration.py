@@ -239,6 +239,18 @@ def _detection(p: argparse.ArgumentParser, threshold: float) -> None:
                    help="movements closer than this merge into one (default 0.5 s)")
 
 
+def _one_orientation(p: argparse.ArgumentParser, bias_flag: str, bias_what: str) -> None:
+    """The options of a quiet recording in one orientation: sections, levelling and the bias limits."""
+    p.add_argument("--section-s", type=float, default=60.0, help="section length (default 60 s: 6001 points at 100 Hz)")
+    p.add_argument("--points", type=int, help="section length in points (overrides --section-s)")
+    p.add_argument("--level-tol-deg", type=float, default=None, help="levelling tolerance (default: rig file)")
+    p.add_argument("--sensors", type=Path, default=None,
+                   help="sensor inventory whose data sheet bounds the bias (default: the run's own, else "
+                        "config/sensors.yaml)")
+    p.add_argument(bias_flag, type=float, default=None,
+                   help=f"{bias_what} (default: the data sheet's; 0: none known, the result is indicative)")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's subcommands to ``rig analyze``."""
     p = sub.add_parser("tilt", help="FOG scale factor from tilt-table steps (counts per rad/s)")
@@ -275,17 +287,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("earth-rotation", help="FOG scale factors against the earth's rotation")
     _common(p)
     p.add_argument("--latitude", type=float, default=None, help="site latitude in degrees (default: rig file)")
-    p.add_argument("--section-s", type=float, default=60.0, help="section length (default 60 s: 6001 points at 100 Hz)")
-    p.add_argument("--points", type=int, help="section length in points (overrides --section-s)")
     p.add_argument("--channels", default="HJX,HJY,HJZ", help="horizontal,horizontal,vertical (default HJX,HJY,HJZ)")
-    p.add_argument("--latitude-tol-deg", type=float, default=None, help="latitude tolerance (default 0.01°)")
-    p.add_argument("--level-tol-deg", type=float, default=None, help="levelling tolerance (default: rig file)")
-    p.add_argument("--sensors", type=Path, default=None,
-                   help="sensor inventory whose data sheet bounds the bias (default: the run's own, else "
-                        "config/sensors.yaml)")
-    p.add_argument("--bias-tol-deg-h", type=float, default=None,
-                   help="gyro turn-on bias limit in deg/h (default: the data sheet's; 0: none known, the "
-                        "result is indicative)")
+    p.add_argument("--latitude-tol-deg", type=float, default=None, help="latitude tolerance (default: rig file)")
+    _one_orientation(p, "--bias-tol-deg-h", "gyro turn-on bias limit in deg/h")
     p.set_defaults(func=guarded("earth-rotation", _run_earth))
 
     p = sub.add_parser("gravity", help="vertical accelerometer scale factor against local gravity")
@@ -295,13 +299,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--g", type=float, default=None, help="local gravity in m/s² (default: the rig file's site)")
     p.add_argument("--g-tol", type=float, default=None,
                    help="tolerance of g in m/s² (default: the rig file's gravity_uncertainty)")
-    p.add_argument("--section-s", type=float, default=60.0, help="section length (default 60 s)")
-    p.add_argument("--points", type=int, help="section length in points (overrides --section-s)")
-    p.add_argument("--level-tol-deg", type=float, default=None, help="levelling tolerance (default: rig file)")
-    p.add_argument("--sensors", type=Path, default=None,
-                   help="sensor inventory whose data sheet bounds the bias (default: the run's own, else "
-                        "config/sensors.yaml)")
-    p.add_argument("--bias-tol", type=float, default=None,
-                   help="accelerometer turn-on bias limit in m/s² (default: the data sheet's; 0: none known, "
-                        "the result is indicative)")
+    _one_orientation(p, "--bias-tol", "accelerometer turn-on bias limit in m/s²")
     p.set_defaults(func=guarded("gravity", _run_gravity))
