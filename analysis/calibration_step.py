@@ -153,7 +153,8 @@ def step_scale_factor(
     # ~1 s of a movement that is ~1 count·s; finer "noise" than that is rounding, not motion.
     dets = [detect_motions(detection_signal(p.data, p.sampling_rate, opt.hp_s), p.sampling_rate, opt,
                            resolution=1.0) for p in pieces]
-    steps = finalize_steps(_all_steps(pieces, dets, opt), h_m, opt.outlier_sigma, opt.outlier_rel)
+    steps = finalize_steps(_all_steps(pieces, dets, opt), h_m, opt.outlier_sigma, opt.outlier_rel,
+                           height_unit="count·s²")
     summ = summarise(steps, channel)
     sf = summ.stats.mean
     wide = opt.model_copy(update={"guard_s": 2.0 * opt.guard_s})

@@ -169,7 +169,7 @@ def tilt_scale_factor(
         raise AnalysisInputError(f"input angle must be positive, got {theta:g} rad")
     dets = [detect_motions(p.data, p.sampling_rate, opt) for p in pieces]
     raw, angles = _all_steps(pieces, dets, opt, bias_order)
-    steps = finalize_steps(raw, theta, opt.outlier_sigma, opt.outlier_rel)
+    steps = finalize_steps(raw, theta, opt.outlier_sigma, opt.outlier_rel, height_unit="count·s")
     summ = summarise(steps, channel)
     sf = summ.stats.mean
     # the same movements with a doubled guard: how much the flat definition moves the result

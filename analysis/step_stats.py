@@ -35,8 +35,30 @@ def iso(t: float) -> str:
     return datetime.fromtimestamp(t, UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
+#: two neighbouring step sizes more than this factor apart are two set-ups, not scatter (the tilt table's
+#: steps scatter by 0.2 %, the manual step table's by a few per cent; the temperature set-up's steps
+#: are 3× the lever's)
+MIXED_SIZE_RATIO = 1.5
+
+
+def mixed_sizes(mags: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The two groups of step sizes when ``mags`` (per-step heights, signed by the movement) holds two,
+    each of at least three steps and a tenth of them; None when they are one set of steps (a few bumps
+    or go-and-returns are outliers, left to the outlier test)."""
+    pos = np.sort(mags[mags > 0])
+    least = max(3, int(np.ceil(0.1 * pos.size)))
+    if pos.size < 2 * least:
+        return None
+    ratios = pos[1:] / pos[:-1]
+    i = int(np.argmax(ratios))
+    if ratios[i] < MIXED_SIZE_RATIO or i + 1 < least or pos.size - (i + 1) < least:
+        return None
+    return pos[: i + 1], pos[i + 1:]
+
+
 def finalize_steps(
-    steps: Sequence[StepValue], input_value: float, outlier_sigma: float, outlier_rel: float
+    steps: Sequence[StepValue], input_value: float, outlier_sigma: float, outlier_rel: float,
+    height_unit: str = "",
 ) -> list[StepValue]:
     """Per-step scale factor sign·height/input, then reject gross outliers.
 
@@ -53,6 +75,16 @@ def finalize_steps(
     for i in measured:
         out[i].scale_factor = out[i].sign * (out[i].height or 0.0) / input_value
     mags = np.array([out[i].sign * (out[i].height or 0.0) for i in measured])
+    # steps of two sizes are recordings of two set-ups mixed (another lever, another step height): the
+    # outlier test would keep the larger group, whichever it is, and divide it by the wrong input
+    if (groups := mixed_sizes(mags)) is not None:
+        small, large = groups
+        u = f" {height_unit}" if height_unit else ""
+        raise AnalysisInputError(
+            f"the {len(mags)} movements fall into two sizes: {small.size} of about {np.median(small):.4g}{u} "
+            f"and {large.size} of about {np.median(large):.4g}{u} (a factor {np.median(large) / np.median(small):.3g}):"
+            " recordings of two set-ups (another lever, table or step height) are mixed; select one set-up's "
+            "data (a run directory with --segment, or the files of one recording)")
     ok = robust_inliers(mags, outlier_sigma, outlier_rel)
     med = float(np.median(mags)) if mags.size else 0.0
     for i, good in zip(measured, ok, strict=True):

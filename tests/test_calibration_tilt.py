@@ -228,3 +228,19 @@ def test_uncertainty_budget_of_a_32_step_calibration():
     assert b.rounded_expanded >= 0.95 * b.expanded
     assert len(f"{b.rounded_expanded:.0f}".rstrip("0")) <= 2  # two significant digits
     assert abs(b.rounded_value - r.scale_factor) <= 0.5 * 10 ** (-b.decimals) + 1e-9
+
+
+def test_steps_of_two_set_ups_mixed_in_one_recording_are_refused():
+    """The lever set-up (8.23e-4 rad per step) and the temperature set-up (bridge on the table, three times
+    that) in one file: the outlier test used to keep the larger group and divide it by the lever's angle
+    (603300 ± 3400 for a truth of 201082, from the demo's HJY day files)."""
+    rng = np.random.default_rng(5)
+    lever = cs.tilt_counts(cs.plan_moves(8, rng), 100.0, theta=THETA, seed=21)
+    table = cs.tilt_counts(cs.plan_moves(24, rng), 100.0, theta=math.asin(1.0 / 405.0), seed=22)
+    pieces = _pieces(np.concatenate([lever, table]), 100.0)
+    with pytest.raises(AnalysisInputError, match=r"the 32 movements fall into two sizes: 8 of about 16\d\.\d "
+                                                  r"count·s and 24 of about 49\d\.\d count·s \(a factor 3\)"):
+        tilt_scale_factor(pieces)
+    # one set-up alone, however noisy its steps, is one set of steps
+    r = tilt_scale_factor(_pieces(table, 100.0), angle_rad=math.asin(1.0 / 405.0))
+    assert r.n_steps == 24
