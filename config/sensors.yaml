@@ -22,6 +22,15 @@ datasheet:
   accelerometer_misalignment: 2.5 mrad
   gyro_tempco: 20 ppm/K             # of the scale factor (Table 7 shows no trend over 14-56 C)
   accelerometer_tempco: 100 ppm/K
+# The model's response as every certificate's StationXML states it. No IMU50 data sheet was at hand,
+# so the lab assumes a response flat from DC to Nyquist: a sensor stage of the certified sensitivity
+# without poles or zeros, then the digitiser at the rig file's imu sample_rate (the simulator has no
+# filter either). With the data sheet, state its anti-alias filter, e.g. lowpass: {corner: 40 Hz, order: 4}
+# (Butterworth); the sensor stage then carries its poles.
+response:
+  source: "the lab's assumption (no manufacturer's data sheet at hand)"
+  sensitivity_frequency: 0.1 Hz    # inside the flat band of a DC-coupled sensor
+  lowpass: null
 sensors:
   - serial: "0024"
     channels:

@@ -431,6 +431,31 @@ class DataSheet(Strict):
                           source=self.source or "data sheet")
 
 
+class Lowpass(Strict):
+    """A low-pass of the model's response (its anti-alias filter), as a Butterworth of ``order`` poles."""
+
+    corner: PositiveFrequency
+    order: int = Field(ge=1, le=10)
+
+
+class ModelResponse(Strict):
+    """The model's response as each certificate's StationXML states it: a sensor stage with the
+    certified sensitivity at ``sensitivity_frequency`` (and the low-pass, where the model has one),
+    then the digitiser at the rig file's IMU sample rate."""
+
+    source: str = ""
+    sensitivity_frequency: PositiveFrequency = 0.1
+    lowpass: Lowpass | None = None
+
+    @model_validator(mode="after")
+    def _in_band(self) -> ModelResponse:
+        # the certified value is a DC sensor's: stated where the response is flat, below the low-pass
+        if self.lowpass is not None and self.lowpass.corner <= self.sensitivity_frequency:
+            raise ValueError(f"sensitivity_frequency {self.sensitivity_frequency:g} Hz is not below the low-pass "
+                             f"corner {self.lowpass.corner:g} Hz")
+        return self
+
+
 class SensorInventory(Strict):
     """The sensors the lab calibrates (``config/sensors.yaml``)."""
 
@@ -439,6 +464,7 @@ class SensorInventory(Strict):
     nominal_gyro_scale_factor: float = Field(201000.0, gt=0)
     nominal_accelerometer_scale_factor: float = Field(412000.0, gt=0)
     datasheet: DataSheet = DataSheet()
+    response: ModelResponse = ModelResponse()
     sensors: list[SensorSpec]
 
     def get(self, serial: str) -> SensorSpec:

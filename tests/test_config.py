@@ -60,3 +60,18 @@ def test_rig_file_errors_have_positions(write):
     text = str(exc.value)
     assert f"{p}:2:78: site.gravity: missing unit" in text
     assert f"{p}:4:58: unknown key 'colour'" in text
+
+
+def test_the_models_response_is_flat_and_a_lowpass_must_lie_above_the_sensitivity_frequency(repo, write):
+    response = load_sensors(repo / "config/sensors.yaml").response
+    assert response.lowpass is None and response.sensitivity_frequency == 0.1  # flat to Nyquist, assumed
+    assert "data sheet" in response.source
+    p = write(
+        "sensors.yaml",
+        """
+        response: {sensitivity_frequency: 1 Hz, lowpass: {corner: 0.5 Hz, order: 2}}
+        sensors: [{serial: "0001"}]
+        """,
+    )
+    with pytest.raises(DiagnosticError, match="sensitivity_frequency 1 Hz is not below the low-pass corner 0.5 Hz"):
+        load_sensors(p)

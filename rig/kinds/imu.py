@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from rig.procedure.plan import Action
 
 CHECK_SECONDS = 2.0
+DEFAULT_SAMPLE_RATE = 100.0  # Hz: the IMU50's output rate when the rig file states none
 
 
 class ImuConfig(InstrumentConfig):
@@ -30,6 +31,11 @@ class ImuConfig(InstrumentConfig):
 
     kind: Literal["imu"] = "imu"
     sample_rate: PositiveFrequency | None = None
+
+    @property
+    def output_rate(self) -> float:
+        """The rate the driver sets the IMU to (Hz): the rig file's, else the default."""
+        return self.sample_rate or DEFAULT_SAMPLE_RATE
 
 
 def plan_check(step: PlanStep, args: NoArgs) -> Planned:
@@ -47,7 +53,7 @@ async def run_check(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
 
 
 def make_driver(name: str, cfg: ImuConfig, url: str, clock: Clock) -> IMU50:
-    return IMU50(name, url, serial_settings(cfg), clock, sample_rate=cfg.sample_rate or 100.0,
+    return IMU50(name, url, serial_settings(cfg), clock, sample_rate=cfg.output_rate,
                  read_timeout=cfg.timeout)
 
 
