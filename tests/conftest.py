@@ -45,7 +45,8 @@ def pytest_asyncio_loop_factories(config: pytest.Config, item: pytest.Item):
 
 @pytest.fixture(scope="session")
 def run_sim_campaign():
-    """run(procedure, runs_dir, overrides) -> run directory of a completed run on the simulated rig."""
+    """run(procedure, runs_dir, overrides, **start_run_options) -> run directory of a completed run on the
+    simulated rig (e.g. ``on_engine=lambda e: sims.append(e.conn.sim)`` to reach its world)."""
     from drivers.virtual_time import run_virtual
     from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
     from rig.engine.operator import ScriptedOperator
@@ -53,13 +54,13 @@ def run_sim_campaign():
     from rig.procedure import load_plan
     from rig.procedure.resolver import parse_overrides
 
-    def run(procedure: Path, runs_dir: Path, overrides: list[str], sensor: str = "0083") -> Path:
+    def run(procedure: Path, runs_dir: Path, overrides: list[str], sensor: str = "0083", **kw) -> Path:
         rig, doc = load_rig_doc(DEFAULT_SIM_RIG)
         spec = load_sensors(DEFAULT_SENSORS).get(sensor)
         plan = load_plan(procedure, rig, rig_doc=doc, sensor=spec, overrides=parse_overrides(overrides))
         out = run_virtual(start_run(plan, rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS,
                                     sensor_serial=sensor, runs_dir=runs_dir, operator=ScriptedOperator(),
-                                    unattended=True))
+                                    unattended=True, **kw))
         assert out.status == "completed", f"run {out.status}: {out.message}"
         return out.run_dir
 

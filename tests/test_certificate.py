@@ -110,12 +110,13 @@ def test_stationxml_round_trips_and_equals_the_json(issued):
     js = Certificate.model_validate_json(paths["json"].read_text())
     assert js == cert
     got = {ch.code: ch for net in inv for sta in net for ch in sta}
-    assert set(got) == {a.channel for a in js.results} >= {"HJZ", "HNZ"}
+    assert {a.channel for a in js.results} >= {"HJZ", "HNZ"}
+    assert list(got) == js.item.channels == [m.channel for m in js.channel_metadata]  # every connected one
     for a in js.results:
         sens = got[a.channel].response.instrument_sensitivity
         assert sens.value == a.primary.scale_factor
-        assert sens.input_units == ("RAD/S" if a.channel.startswith("HJ") else "M/S**2")
-        assert sens.output_units == "COUNTS"
+        assert sens.input_units == ("rad/s" if a.channel.startswith("HJ") else "m/s**2")
+        assert sens.output_units == "count"
 
 
 def test_remove_sensitivity_gives_the_vertical_earth_rate(issued, campaign):

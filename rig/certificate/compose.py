@@ -39,6 +39,7 @@ from analysis.uncertainty import (
 from analysis.uncertainty import type_a_component as _type_a_line
 from rig.calibration_context import CalibrationContext
 from rig.certificate.beyond import collect_beyond
+from rig.certificate.channels import channel_metadata, imu_sample_rate
 from rig.certificate.limits import Limits, verdict
 from rig.certificate.model import (
     AxisResult,
@@ -604,6 +605,9 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
         decision_rule=limits.decision_rule, conformity=_conformity(axes, noise, limits), previous=previous,
         traceability=traceability, uncertainty_statement=STATEMENT_K2, statements=statements,
         software=_software(REPO_ROOT), data_files=_data_files(runs), beyond=collect_beyond(runs),
+        channel_metadata=channel_metadata([(r.run_id, r.events) for r in runs], connected=connected, axes=axes,
+                                          inventory=inventory, spec=spec, ctx=ctx,
+                                          sample_rate=imu_sample_rate([r.path / "rig.yaml" for r in runs])),
     )
 
 

@@ -268,10 +268,29 @@ class BeyondSection(BaseModel):
     crosschecks: list[CrossCheck] = []
 
 
+class ChannelMetadata(BaseModel):
+    """One connected channel as the certificate's StationXML states it."""
+
+    channel: str
+    quantity: Literal["rotation rate", "acceleration"]
+    input_units: Literal["rad/s", "m/s**2"]
+    sensitivity: float  # counts per input unit
+    sensitivity_frequency: float  # Hz
+    calibrated: bool  # False: the inventory's value, no method of these runs calibrated the channel
+    sensitivity_note: str  # where the sensitivity comes from
+    sample_rate: float  # Hz, the rig file's IMU sample rate
+    lowpass_corner: float | None = None  # Hz: a Butterworth low-pass of the model's response
+    lowpass_order: int | None = None
+    response_note: str
+    azimuth: float | None  # degrees clockwise from north (None: not stated)
+    dip: float | None  # degrees down from the horizontal (None: not stated)
+    orientation_note: str  # which mounting, and the convention
+
+
 class Certificate(BaseModel):
     """One calibration certificate of one sensor."""
 
-    schema_version: int = 1
+    schema_version: int = 2  # 2: channel_metadata (the StationXML's channels)
     title: str = "Calibration Certificate"
     number: str
     # "PROVISIONAL — run … not complete": made with a run still running or interrupted (shown on every page)
@@ -297,5 +316,6 @@ class Certificate(BaseModel):
     software: dict[str, str]
     data_files: list[DataFile]
     beyond: BeyondSection | None = None
+    channel_metadata: list[ChannelMetadata] = []  # every connected channel, as the StationXML states it
     signatories: list[Signatory] = Field(default_factory=lambda: [Signatory(role="Calibrated by"),
                                                                    Signatory(role="Authorised signatory")])

@@ -1,14 +1,17 @@
-"""The certificate's scale factors as StationXML (ObsPy ``Inventory``).
+"""The certificate's channels as StationXML (ObsPy ``Inventory``).
 
-One channel per calibrated axis, with the certified scale factor as its instrument sensitivity in
-counts per input unit: rad/s for the FOGs (HJ*), m/s**2 for the accelerometers (HN*). Both are DC
-sensors with a flat response, so the sensitivity is given at a low frequency (0.1 Hz). ``Stream.
-remove_sensitivity(inventory)`` then gives physical units, and ObsPy's PPSD accepts the recordings
-(for RAD/S it warns that evalresp does not know the unit and uses the response as it is, which is what
-a flat rate sensor needs).
+Every connected channel of the unit (:mod:`rig.certificate.channels`), in rad/s (HJ*, rotation rate)
+or m/s**2 (HN*), with the certified sensitivity in counts per unit at the stated frequency (the
+inventory's value, flagged as not calibrated, for a channel no method calibrated), the orientation of
+the recorded mounting, and the response the inventory states for the model: a sensor stage (input unit
+to counts, the sensitivity, the low-pass's poles where the model has one) and the digitiser (counts,
+gain 1, at the rig file's IMU sample rate). ``Stream.remove_sensitivity(inventory)`` gives physical
+units.
 """
 
 from __future__ import annotations
+
+import cmath
 
 from obspy import UTCDateTime
 from obspy.core.inventory import (
@@ -21,46 +24,71 @@ from obspy.core.inventory import (
     Site,
     Station,
 )
-from obspy.core.inventory.response import PolesZerosResponseStage
+from obspy.core.inventory.response import CoefficientsTypeResponseStage, PolesZerosResponseStage
+from scipy import signal
 
-from rig.certificate.model import Certificate
+from rig.certificate.model import Certificate, ChannelMetadata
 
-SENSITIVITY_FREQUENCY = 0.1  # Hz: inside the flat band of a DC-coupled sensor
-# orientation of the IMU50 axes in the sensor frame as mounted level (X north, Y east, Z up)
-_ORIENT = {"X": (0.0, 0.0), "Y": (90.0, 0.0), "Z": (0.0, -90.0)}
+COUNT = "count"  # FDSN's unit name of digital counts
+_DESCRIPTION = {"rad/s": "rotation rate", "m/s**2": "acceleration"}
 
 
-def inventory_of(cert: Certificate, sampling_rate: float = 100.0) -> Inventory:
-    """The Inventory of the certified channels of the certificate's sensor."""
+class CertificateMetadataError(ValueError):
+    """A certificate (or StationXML) cannot give what is asked of it."""
+
+
+def inventory_of(cert: Certificate) -> Inventory:
+    """The Inventory of every connected channel of the certificate's sensor."""
+    if not cert.channel_metadata:
+        raise CertificateMetadataError(
+            f"certificate {cert.number} (schema {cert.schema_version}) has no channel metadata: issue it again")
     net_code, sta_code, loc = cert.item.station.split(".")
     start = UTCDateTime(cert.dates.calibration_start)
     lab = cert.laboratory
-    channels = []
-    for a in cert.results:
-        sf = a.primary.scale_factor
-        units = "RAD/S" if a.input_units == "rad/s" else "M/S**2"
-        description = "rotation rate" if a.input_units == "rad/s" else "acceleration"
-        sens = InstrumentSensitivity(value=sf, frequency=SENSITIVITY_FREQUENCY, input_units=units,
-                                     output_units="COUNTS", input_units_description=description,
-                                     output_units_description="digital counts")
-        # a flat analogue stage (no poles, no zeros): StationXML keeps its units, which a bare gain
-        # stage would lose (ObsPy then warns and guesses them)
-        stage = PolesZerosResponseStage(
-            stage_sequence_number=1, stage_gain=sf, stage_gain_frequency=SENSITIVITY_FREQUENCY, input_units=units,
-            output_units="COUNTS", pz_transfer_function_type="LAPLACE (RADIANS/SECOND)", normalization_frequency=
-            SENSITIVITY_FREQUENCY, zeros=[], poles=[], normalization_factor=1.0)
-        az, dip = _ORIENT[a.channel[-1]]
-        channels.append(Channel(
-            code=a.channel, location_code=loc, latitude=lab.latitude_deg, longitude=lab.longitude_deg,
-            elevation=lab.height_m, depth=0.0, azimuth=az, dip=dip, sample_rate=sampling_rate, start_date=start,
-            sensor=Equipment(type="FOG" if a.input_units == "rad/s" else "MEMS accelerometer",
-                             manufacturer=cert.item.manufacturer, model=cert.item.model,
-                             serial_number=cert.item.serial),
-            response=Response(instrument_sensitivity=sens, response_stages=[stage]),
-            comments=[], description=f"{a.primary.method}: {a.primary.result} {a.primary.unit} (k = 2), "
-                                     f"certificate {cert.number}",
-        ))
+    channels = [
+        Channel(code=m.channel, location_code=loc, latitude=lab.latitude_deg, longitude=lab.longitude_deg,
+                elevation=lab.height_m, depth=0.0, azimuth=m.azimuth, dip=m.dip, sample_rate=m.sample_rate,
+                start_date=start, description=_description(cert, m), response=_response(m),
+                sensor=Equipment(type="FOG" if m.input_units == "rad/s" else "MEMS accelerometer",
+                                 manufacturer=cert.item.manufacturer, model=cert.item.model,
+                                 serial_number=cert.item.serial))
+        for m in cert.channel_metadata]
     station = Station(code=sta_code, latitude=lab.latitude_deg, longitude=lab.longitude_deg, elevation=lab.height_m,
                       channels=channels, start_date=start, site=Site(name=lab.site), description=lab.site)
     network = Network(code=net_code, stations=[station], description=lab.name)
     return Inventory(networks=[network], source=f"Sixcal certificate {cert.number}")
+
+
+def _description(cert: Certificate, m: ChannelMetadata) -> str:
+    return (f"{m.quantity} in {m.input_units}, certificate {cert.number}. Sensitivity {m.sensitivity:.6g} counts per "
+            f"{m.input_units} at {m.sensitivity_frequency:g} Hz: {m.sensitivity_note}. Response: {m.response_note}. "
+            f"Orientation: {m.orientation_note}.")
+
+
+def _response(m: ChannelMetadata) -> Response:
+    f0 = m.sensitivity_frequency
+    poles: list[complex] = []
+    norm = 1.0
+    if m.lowpass_corner is not None and m.lowpass_order is not None:
+        _, p, _ = signal.buttap(m.lowpass_order)
+        poles = [complex(q) * 2.0 * cmath.pi * m.lowpass_corner for q in p]
+        # A0 makes the stage's shape 1 at the sensitivity frequency, so its gain is the sensitivity there
+        s = 2j * cmath.pi * f0
+        for q in poles:
+            norm *= abs(s - q)
+    # the IMU50 digitises inside the sensor: its analogue signal is not documented, so the sensor stage
+    # goes from the input unit to counts and the digitiser stage (gain 1) states the output rate
+    sensor = PolesZerosResponseStage(
+        stage_sequence_number=1, stage_gain=m.sensitivity, stage_gain_frequency=f0, input_units=m.input_units,
+        output_units=COUNT, input_units_description=_DESCRIPTION[m.input_units],
+        output_units_description="digital counts", pz_transfer_function_type="LAPLACE (RADIANS/SECOND)",
+        normalization_frequency=f0, zeros=[], poles=poles, normalization_factor=norm, name="sensor")
+    digitiser = CoefficientsTypeResponseStage(
+        stage_sequence_number=2, stage_gain=1.0, stage_gain_frequency=f0, input_units=COUNT, output_units=COUNT,
+        cf_transfer_function_type="DIGITAL", numerator=[1.0], denominator=[], decimation_input_sample_rate=
+        m.sample_rate, decimation_factor=1, decimation_offset=0, decimation_delay=0.0, decimation_correction=0.0,
+        name="digitiser")
+    sens = InstrumentSensitivity(value=m.sensitivity, frequency=f0, input_units=m.input_units, output_units=COUNT,
+                                 input_units_description=_DESCRIPTION[m.input_units],
+                                 output_units_description="digital counts")
+    return Response(instrument_sensitivity=sens, response_stages=[sensor, digitiser])
