@@ -1,10 +1,11 @@
 """The certificate's StationXML in the seismology toolchain (issue 25): it validates against the FDSN
-schema with every connected channel, ``remove_sensitivity`` gives back the simulator's input within U,
-and a rotation of the simulated sensor about a known axis reads back with its sign and azimuth through
-ObsPy."""
+schema with every connected channel, ObsPy's PPSD (as ``ppsd_arguments`` sets it up) agrees with
+``rig analyze psd``, ``remove_sensitivity`` gives back the simulator's input within U, and a rotation of
+the simulated sensor about a known axis reads back with its sign and azimuth through ObsPy."""
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import shutil
@@ -14,11 +15,13 @@ import numpy as np
 import pytest
 from obspy import Stream, UTCDateTime, read, read_inventory
 from obspy.io.stationxml.core import validate_stationxml
+from obspy.signal import PPSD
 
 from drivers.sim.world import EARTH_RATE
 from rig.certificate.compose import Issue, compose
 from rig.certificate.limits import default_limits_path, load_limits
 from rig.certificate.stationxml import inventory_of
+from rig.cli import main
 from rig.cli_certificate import issue_certificate
 from rig.config import CHANNELS, DEFAULT_SENSORS, REPO_ROOT, load_sensors
 from rig.engine.events import SegmentStart
@@ -48,6 +51,12 @@ def campaign(runs, run_sim_campaign):
 def issued(campaign, tmp_path_factory):
     cert, paths = issue_certificate([campaign[0]], out_dir=tmp_path_factory.mktemp("issued"))
     return cert, read_inventory(str(paths["xml"])), paths["xml"]
+
+
+@pytest.fixture(scope="module")
+def noise_run(campaign, runs, run_sim_campaign) -> Path:
+    """Three hours of self-noise of the same unit, after the certificate's calibration began."""
+    return run_sim_campaign(REPO_ROOT / "procedures/self_noise.yaml", runs, ["duration=3 h"])
 
 
 def _segment(run: Path, label: str) -> tuple[UTCDateTime, UTCDateTime]:
@@ -109,14 +118,19 @@ def test_orientation_is_the_earth_references_mounting_and_right_handed(issued):
     assert "right-handed" in d and "right-hand rule" in d
 
 
-def test_a_lowpass_the_inventory_states_goes_into_the_sensor_stage(campaign, tmp_path):
+@pytest.mark.filterwarnings("ignore:The unit 'RAD/S' is not known to ObsPy")  # evalresp's rad/s: as it is
+def test_the_inventorys_lowpass_and_nc_channels_reach_the_stationxml(campaign, tmp_path):
     run = tmp_path / campaign[0].name
     shutil.copytree(campaign[0], run)
     sensors = run / "sensors.yaml"
-    sensors.write_text(sensors.read_text().replace("  lowpass: null", "  lowpass: {corner: 20 Hz, order: 4}"))
+    text = sensors.read_text().replace("  lowpass: null", "  lowpass: {corner: 20 Hz, order: 4}")
+    hnx = "HNX: {scale_factor: 411917, std: 17381, source: Table 4}"  # 0083's
+    assert text.count(hnx) == 1
+    sensors.write_text(text.replace(hnx, "HNX: nc"))
     cert = compose([run], limits=load_limits(LIMITS), limits_path=LIMITS, history=None,
                    issue=Issue(number="TEST", issued="2026-01-01"))
     inv = inventory_of(cert)
+    assert [c.code for c in inv[0][0]] == ["HJX", "HJY", "HJZ", "HNY", "HNZ"]  # 'nc': not in the StationXML
     resp = inv.get_response(f"{cert.item.station}.HJX", UTCDateTime(cert.dates.calibration_end))
     sensor = resp.response_stages[0]
     assert len(sensor.poles) == 4 and all(p.real < 0 for p in sensor.poles)
@@ -128,6 +142,71 @@ def test_a_lowpass_the_inventory_states_goes_into_the_sensor_stage(campaign, tmp
     out = tmp_path / "lowpass.xml"
     inv.write(str(out), format="STATIONXML")
     assert validate_stationxml(str(out)) == (True, ())
+
+
+# --------------------------------------------------------------------------------------- PPSD
+def _our_psd(run: Path, channel: str, scale: float, capsys) -> tuple[np.ndarray, np.ndarray]:
+    # PPSD's resolution (2^16 points of a one-hour segment: 655.36 s) and no low-pass (PPSD has none):
+    # with the paper's 163.84 s the lowest octave holds two bins beside DC, where the MEMS' slow noise
+    # leaks in through the Hann window's main lobe, and the 49 Hz low-pass takes 1.3 dB at 40 Hz
+    assert main(["analyze", "psd", str(run), "--channel", channel, "--scale", repr(scale),
+                 "--segment-seconds", "655.36", "--lowpass", "none", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    return np.asarray(out["frequency"]), np.asarray(out["psd"])
+
+
+def test_ppsd_and_rig_analyze_psd_agree_within_1_db_from_10_mhz_to_40_hz(issued, noise_run, capsys):
+    from rig.certificate.stationxml import ppsd_arguments
+
+    _, inv, _ = issued
+    t0, t1 = _segment(noise_run, "noise/ambient")
+    for ch in CHANNELS:
+        st = _read(noise_run, ch, t0, t1)
+        args = ppsd_arguments(inv, st[0].id)
+        assert args.get("special_handling") == ("ringlaser" if ch.startswith("HJ") else None)
+        ppsd = PPSD(st[0].stats, db_bins=(-200.0, -50.0, 0.1), **args)  # 0.1 dB: the binning costs < 0.05 dB
+        assert ppsd.add(st) and len(ppsd.times_processed) >= 4
+        periods, mean_db = ppsd.get_mean()
+        scale = inv.get_response(st[0].id, t0).instrument_sensitivity.value
+        f, p = _our_psd(noise_run, ch, scale, capsys)
+        f, db = f[1:], 10.0 * np.log10(p[1:])
+        compared = 0
+        for left, right, centre, theirs in zip(ppsd.period_bin_left_edges, ppsd.period_bin_right_edges, periods,
+                                               mean_db, strict=True):
+            if not 0.01 <= 1.0 / centre <= 40.0:
+                continue
+            # PPSD's smoothing: the mean in dB over the bins of the period band
+            ours = db[(1.0 / f >= left) & (1.0 / f <= right)].mean()
+            assert abs(ours - theirs) <= 1.0, f"{ch} at {1 / centre:.3g} Hz: ours {ours:.2f} dB, PPSD {theirs:.2f} dB"
+            compared += 1
+        assert compared >= 90  # every 1/8 octave over 12 octaves
+        if ch.startswith("HJ"):  # the rate, flat: not (2πf)² times it
+            assert np.ptp(mean_db[(1.0 / periods >= 0.01) & (1.0 / periods <= 40.0)]) < 2.0
+            assert -123.0 < float(np.median(mean_db)) < -119.0
+
+
+def test_ppsd_arguments_name_what_is_missing(issued):
+    from rig.certificate.stationxml import CertificateMetadataError, ppsd_arguments
+
+    cert, _, xml = issued
+    hjz = ppsd_arguments(str(xml), f"{cert.item.station}.HJZ")  # a path will do
+    assert hjz["metadata"]["sensitivity"] == next(a for a in cert.results if a.channel == "HJZ").primary.scale_factor
+    with pytest.raises(CertificateMetadataError, match=r"XX.I0083.00.HJQ: no channel in the inventory \(channels: "
+                                                       r"XX.I0083.00.HJX, "):
+        ppsd_arguments(str(xml), "XX.I0083.00.HJQ")
+
+
+def test_the_readmes_ppsd_example_runs_as_written(issued, campaign, capsys, monkeypatch):
+    text = (REPO_ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    example = next(b for b in blocks if "ppsd_arguments" in b)
+    monkeypatch.chdir(campaign[0].parent.parent)  # the folder that holds runs/
+    exec(compile(example, "README.md (PPSD example)", "exec"), {})
+    out = capsys.readouterr().out
+    levels = [float(v) for v in re.findall(r"(-\d+\.\d) dB", out.split("HNZ")[0])]
+    # HJZ: the flat rate noise, -121.5 dB (8.4e-7 rad/s/√Hz), not its derivative (-133 to -72 dB); 10 minutes
+    # of noise/baseline here give three PPSD segments, so the lowest band scatters by a dB or two
+    assert len(levels) == 6 and all(-125.0 < v < -118.0 for v in levels)
 
 
 # --------------------------------------------------------------------------------------- remove_sensitivity

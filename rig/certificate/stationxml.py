@@ -1,4 +1,4 @@
-"""The certificate's channels as StationXML (ObsPy ``Inventory``).
+"""The certificate's channels as StationXML (ObsPy ``Inventory``), and the PPSD arguments that go with it.
 
 Every connected channel of the unit (:mod:`rig.certificate.channels`), in rad/s (HJ*, rotation rate)
 or m/s**2 (HN*), with the certified sensitivity in counts per unit at the stated frequency (the
@@ -6,14 +6,16 @@ inventory's value, flagged as not calibrated, for a channel no method calibrated
 the recorded mounting, and the response the inventory states for the model: a sensor stage (input unit
 to counts, the sensitivity, the low-pass's poles where the model has one) and the digitiser (counts,
 gain 1, at the rig file's IMU sample rate). ``Stream.remove_sensitivity(inventory)`` gives physical
-units.
+units; ObsPy's PPSD needs :func:`ppsd_arguments` for the rotation-rate channels.
 """
 
 from __future__ import annotations
 
 import cmath
+from pathlib import Path
+from typing import Any
 
-from obspy import UTCDateTime
+from obspy import UTCDateTime, read_inventory
 from obspy.core.inventory import (
     Channel,
     Equipment,
@@ -92,3 +94,42 @@ def _response(m: ChannelMetadata) -> Response:
                                  input_units_description=_DESCRIPTION[m.input_units],
                                  output_units_description="digital counts")
     return Response(instrument_sensitivity=sens, response_stages=[sensor, digitiser])
+
+
+def ppsd_arguments(inventory: Inventory | str | Path, seed_id: str, time: UTCDateTime | None = None) -> dict[str, Any]:
+    """ObsPy ``PPSD``'s metadata arguments for channel ``seed_id`` of a certificate's StationXML:
+    ``PPSD(tr.stats, **ppsd_arguments(inv, tr.id))``.
+
+    A rotation-rate channel (rad/s) must not be given as ``metadata=inventory``: PPSD takes every
+    channel for a seismometer and differentiates, so it returns rotational acceleration, (2πf)² times
+    the rate PSD (20 dB a decade). It needs ``special_handling="ringlaser"``, which divides by the
+    sensitivity and nothing else; that mode takes the metadata as a plain dict (an Inventory raises a
+    TypeError), and ObsPy 1.5 reads poles, zeros and gain from the dict too, so a flat unit response
+    goes with the sensitivity. (A low-pass in the response is then not corrected: read such a PSD below
+    its corner.) An accelerometer (m/s**2) takes the Inventory as it is: evalresp knows the unit.
+    ``time`` picks the epoch when the inventory has several for the channel.
+    """
+    inv = inventory if isinstance(inventory, Inventory) else read_inventory(str(inventory))
+    response = _response_of(inv, seed_id, time)
+    sens = response.instrument_sensitivity
+    units = (sens.input_units or "").lower() if sens is not None else ""
+    if units == "rad/s":
+        assert sens is not None
+        return {"metadata": {"sensitivity": float(sens.value), "gain": 1.0, "poles": [], "zeros": []},
+                "special_handling": "ringlaser"}
+    if units == "m/s**2":
+        return {"metadata": inv}
+    raise CertificateMetadataError(f"{seed_id}: input units {units or 'not stated'!r}; a certificate's channels are "
+                                   "in rad/s or m/s**2")
+
+
+def _response_of(inv: Inventory, seed_id: str, time: UTCDateTime | None) -> Response:
+    if time is not None:
+        return inv.get_response(seed_id, time)
+    net, sta, loc, cha = seed_id.split(".")
+    epochs = [c for n in inv.select(network=net, station=sta, location=loc, channel=cha) for s in n for c in s]
+    if len(epochs) != 1:
+        have = ", ".join(inv.get_contents()["channels"]) or "none"
+        what = "no channel" if not epochs else f"{len(epochs)} epochs of the channel (give time)"
+        raise CertificateMetadataError(f"{seed_id}: {what} in the inventory (channels: {have})")
+    return epochs[0].response
