@@ -127,6 +127,7 @@ class AllanResult(BaseModel):
     sampling_rate: float
     n_samples: int = Field(description="samples used, all pieces together")
     n_pieces: int = 1
+    piece_samples: list[int] = Field(default_factory=list, description="samples of each piece, in order")
     data_type: DataType = "rate"
     unit: str = "counts"
 
@@ -214,5 +215,18 @@ def allan_deviation(data: np.ndarray | Sequence[np.ndarray], sampling_rate: floa
         adev=a_dev.tolist(), adev_lo=a_lo.tolist(), adev_hi=a_hi.tolist(), adev_edf=a_edf.tolist(),
         mdev=m_dev.tolist(), mdev_lo=m_lo.tolist(), mdev_hi=m_hi.tolist(), mdev_edf=m_edf.tolist(),
         alpha=alpha.tolist(), alpha_method=alpha_method, n_terms=a_cnt.astype(int).tolist(), ci=ci, sampling_rate=sampling_rate,
-        n_samples=int(total), n_pieces=len(pieces), data_type=data_type, unit=unit,
+        n_samples=int(total), n_pieces=len(pieces), piece_samples=lengths, data_type=data_type, unit=unit,
     )
+
+
+def edf_for_alphas(res: AllanResult, alphas: Sequence[int], *, modified: bool = False) -> np.ndarray:
+    """The EDF of each τ of ``res`` had its noise exponent been ``alphas`` (one per τ), summed over the
+    pieces as ``allan_deviation`` sums them: for a fit whose model says which noise dominates where,
+    where the identification from a handful of τ-averages cannot."""
+    lengths = res.piece_samples or [res.n_samples]
+    extra = 1 if res.data_type == "rate" else 0  # rate samples integrate to one more phase point
+    out = np.zeros(len(res.m))
+    for i, (m, a) in enumerate(zip(res.m, alphas, strict=True)):
+        out[i] = sum(edf_greenhall(int(a), int(m), n + extra, modified=modified)
+                     for n in lengths if int(m) <= n // 4)
+    return out

@@ -1,17 +1,25 @@
-"""Noise types from an Allan deviation curve (paper §2.3, Table 1) and IEEE Std 952 coefficients.
+"""Noise types from an Allan deviation curve (paper §2.3) and IEEE Std 952 coefficients.
 
 1. The log-log OADEV curve is cut into straight sections by dynamic programming: each section is a
    weighted least-squares line, weights from the EDF of each point (var(log10 σ̂) ≈ 1/(2·edf·ln²10))
    plus a model floor ``MODEL_SIGMA`` (real curves bend between power laws), and every extra section
    costs ``SECTION_PENALTY`` (in χ² units), so only slope changes the data really show make sections.
 2. Each section's fitted slope is rounded to the nearest half integer; neighbours with the same rounded
-   slope are merged and refitted. The rounded slope names the noise type (Table 1). A −1 section is
-   split by the slope of the modified ADEV over the same τ: −1.5 white angle/velocity, −1 flicker
-   angle/velocity or quantisation (Table 1 gives both the modified slope −1).
-3. IEEE 952 read-offs, each from a fixed-slope weighted fit over its section: angle/velocity random
-   walk N = σ(1 s) on the −½ line, bias instability B = σ_min/0.664 (σ_min, τ_min the minimum of the
-   curve in the flat section; 0.664 = √(2 ln2/π)), rate/acceleration random walk K = σ(3 s) on the +½
-   line; also quantisation Q = σ(√3 s) on the −1 line and rate ramp R = σ(√2 s) on the +1 line.
+   slope are merged and refitted. The rounded slopes of the ADEV and of the modified ADEV over the same
+   τ name the noise type (``NOISE_TABLE``, after IEEE Std 952-1997 Annex C and IEEE Std 1139-2008).
+   The paper's Table 1 differs in two rows, and those follow the standards here: quantization noise is
+   white angle noise (α = 2), whose modified slope is −3/2, not −1, so MDEV tells white angle noise
+   and quantization (−3/2) from flicker angle noise (−1) but not from each other; rate ramp has
+   α = −3 (S ∝ f⁻³, ADEV ∝ τ^+1), not −2, which is rate random walk's.
+3. The IEEE 952 coefficients Q, N, B, K, R with their uncertainties (or upper bounds) come from the
+   weighted fit of all five terms at once (``analysis.ieee952``), in ``NoiseTypes.fit``.
+4. Kept for comparison with the paper, the read-offs, each from a fixed-slope weighted fit over its
+   section: angle/velocity random walk N = σ(1 s) on the −½ line, bias instability B = σ_min/0.664
+   (σ_min, τ_min the minimum of the curve in the flat section; 0.664 = √(2 ln2/π)), rate/acceleration
+   random walk K = σ(3 s) on the +½ line; also quantisation Q = σ(√3 s) on the −1 line and rate ramp
+   R = σ(√2 s) on the +1 line. The minimum is where the white noise still adds to the flicker floor,
+   so B read there is high (19 % on 12 h of white plus flicker noise of equal weight at 900 s), and a
+   curve without a flat section gives none: the fit's B is the figure to quote.
 
 All values are in the unit of the Allan result (SI when the caller scaled counts to rad/s or m/s²):
 N in unit·√s, B in unit, K in unit/√s, Q in unit·s, R in unit/s.
@@ -20,27 +28,42 @@ N in unit·√s, B in unit, K in unit/√s, Q in unit·s, R in unit/s.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from pydantic import BaseModel
 
 from analysis.allan import AllanResult
+from analysis.ieee952 import BIAS_FACTOR, Ieee952Fit, fit_allan
 
 Quantity = Literal["rotation_rate", "acceleration"]
 
 MODEL_SIGMA = 0.01  # log10 units (2.3 %): how far a real curve may stray from a section's power law
 SECTION_PENALTY = 12.0  # χ² cost of one more section
 MIN_POINTS = 3
-BIAS_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)  # 0.664282
 
-_NAMES = {
-    # rounded OADEV slope → (gyro name, accelerometer name, generic name, PSD slope α of Table 1)
-    -0.5: ("angle random walk", "velocity random walk", "angle/velocity random walk", 0),
-    0.0: ("bias instability", "bias instability", "bias instability", -1),
-    0.5: ("rate random walk", "acceleration random walk", "rate/acceleration random walk", -2),
-    1.0: ("rate ramp", "acceleration ramp", "rate ramp", -2),
-}
+
+class NoiseKind(NamedTuple):
+    """One power-law noise: its rate PSD exponent α (S_y ∝ f^α) and the log-log slopes it gives."""
+
+    alpha: int
+    adev_slope: float  # σ_ADEV ∝ τ^μ
+    mdev_slope: float  # σ_MDEV ∝ τ^μ'
+    names: tuple[str, str, str]  # gyro, accelerometer, either
+
+
+#: IEEE Std 952-1997 Annex C (gyro terms) and IEEE Std 1139-2008 (α, μ of the Allan and modified Allan
+#: variance): ADEV ∝ τ^((−α−1)/2) for −3 ≤ α < 1 and τ^−1 for α = 1, 2; MDEV ∝ τ^((−α−1)/2) for
+#: −3 ≤ α ≤ 1 and τ^−3/2 for α = 2
+NOISE_TABLE: tuple[NoiseKind, ...] = (
+    NoiseKind(2, -1.0, -1.5, ("white angle noise (quantization)", "white velocity noise (quantization)",
+                              "white angle/velocity noise (quantization)")),
+    NoiseKind(1, -1.0, -1.0, ("flicker angle noise", "flicker velocity noise", "flicker angle/velocity noise")),
+    NoiseKind(0, -0.5, -0.5, ("angle random walk", "velocity random walk", "angle/velocity random walk")),
+    NoiseKind(-1, 0.0, 0.0, ("bias instability", "bias instability", "bias instability")),
+    NoiseKind(-2, 0.5, 0.5, ("rate random walk", "acceleration random walk", "rate/acceleration random walk")),
+    NoiseKind(-3, 1.0, 1.0, ("rate ramp", "acceleration ramp", "rate/acceleration ramp")),
+)
 
 
 class NoiseSection(BaseModel):
@@ -50,16 +73,19 @@ class NoiseSection(BaseModel):
     tau_max: float
     slope: float  # fitted
     rounded_slope: float  # to the nearest half integer
-    mdev_slope: float | None  # fitted over the same τ, reported for −1 sections
+    mdev_slope: float | None  # fitted over the same τ
+    rounded_mdev_slope: float | None = None  # to the nearest half integer
     noise_type: str
-    psd_slope: int | None  # α of Table 1
+    psd_slope: int | None  # α (IEEE 1139) of the identified type
     n_points: int
 
 
 class NoiseTypes(BaseModel):
-    """Sections with their noise types and the IEEE 952 coefficients (None where a term is absent)."""
+    """Sections with their noise types, the fitted IEEE 952 coefficients (``fit``) and, for comparison
+    with the paper, the coefficients read at a slope (None where no section has that slope)."""
 
     sections: list[NoiseSection]
+    fit: Ieee952Fit | None = None  # None: too few τ for five terms
     arw: float | None  # N, unit·√s
     bias_instability: float | None  # B = σ_min/0.664, unit
     bias_instability_sigma_min: float | None
@@ -118,17 +144,22 @@ def _segment(u: np.ndarray, w: np.ndarray, wt: np.ndarray) -> list[tuple[int, in
     return cuts[::-1]
 
 
-def _name(rounded: float, mdev_slope: float | None, quantity: Quantity | None) -> tuple[str, int | None]:
+def classify(adev_slope: float, mdev_slope: float | None, quantity: Quantity | None = None) -> tuple[str, int | None]:
+    """The noise type (name, α) of ``NOISE_TABLE`` whose ADEV and MDEV slopes are nearest the given ones.
+
+    The ADEV slope, rounded to the nearest half integer, picks the rows; where two share it (−1: white
+    and flicker angle noise), the MDEV slope decides, and without one the name says both.
+    """
     k = {"rotation_rate": 0, "acceleration": 1}.get(quantity or "", 2)
-    if rounded == -1.0:
-        angle = ("angle", "velocity", "angle/velocity")[k]
-        if mdev_slope is not None and mdev_slope < -1.25:
-            return f"white {angle} noise", 2
-        return f"flicker {angle} noise or quantization", 1
-    if rounded in _NAMES:
-        entry = _NAMES[rounded]
-        return entry[k], entry[3]
-    return f"unidentified (slope {rounded:+.1f})", None
+    rounded = round(2.0 * adev_slope) / 2.0
+    rows = [r for r in NOISE_TABLE if r.adev_slope == rounded]
+    if not rows:
+        return f"unidentified (slope {rounded:+.1f})", None
+    if len(rows) > 1:
+        if mdev_slope is None or not math.isfinite(mdev_slope):
+            return " or ".join(r.names[k] for r in rows), None
+        rows = [min(rows, key=lambda r: abs(r.mdev_slope - mdev_slope))]
+    return rows[0].names[k], rows[0].alpha
 
 
 def _local_slopes(u: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -190,12 +221,13 @@ def identify_noise(allan: AllanResult, quantity: Quantity | None = None) -> Nois
         slope = _line(u[i:j], w[i:j], wt[i:j])[0] if j - i >= 2 else float("nan")
         rounded = round(2.0 * slope) / 2.0 if math.isfinite(slope) else float("nan")
         m_slope = None
-        if rounded == -1.0 and j - i >= 2 and np.all(np.isfinite(wm[i:j])):
+        if j - i >= 2 and np.all(np.isfinite(wm[i:j])):
             m_slope = _line(u[i:j], wm[i:j], wt_m[i:j])[0]
-        name, alpha = _name(rounded, m_slope, quantity)
+        name, alpha = classify(slope, m_slope, quantity) if math.isfinite(slope) else ("unidentified", None)
         sections.append(NoiseSection(tau_min=float(tau[i]), tau_max=float(tau[j - 1]), slope=float(slope),
-                                     rounded_slope=float(rounded), mdev_slope=m_slope, noise_type=name,
-                                     psd_slope=alpha, n_points=j - i))
+                                     rounded_slope=float(rounded), mdev_slope=m_slope,
+                                     rounded_mdev_slope=None if m_slope is None else round(2.0 * m_slope) / 2.0,
+                                     noise_type=name, psd_slope=alpha, n_points=j - i))
 
     def first(rounded: float) -> tuple[int, int] | None:
         for (i, j, _), sec in zip(merged, sections, strict=True):
@@ -229,16 +261,19 @@ def identify_noise(allan: AllanResult, quantity: Quantity | None = None) -> Nois
         s_min, t_min = float(dev[k]), float(tau[k])
         b = s_min / BIAS_FACTOR
         break
-    return NoiseTypes(sections=sections, arw=arw, bias_instability=b, bias_instability_sigma_min=s_min,
+    return NoiseTypes(sections=sections, fit=fit_allan(allan), arw=arw, bias_instability=b, bias_instability_sigma_min=s_min,
                       bias_instability_tau=t_min, rrw=rrw, quantization=q, rate_ramp=ramp,
                       unit=allan.unit, quantity=quantity)
 
 
 DEG = 180.0 / math.pi
 
+#: coefficient → key of the unit conversion below
+_CONV_KEY = {"Q": "q", "N": "arw", "B": "bias", "K": "rrw", "R": "ramp"}
 
-def _human(nt: NoiseTypes) -> list[str]:
-    lines: list[str] = []
+
+def _conversions(nt: NoiseTypes) -> tuple[dict[str, tuple[float, str]], dict[str, str]]:
+    """Factors to the units engineers quote (when the unit is SI) and the names of the five terms."""
     unit = nt.unit
     if nt.quantity == "rotation_rate" and unit == "rad/s":
         conv = {
@@ -246,19 +281,44 @@ def _human(nt: NoiseTypes) -> list[str]:
             "rrw": (DEG * 3600.0 * 60.0, "deg/h/√h"), "q": (DEG * 3600.0, "arcsec"),
             "ramp": (DEG * 3600.0 * 3600.0, "deg/h²"),
         }
-        names = ("angle random walk", "rate random walk")
+        names = {"Q": "quantization", "N": "angle random walk", "B": "bias instability",
+                 "K": "rate random walk", "R": "rate ramp"}
     elif nt.quantity == "acceleration" and unit == "m/s^2":
         conv = {
             "arw": (60.0, "m/s/√h"), "bias": (1e6 / 9.80665, "µg"), "rrw": (60.0, "m/s²/√h"),
             "q": (1.0, "m/s"), "ramp": (3600.0, "m/s²/h"),
         }
-        names = ("velocity random walk", "acceleration random walk")
+        names = {"Q": "quantization", "N": "velocity random walk", "B": "bias instability",
+                 "K": "acceleration random walk", "R": "acceleration ramp"}
     else:
         conv = {
             "arw": (1.0, f"{unit}·√s"), "bias": (1.0, unit), "rrw": (1.0, f"{unit}/√s"),
             "q": (1.0, f"{unit}·s"), "ramp": (1.0, f"{unit}/s"),
         }
-        names = ("angle/velocity random walk", "rate/acceleration random walk")
+        names = {"Q": "quantization", "N": "angle/velocity random walk", "B": "bias instability",
+                 "K": "rate/acceleration random walk", "R": "rate/acceleration ramp"}
+    return conv, names
+
+
+def _human(nt: NoiseTypes) -> list[str]:
+    conv, names = _conversions(nt)
+    lines: list[str] = []
+    if nt.fit is None:
+        lines.append("IEEE 952 fit: too few τ for the five terms")
+    else:
+        excl = (f"; τ left out (beyond the model): {', '.join(f'{t:g}' for t in nt.fit.excluded_taus)} s"
+                if nt.fit.excluded_taus else "")
+        lines.append(f"IEEE 952 fit of {len(nt.fit.taus)} octave-spaced τ, weighted by their EDF (χ²/dof "
+                     f"{nt.fit.chi2:.1f}/{nt.fit.dof}){excl}:")
+        for term, c in nt.fit.coefficients.items():
+            f, u = conv[_CONV_KEY[term]]
+            where = f"τ {c.tau_range[0]:g}–{c.tau_range[1]:g} s"
+            if c.value is not None and c.u is not None and c.lower is not None:
+                lines.append(f"  {names[term]} {term}: {c.value * f:.4g} ± {c.u * f:.2g} {u} (k = 1), "
+                             f"{100 * c.confidence:g} % [{c.lower * f:.4g}, {c.upper * f:.4g}] ({where})")
+            else:
+                lines.append(f"  {names[term]} {term}: < {c.upper * f:.3g} {u} ({100 * c.confidence:g} % upper "
+                             f"bound; not resolved, {where} constrain it)")
 
     def fmt(key: str, value: float | None) -> str:
         if value is None:
@@ -266,15 +326,16 @@ def _human(nt: NoiseTypes) -> list[str]:
         f, u = conv[key]
         return f"{value * f:.4g} {u}"
 
-    lines.append(f"{names[0]} (σ at τ=1 s on the −½ line): {fmt('arw', nt.arw)}")
+    lines.append("read at a slope (the paper's way, for comparison):")
+    lines.append(f"  {names['N']} (σ at τ=1 s on the −½ line): {fmt('arw', nt.arw)}")
     if nt.bias_instability is not None:
-        lines.append(f"bias instability (σ_min/0.664): {fmt('bias', nt.bias_instability)}"
+        lines.append(f"  bias instability (σ_min/0.664): {fmt('bias', nt.bias_instability)}"
                      f"  [σ_min {fmt('bias', nt.bias_instability_sigma_min)} at τ_min {nt.bias_instability_tau:g} s]")
     else:
-        lines.append("bias instability (σ_min/0.664): not present (no flat section)")
-    lines.append(f"{names[1]} (σ at τ=3 s on the +½ line): {fmt('rrw', nt.rrw)}")
+        lines.append("  bias instability (σ_min/0.664): not present (no flat section)")
+    lines.append(f"  {names['K']} (σ at τ=3 s on the +½ line): {fmt('rrw', nt.rrw)}")
     if nt.quantization is not None:
-        lines.append(f"quantization (σ at τ=√3 s on the −1 line): {fmt('q', nt.quantization)}")
+        lines.append(f"  quantization (σ at τ=√3 s on the −1 line): {fmt('q', nt.quantization)}")
     if nt.rate_ramp is not None:
-        lines.append(f"rate ramp (σ at τ=√2 s on the +1 line): {fmt('ramp', nt.rate_ramp)}")
+        lines.append(f"  {names['R']} (σ at τ=√2 s on the +1 line): {fmt('ramp', nt.rate_ramp)}")
     return lines

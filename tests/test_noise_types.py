@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from analysis import allan, noise_types
+from tests import noise_synth as ns
 
 FS = 100.0
 N_ARW = 2.909e-6  # rad/s·√s = 0.01 deg/√h
@@ -39,7 +40,8 @@ def test_white_rate_noise_gives_arw_within_3_percent():
     assert [s.noise_type for s in nt.sections] == ["angle random walk"]
     assert nt.arw == pytest.approx(N_ARW, rel=0.03)
     assert nt.bias_instability is None and nt.rrw is None
-    assert "0.01 deg/√h" in nt.human_lines()[0] or "0.00999" in nt.human_lines()[0]
+    arw_line = next(ln for ln in nt.human_lines() if ln.strip().startswith("angle random walk N:"))
+    assert "0.01 deg/√h" in arw_line or "0.00999" in arw_line
 
 
 def test_flicker_gives_flat_section_named_bias_instability():
@@ -54,7 +56,7 @@ def test_flicker_gives_flat_section_named_bias_instability():
     assert nt.arw == pytest.approx(N_ARW, rel=0.03)
     assert nt.bias_instability == pytest.approx(nt.bias_instability_sigma_min / 0.664282, rel=1e-6)
     assert flat.tau_min <= nt.bias_instability_tau <= flat.tau_max
-    assert any(line.startswith("bias instability") and "deg/h" in line for line in nt.human_lines())
+    assert any(line.strip().startswith("bias instability") and "deg/h" in line for line in nt.human_lines())
 
 
 def test_rate_random_walk_section_and_coefficient():
@@ -77,7 +79,7 @@ def test_white_angle_noise_separated_by_modified_adev():
     first = nt.sections[0]
     assert first.rounded_slope == -1.0
     assert first.mdev_slope is not None and first.mdev_slope < -1.25
-    assert first.noise_type == "white angle noise" and first.psd_slope == 2
+    assert first.noise_type == "white angle noise (quantization)" and first.psd_slope == 2
     assert nt.quantization is not None
 
 
@@ -86,14 +88,14 @@ def test_accelerometer_names_and_human_units():
     res = allan.allan_deviation(white_rate(1 << 17, 1e-4, rng), FS, unit="m/s^2")
     nt = noise_types.identify_noise(res, "acceleration")
     assert nt.sections[0].noise_type == "velocity random walk"
-    assert "m/s/√h" in nt.human_lines()[0]
+    assert any("velocity random walk N:" in ln and "m/s/√h" in ln for ln in nt.human_lines())
 
 
 def test_counts_without_scale_are_reported_in_counts():
     rng = np.random.default_rng(26)
     res = allan.allan_deviation(white_rate(1 << 16, 5.0, rng), FS)
     nt = noise_types.identify_noise(res)
-    assert nt.unit == "counts" and "counts·√s" in nt.human_lines()[0]
+    assert nt.unit == "counts" and any("random walk N:" in ln and "counts·√s" in ln for ln in nt.human_lines())
 
 
 def test_a_hump_from_a_periodic_artefact_is_no_bias_instability_floor():
@@ -108,3 +110,45 @@ def test_a_hump_from_a_periodic_artefact_is_no_bias_instability_floor():
     assert any(s.rounded_slope == 0.0 for s in nt.sections)  # the hump is there and looks flat
     assert nt.bias_instability is None
 
+
+
+# The noise-type table against IEEE Std 952 / IEEE Std 1139: each power-law noise alone, generated here
+# (tests/noise_synth.py), must come out as one section whose ADEV and MDEV slopes and α are the
+# standards'. The paper's Table 1 gives quantization the modified slope −1 (it is white angle noise:
+# −3/2) and rate ramp α = −2 (rate random walk's; rate ramp is −3).
+TABLE_CASES = [
+    # (generator, level, name, α, ADEV slope, MDEV slope)
+    (ns.white_angle, 2e-4, "white angle noise (quantization)", 2, -1.0, -1.5),
+    (ns.flicker_angle, 2e-4, "flicker angle noise", 1, -1.0, -1.0),
+    (ns.white_rate, 1e-3, "angle random walk", 0, -0.5, -0.5),
+    (ns.flicker_rate, 1e-3, "bias instability", -1, 0.0, 0.0),
+    (ns.rate_random_walk, 1e-3, "rate random walk", -2, 0.5, 0.5),
+    (ns.random_run, 1e-3, "rate ramp", -3, 1.0, 1.0),
+]
+
+
+@pytest.mark.parametrize(("make", "level", "name", "alpha", "adev_slope", "mdev_slope"), TABLE_CASES,
+                         ids=[c[2] for c in TABLE_CASES])
+def test_each_noise_type_is_identified_from_its_adev_and_mdev_slopes(make, level, name, alpha, adev_slope,
+                                                                    mdev_slope):
+    rng = np.random.default_rng(31 + [c[2] for c in TABLE_CASES].index(name))
+    n = 1 << 18
+    y = make(n, FS, level, rng)
+    # τ from 0.2 s: below that, flicker angle noise's log term (ADEV² ∝ (1.04 + 3 ln 2πf_hτ)/τ²) still
+    # bends its slope towards −½
+    taus = np.geomspace(0.2, n / FS / 4, 25)
+    res = allan.allan_deviation(y, FS, taus=list(taus), unit="rad/s")
+    nt = noise_types.identify_noise(res, "rotation_rate")
+    assert len(nt.sections) == 1, [(s.noise_type, s.tau_min, s.tau_max) for s in nt.sections]
+    (sec,) = nt.sections
+    assert sec.rounded_slope == adev_slope and sec.rounded_mdev_slope == mdev_slope
+    assert sec.noise_type == name and sec.psd_slope == alpha
+    row = next(r for r in noise_types.NOISE_TABLE if r.names[0] == name)
+    assert (row.alpha, row.adev_slope, row.mdev_slope) == (alpha, adev_slope, mdev_slope)
+
+
+def test_without_a_modified_slope_a_minus_one_section_names_both_angle_noises():
+    assert noise_types.classify(-1.0, None, "rotation_rate") == (
+        "white angle noise (quantization) or flicker angle noise", None)
+    assert noise_types.classify(-1.02, -1.45, "acceleration")[0] == "white velocity noise (quantization)"
+    assert noise_types.classify(0.98, 1.0, "acceleration") == ("acceleration ramp", -3)
