@@ -17,8 +17,9 @@ the flicker floor, so B read there is high. A fit of all five terms at once sepa
   is that of the weighted design matrix with all five terms free, scaled by the reduced χ² where that
   exceeds 1, so a term held at zero still widens the others as much as the data allow it to.
 * τ whose deviation the five-term model cannot reach (a periodic artefact such as the FOGs' 0.95 Hz
-  ramp-peak comb: a hump at 0.1-10 s) are left out one at a time while the worst one's χ² tail
-  probability is below ``OUTLIER_P``; they are listed in the result.
+  ramp-peak comb: a hump at 0.1-10 s) are left out and listed in the result: first the contiguous
+  window of τ whose removal lowers χ² by more than ``OUTLIER_COST`` per τ the most, then single τ while
+  the worst one's χ² tail probability is below ``OUTLIER_P``.
 * A term is an estimate when its squared coefficient exceeds ``SIGNIFICANCE`` of its standard
   uncertainties; else it is given as an upper bound, the upper end of its ``CONFIDENCE`` interval
   (whose lower end is zero), with the τ range whose points carry 90 % of its variance (where the data
@@ -48,6 +49,7 @@ TERMS: tuple[str, ...] = ("Q", "N", "B", "K", "R")
 SIGNIFICANCE = 2.0  # standard uncertainties a squared coefficient must exceed to be an estimate
 CONFIDENCE = 0.95  # of intervals and of upper bounds
 OUTLIER_P = 1e-4  # χ² tail probability below which a τ is no part of the five-term model
+OUTLIER_COST = float(stats.chi2.isf(OUTLIER_P, 1))  # 15.1: χ² a left-out τ must save
 SUPPORT = 0.9  # share of a term's variance whose τ make its τ range
 MAX_ITER = 50
 OCTAVE = 1.99  # τ ratio of neighbouring fitted points (2 up to the rounding of m)
@@ -107,11 +109,13 @@ def _nnls_weighted(a: np.ndarray, y: np.ndarray, w: np.ndarray) -> np.ndarray:
     return theta / norm
 
 
-def _irls(a: np.ndarray, y: np.ndarray, edf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fit with weights ν/(2·model²), iterated from the observations' own until the model settles."""
-    model = y.copy()
+def _irls(a: np.ndarray, y: np.ndarray, edf: np.ndarray, start: np.ndarray | None = None,
+          max_iter: int = MAX_ITER) -> tuple[np.ndarray, np.ndarray]:
+    """Fit with weights ν/(2·model²), iterated until the model settles, from the model ``start`` (else
+    from the observations' own)."""
+    model = y.copy() if start is None else start.copy()
     theta = np.zeros(a.shape[1])
-    for _ in range(MAX_ITER):
+    for _ in range(max_iter):
         w = edf / (2.0 * model**2)
         new = _nnls_weighted(a, y, w)
         new_model = np.maximum(a @ new, 1e-300)
@@ -126,6 +130,27 @@ def _tail_p(y: np.ndarray, model: np.ndarray, edf: np.ndarray) -> np.ndarray:
     """Two-sided χ² tail probability of each observed σ̂² under the model."""
     q = edf * y / model
     return 2.0 * np.minimum(stats.chi2.cdf(q, edf), stats.chi2.sf(q, edf))
+
+
+def _chi2(a: np.ndarray, y: np.ndarray, nu: np.ndarray, start: np.ndarray, max_iter: int) -> float:
+    _, model = _irls(a, y, nu, start, max_iter)
+    return float(np.sum(nu / 2.0 * (y / model - 1.0) ** 2))
+
+
+def _worst_window(a: np.ndarray, y: np.ndarray, nu: np.ndarray, max_len: int) -> tuple[int, int]:
+    """The contiguous points [start, stop) whose exclusion lowers χ² by more than ``OUTLIER_COST`` per
+    point the most (an empty window where none does). The EDF are held fixed while windows are tried,
+    and each trial fit starts from the weights of the fit of all points (a few iterations rank them)."""
+    _, model = _irls(a, y, nu)
+    best, window = _chi2(a, y, nu, model, MAX_ITER), (0, 0)
+    n = len(y)
+    for k in range(1, max_len + 1):
+        for i in range(n - k + 1):
+            keep = np.r_[0:i, i + k:n]
+            cost = _chi2(a[keep], y[keep], nu[keep], model[keep], 4) + OUTLIER_COST * k
+            if cost < best:
+                best, window = cost, (i, i + k)
+    return window
 
 
 def _tau_range(contrib: np.ndarray, taus: np.ndarray) -> tuple[float, float]:
@@ -177,12 +202,12 @@ def fit_ieee952(taus: Sequence[float], adev: Sequence[float], edf: Sequence[floa
     p = len(TERMS)
     if ok.sum() < 2 * p:
         return None
-    use = ok.copy()
     a_all = design(t_all)
     y_all = dev_all**2
-    while True:
-        a, y = a_all[use], y_all[use]
-        nu = edf_all[use]
+
+    def fit(use: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """θ, model σ² and EDF of the points ``use``, the EDF following the model's noise types."""
+        a, y, nu = a_all[use], y_all[use], edf_all[use]
         alphas = None
         for _ in range(8):
             theta, model = _irls(a, y, nu)
@@ -193,6 +218,19 @@ def fit_ieee952(taus: Sequence[float], adev: Sequence[float], edf: Sequence[floa
                 break
             alphas = new_alphas
             nu = np.maximum(edf_of(alphas)[use], 1e-3)
+        return theta, model, nu
+
+    # A hump the model cannot follow drags a fit of every point so far that the worst points of that fit
+    # are not the hump's: first leave out the contiguous τ window whose removal lowers χ² most (each τ
+    # must pay for itself, as one at the outlier threshold), then single points while any is an outlier.
+    use = ok.copy()
+    _, _, nu_ok = fit(use)
+    start, stop = _worst_window(a_all[ok], y_all[ok], nu_ok, max_len=int(ok.sum()) - 2 * p)
+    use[np.flatnonzero(ok)[start:stop]] = False
+    while True:
+        theta, model, nu = fit(use)
+        y = y_all[use]
+        a = a_all[use]
         pv = _tail_p(y, model, nu)
         worst = int(np.argmin(pv))
         if pv[worst] >= OUTLIER_P or use.sum() <= 2 * p:

@@ -23,19 +23,29 @@ def select_segments(segments: Iterable[Segment], pattern: str) -> list[Segment]:
     return sorted((s for s in segments if fnmatch.fnmatchcase(s.label, pattern)), key=lambda s: s.start)
 
 
+#: the self-noise recordings at the lab's ambient temperature, most preferred first: the campaign's own
+#: (``self_noise.yaml``'s default label) and the temperature sweep's baseline before the lamps go on
+AMBIENT_PATTERNS = ("noise/ambient", "noise/baseline")
+
 #: the segments each analysis reads when none are named, in order of preference ({channel} is the
 #: analysed channel): the first pattern that matches a segment of the run is used, by the engine's
-#: analysis steps and by ``rig analyze`` alike, so re-analysing a run repeats the run
+#: analysis steps and by ``rig analyze`` alike, so re-analysing a run repeats the run. A campaign holds
+#: self-noise at nine temperatures (15-50 °C) and the noise changes with temperature (that is what
+#: the sweep measures), so the one-recording analyses take the ambient recording first
 DEFAULT_PATTERNS: dict[str, tuple[str, ...]] = {
     "tilt": ("tilt/{channel}/*",),
     "step": ("step/{channel}/*",),
     "earth-rotation": ("earth/*",),
     "gravity": ("gravity/*", "earth/*"),
-    "allan": ("noise/*",),
-    "psd": ("noise/*",),
-    "ord": ("noise/*",),
+    "allan": (*AMBIENT_PATTERNS, "noise/*"),
+    "psd": (*AMBIENT_PATTERNS, "noise/*"),
+    "ord": (*AMBIENT_PATTERNS, "noise/*"),
     "temperature": ("noise/*",),
 }
+
+#: the analyses of one recording's self-noise: segments of different labels (different temperatures
+#: or conditions) are analysed apart unless pooling is asked for
+ONE_RECORDING_METHODS = ("allan", "psd", "ord")
 
 
 def default_patterns(method: str, channel: str | None = None) -> list[str]:
@@ -50,6 +60,27 @@ def choose_pattern(segments: Sequence[Segment], explicit: str | None, method: st
         return explicit
     patterns = default_patterns(method, channel)
     return next((p for p in patterns if select_segments(segments, p)), patterns[0])
+
+
+def recordings(segments: Sequence[Segment]) -> list[tuple[str, list[Segment]]]:
+    """The segments grouped into recordings, one per label (a label ``rig resume`` closed and opened
+    again is one recording in several segments), in the order they started."""
+    groups: dict[str, list[Segment]] = {}
+    for s in sorted(segments, key=lambda s: s.start):
+        groups.setdefault(s.label, []).append(s)
+    return list(groups.items())
+
+
+def split_recordings(segments: Sequence[Segment], pattern: str, method: str,
+                     pool: bool = False) -> list[tuple[str, list[Segment]]]:
+    """What ``method`` analyses of the segments matching ``pattern``: for the one-recording methods
+    (``ONE_RECORDING_METHODS``) each recording apart, unless ``pool``; otherwise (or pooled) all
+    matching segments as one selection named by the pattern."""
+    chosen = select_segments(segments, pattern)
+    groups = recordings(chosen)
+    if pool or method not in ONE_RECORDING_METHODS or len(groups) <= 1:
+        return [(groups[0][0] if len(groups) == 1 else pattern, chosen)]
+    return groups
 
 
 def merge_windows(segments: Iterable[Segment]) -> list[tuple[float, float]]:

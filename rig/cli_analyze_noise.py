@@ -1,9 +1,12 @@
 """``rig analyze`` subcommands for self-noise: allan, psd, temperature, ord, compare.
 
 Each takes miniSEED files, folders and/or run directories. For a run directory the journal's segments
-select the data (``--segment PATTERN``, default ``noise/*``); several matching segments are pooled,
-overlapping or touching ones merged (:mod:`analysis.selection`), and no difference or PSD segment
-spans the time between two of them. ``--scale`` (counts per rad/s or per m/s²) gives
+select the data (``--segment PATTERN``; by default the ambient recording ``noise/ambient``, else
+``noise/baseline``, else ``noise/*``, as the engine's analyze steps). allan, psd and ord analyse one
+recording: where the selection holds several (different labels: temperatures or conditions, or
+different runs) each is analysed apart and the output says so; ``--pool`` pools them. Segments of
+one recording are pooled, overlapping or touching ones merged (:mod:`analysis.selection`), and no
+difference or PSD segment spans the time between two of them. ``--scale`` (counts per rad/s or per m/s²) gives
 SI results; without it results are in counts. With ``--json`` exactly one JSON object goes to
 stdout; progress and messages go to stderr. Bad input exits with status 2 and a message naming the
 file or channel.
@@ -29,7 +32,7 @@ from analysis.psd import (
     welch_psd,
 )
 from analysis.reference_compare import compare_with_self_noise, reference_psd
-from analysis.selection import default_patterns, pieces_in
+from analysis.selection import default_patterns, pieces_in, split_recordings
 from analysis.self_noise import (
     TemperatureSegment,
     channel_quantity,
@@ -53,44 +56,84 @@ from rig.cli_analyze_common import (
 from rig.cli_guard import guarded
 from rig.cli_types import positive_number
 from rig.engine.progress import FractionProgress
-from rig.run_segments import is_run_dir, segment_temperature
+from rig.run_segments import describe_labels, is_run_dir, load_segments, segment_temperature
 
-DEFAULT_PATTERN = default_patterns("allan")[0]  # as the engine: noise/*
+ONE_RECORDING_DEFAULTS = default_patterns("allan")  # as the engine: the ambient recording first
+DEFAULT_PATTERN = default_patterns("temperature")[0]  # noise/*: every temperature
 INT32_FULL_SCALE = 2**31 - 1  # the recorder's clip level in counts
 
 
-def _load(files: list[str], channel: str, pattern: str | None) -> list[Piece]:
-    """The pieces of ``channel`` to analyse (inside the selected segments), live and at one rate."""
-    return load_pieces(files, channel, select_run_segments(files, pattern, [DEFAULT_PATTERN]).chosen)
+def _by_recording(args: argparse.Namespace, method: str) -> list[tuple[str, list[Piece]]]:
+    """The recordings to analyse, each with the pieces of ``args.channel`` inside its segments: one per
+    label (and run) of the selection, or all of them pooled with ``--pool``; plain files are one."""
+    sel = select_run_segments(args.files, args.segment, ONE_RECORDING_DEFAULTS)
+    if sel.pattern is None:
+        return [("", load_pieces(args.files, args.channel, None))]
+    runs = [str(f) for f in args.files if is_run_dir(f)]
+    groups: list[tuple[str, list[Segment]]] = []
+    for r in runs:
+        for label, segs in split_recordings(load_segments(r), sel.pattern, method):
+            if segs:
+                groups.append((f"{Path(r).name}:{label}" if len(runs) > 1 else label, segs))
+    if getattr(args, "pool", False) or len(groups) <= 1:
+        if len(groups) > 1:
+            note(f"--pool: {len(groups)} recordings pooled into one analysis")
+        return [(sel.pattern if len(groups) > 1 else groups[0][0], load_pieces(args.files, args.channel, sel.chosen))]
+    note(f"{len(groups)} recordings match {sel.pattern!r} ({describe_labels([g for g, _ in groups])}): the noise "
+         "differs between temperatures and set-ups, so each is analysed apart (--pool pools them)")
+    return [(name, load_pieces(args.files, args.channel, segs)) for name, segs in groups]
+
+
+def _load(args: argparse.Namespace, method: str) -> list[Piece]:
+    """The pieces of one recording: refused where the selection holds several and --pool is not given."""
+    recs = _by_recording(args, method)
+    if len(recs) > 1:
+        raise AnalysisInputError(f"{len(recs)} recordings match ({', '.join(n for n, _ in recs)}): name one "
+                                 "with --segment, or give --pool")
+    return recs[0][1]
+
+
+def _emit(args: argparse.Namespace, results: list[tuple[str, dict[str, Any], list[str]]]) -> int:
+    """Print one recording's JSON object or lines, or, for several, one object keyed by recording and
+    the lines of each under its name."""
+    if args.json:
+        print_json(results[0][1] if len(results) == 1 else {"recordings": {n: obj for n, obj, _ in results}})
+        return 0
+    if len(results) == 1:
+        print("\n".join(results[0][2]))
+        return 0
+    print("\n\n".join("\n".join([f"== recording {n} ==", *lines]) for n, _, lines in results))
+    return 0
 
 
 # ----------------------------------------------------------------------------------------- allan
 def allan_json(res: AllanResult, nt: NoiseTypes) -> dict[str, Any]:
     """The JSON object of ``rig analyze allan``: τ, OADEV and MDEV with their 68 % bounds, α per τ, the
-    noise-type sections and the IEEE 952 coefficients."""
+    noise-type sections, the fitted IEEE 952 coefficients (each an estimate with u and its 95 % interval,
+    or an upper bound, with its τ range) and, for comparison with the paper, the values read at a slope."""
+    fit = nt.fit
     return {
         "taus": res.taus, "adev": res.adev, "mdev": res.mdev,
         "adev_ci": [[lo, hi] for lo, hi in res.adev_ci],
         "mdev_ci": [[lo, hi] for lo, hi in zip(res.mdev_lo, res.mdev_hi, strict=True)],
         "alpha": res.alpha, "alpha_method": res.alpha_method,
-        "segments": [{"tau_min": s.tau_min, "tau_max": s.tau_max, "slope": s.slope, "noise_type": s.noise_type}
-                     for s in nt.sections],
-        "arw": nt.arw, "bias_instability": nt.bias_instability,
-        "bias_instability_tau": nt.bias_instability_tau, "rrw": nt.rrw,
+        "segments": [{"tau_min": s.tau_min, "tau_max": s.tau_max, "slope": s.slope, "mdev_slope": s.mdev_slope,
+                      "noise_type": s.noise_type, "alpha": s.psd_slope} for s in nt.sections],
+        "coefficients": None if fit is None else {k: c.model_dump(mode="json") for k, c in fit.coefficients.items()},
+        "fit": None if fit is None else fit.model_dump(mode="json", exclude={"coefficients"}),
+        "read_off": {"arw": nt.arw, "bias_instability": nt.bias_instability,
+                     "bias_instability_tau": nt.bias_instability_tau, "rrw": nt.rrw},
+        "unit": res.unit,
     }
 
 
-def _run_allan(args: argparse.Namespace) -> int:
-    pieces = _load(args.files, args.channel, args.segment)
+def _allan_of(args: argparse.Namespace, name: str, pieces: list[Piece]) -> tuple[str, dict[str, Any], list[str]]:
     unit = channel_unit(args.channel, args.scale)
-    prog = FractionProgress(f"allan {args.channel}")
+    prog = FractionProgress(f"allan {args.channel}" + (f" {name}" if name else ""))
     res = allan_deviation([p.data for p in pieces], pieces[0].sampling_rate, taus=parse_taus(args.taus),
                           data_type=args.data_type, scale=args.scale or 1.0, unit=unit, progress=prog)
     prog.done()
     nt = identify_noise(res, channel_quantity(args.channel))
-    if args.json:
-        print_json(allan_json(res, nt))
-        return 0
     lines = [f"Allan deviation of {args.channel} ({res.n_samples} samples in {res.n_pieces} piece(s), "
              f"{res.sampling_rate:g} Hz), unit {unit}" + ("" if args.scale else " (no --scale: counts)"),
              f"{'tau s':>10} {'OADEV':>12} {'68 % CI':>27} {'MDEV':>12} {'alpha':>5}"]
@@ -101,9 +144,12 @@ def _run_allan(args: argparse.Namespace) -> int:
         mod = f", MDEV slope {s.mdev_slope:+.2f}" if s.mdev_slope is not None else ""
         lines.append(f"  τ {s.tau_min:g}–{s.tau_max:g} s: slope {s.slope:+.3f} → {s.rounded_slope:+.1f}{mod}: "
                      f"{s.noise_type}")
-    lines += [f"  {ln}" for ln in nt.human_lines()]
-    print("\n".join(lines))
-    return 0
+    lines += nt.human_lines()
+    return name, allan_json(res, nt), lines
+
+
+def _run_allan(args: argparse.Namespace) -> int:
+    return _emit(args, [_allan_of(args, name, pieces) for name, pieces in _by_recording(args, "allan")])
 
 
 # ------------------------------------------------------------------------------------------- psd
@@ -121,20 +167,17 @@ def _squared(unit: str, power: str = "²") -> str:
     return f"({unit}){power}" if "/" in unit or "^" in unit else f"{unit}{power}"
 
 
-def _run_psd(args: argparse.Namespace) -> int:
-    pieces = _load(args.files, args.channel, args.segment)
+def _psd_one(args: argparse.Namespace, name: str, pieces: list[Piece]) -> tuple[str, dict[str, Any], list[str]]:
     res = _psd_of(args, pieces, args.segment_seconds)
     peaks, comb = peaks_and_comb(res, min_prominence_db=args.min_prominence)
-    if args.json:
-        print_json({
-            "frequency": res.frequency, "psd": res.psd,
-            "peaks": [{"frequency": p.frequency, "prominence_db": p.prominence_db} for p in peaks],
-            "comb": None if comb is None else {
-                "fundamental": comb.fundamental, "harmonics": [ln.frequency for ln in comb.lines],
-                "orders": [ln.order for ln in comb.lines]},
-            "unit": _squared(res.unit, "^2") + "/Hz",
-        })
-        return 0
+    obj = {
+        "frequency": res.frequency, "psd": res.psd,
+        "peaks": [{"frequency": p.frequency, "prominence_db": p.prominence_db} for p in peaks],
+        "comb": None if comb is None else {
+            "fundamental": comb.fundamental, "harmonics": [ln.frequency for ln in comb.lines],
+            "orders": [ln.order for ln in comb.lines]},
+        "unit": _squared(res.unit, "^2") + "/Hz",
+    }
     lines = [f"PSD of {args.channel}: {res.n_segments} segments of {res.segment_seconds:g} s "
              f"({res.nperseg} samples), {100 * res.overlap:g} % overlap, {res.window}, low-pass "
              f"{'none' if res.lowpass_hz is None else f'{res.lowpass_hz:g} Hz'}; unit {_squared(res.unit)}/Hz"
@@ -147,8 +190,11 @@ def _run_psd(args: argparse.Namespace) -> int:
     lines.append(f"  {len(peaks)} peak(s):" if peaks else "  no peaks")
     for p in sorted(peaks, key=lambda q: q.frequency):
         lines.append(f"    {p.frequency:9.4f} Hz  {p.prominence_db:5.1f} dB")
-    print("\n".join(lines))
-    return 0
+    return name, obj, lines
+
+
+def _run_psd(args: argparse.Namespace) -> int:
+    return _emit(args, [_psd_one(args, name, pieces) for name, pieces in _by_recording(args, "psd")])
 
 
 # ----------------------------------------------------------------------------------- temperature
@@ -209,19 +255,14 @@ def _run_temperature(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------------------------------- ord
-def _run_ord(args: argparse.Namespace) -> int:
-    pieces = _load(args.files, args.channel, args.segment)
+def _ord_one(args: argparse.Namespace, name: str, pieces: list[Piece]) -> tuple[str, dict[str, Any], list[str]]:
     psd = _psd_of(args, pieces, args.segment_seconds)
     if args.full_scale is not None:
         peak, source = args.full_scale, "--full-scale"
     else:
         peak = INT32_FULL_SCALE / (args.scale or 1.0)
         source = "int32 recorder full scale (2^31-1 counts); give --full-scale for the sensor's range"
-        note(f"clip level: {source}")
     res = operating_range(psd, peak, quantity=channel_quantity(args.channel), clip_source=source)
-    if args.json:
-        print_json(res.model_dump())
-        return 0
     lines = [f"Operating range of {args.channel} ({res.convention}); clip {res.clip_peak:.4g} {res.unit} peak, "
              f"{res.clip_rms:.4g} {res.unit} RMS ({res.clip_source})",
              f"{'centre Hz':>10} {'noise RMS':>12} {'range dB':>9}"]
@@ -229,13 +270,18 @@ def _run_ord(args: argparse.Namespace) -> int:
         lines.append(f"{c:10.4g} {r:12.4g} {d:9.1f}")
     for lv in res.reference_levels:
         lines.append(f"  reference: {lv.name}: {lv.minimum:g}–{lv.maximum:g} {lv.unit} ({lv.kind})")
-    print("\n".join(lines))
-    return 0
+    return name, res.model_dump(), lines
+
+
+def _run_ord(args: argparse.Namespace) -> int:
+    if args.full_scale is None:
+        note("clip level: int32 recorder full scale (2^31-1 counts); give --full-scale for the sensor's range")
+    return _emit(args, [_ord_one(args, name, pieces) for name, pieces in _by_recording(args, "ord")])
 
 
 # --------------------------------------------------------------------------------------- compare
 def _run_compare(args: argparse.Namespace) -> int:
-    pieces = _load(args.files, args.channel, args.segment)
+    pieces = _load(args, "psd")
     sensor = _psd_of(args, pieces, args.segment_seconds)
     for f in [*args.reference, args.inventory]:
         if not Path(f).exists():
@@ -254,8 +300,14 @@ def _run_compare(args: argparse.Namespace) -> int:
 
 
 # -------------------------------------------------------------------------------------- register
-def _common(p: argparse.ArgumentParser) -> None:
-    add_inputs(p, DEFAULT_PATTERN)
+def _common(p: argparse.ArgumentParser, one_recording: bool = True) -> None:
+    if one_recording:
+        add_inputs(p, " then ".join(ONE_RECORDING_DEFAULTS))
+        p.add_argument("--pool", action="store_true",
+                       help="pool every recording the segments match (different temperatures or runs) into "
+                            "one analysis; without it each is analysed apart")
+    else:
+        add_inputs(p, DEFAULT_PATTERN)
     p.add_argument("--channel", required=True, help="channel code, e.g. HJX or HNZ")
     p.add_argument("--scale", type=positive_number, default=None, metavar="COUNTS_PER_UNIT",
                    help="scale factor, counts per rad/s (HJ*) or per m/s² (HN*); results in SI")
@@ -285,7 +337,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=guarded("psd", run_scale(_run_psd)))
 
     p = sub.add_parser("temperature", help="self-noise per half-octave against temperature")
-    _common(p)
+    _common(p, one_recording=False)
     _psd_options(p, TEMPERATURE_SEGMENT_SECONDS)
     p.add_argument("--temperatures", default=None, help="°C of the plain files, in order, e.g. 15,25,45 "
                    "(or write FILE@45)")

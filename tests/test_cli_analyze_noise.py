@@ -74,15 +74,22 @@ def test_allan_json_keys(capsys, mseed):
     obj = run_json(capsys, ["analyze", "allan", str(mseed), "--channel", "HJX", "--scale", str(SCALE),
                             "--taus", "octave", "--json"])
     assert list(obj) == ["taus", "adev", "mdev", "adev_ci", "mdev_ci", "alpha", "alpha_method", "segments",
-                         "arw", "bias_instability", "bias_instability_tau", "rrw"]
+                         "coefficients", "fit", "read_off", "unit"]
     n = len(obj["taus"])
     assert len(obj["alpha"]) == n and all(-2 <= a <= 2 for a in obj["alpha"])
     assert obj["alpha_method"][0] == "lag1" and obj["alpha_method"][-1] == "b1"  # τ = T/4: 4 averages
     assert obj["alpha"][0] == 0  # white rate noise where the lag-1 estimate is sharp
-    assert all(list(s) == ["tau_min", "tau_max", "slope", "noise_type"] for s in obj["segments"])
+    assert all(list(s) == ["tau_min", "tau_max", "slope", "mdev_slope", "noise_type", "alpha"]
+               for s in obj["segments"])
     assert len(obj["adev_ci"]) == len(obj["taus"]) and all(lo < hi for lo, hi in obj["adev_ci"])
-    assert obj["arw"] == pytest.approx(2.909e-6, rel=0.05)
-    assert obj["bias_instability"] is None and obj["rrw"] is None
+    n = obj["coefficients"]["N"]
+    assert n["kind"] == "estimate" and n["value"] == pytest.approx(2.909e-6, rel=0.05)
+    assert n["lower"] < n["value"] < n["upper"] and n["u"] > 0
+    # white noise and ramp peaks only: no bias instability or rate random walk, said as bounds
+    for term in ("B", "K"):
+        assert obj["coefficients"][term]["kind"] == "upper bound" and obj["coefficients"][term]["upper"] > 0
+    assert obj["read_off"]["arw"] == pytest.approx(2.909e-6, rel=0.05)
+    assert obj["read_off"]["bias_instability"] is None and obj["read_off"]["rrw"] is None
 
 
 def test_allan_explicit_taus_and_human_output_in_counts(capsys, mseed):
@@ -94,10 +101,25 @@ def test_allan_explicit_taus_and_human_output_in_counts(capsys, mseed):
     assert "counts" in out and "angle random walk" in out
 
 
-def test_allan_of_run_dir_pools_noise_segments(capsys, run_dir):
-    obj = run_json(capsys, ["analyze", "allan", str(run_dir), "--channel", "HJX", "--scale", str(SCALE), "--json"])
-    assert max(obj["taus"]) <= 1200.0 / 4
+def test_allan_of_run_dir_analyses_each_temperature_apart_and_pools_only_when_asked(capsys, run_dir):
+    """The run holds self-noise at 15 and 45 °C (the 45 °C white noise 1.3 times the 15 °C's): by
+    default each is analysed apart, and the terminal says so; --pool pools them (it used to, silently)."""
     capsys.readouterr()
+    assert main(["analyze", "allan", str(run_dir), "--channel", "HJX", "--scale", str(SCALE), "--json"]) == 0
+    captured = capsys.readouterr()
+    obj = json.loads(captured.out)
+    assert list(obj) == ["recordings"] and list(obj["recordings"]) == ["noise/15C", "noise/45C"]
+    assert "2 recordings match 'noise/*'" in captured.err and "each is analysed apart" in captured.err
+    n15, n45 = (obj["recordings"][k]["coefficients"]["N"]["value"] for k in ("noise/15C", "noise/45C"))
+    assert n45 / n15 == pytest.approx(1.3, rel=0.05)
+    pooled = run_json(capsys, ["analyze", "allan", str(run_dir), "--channel", "HJX", "--scale", str(SCALE),
+                               "--pool", "--json"])
+    assert max(pooled["taus"]) <= 1200.0 / 4 and "recordings" not in pooled
+    assert n15 < pooled["coefficients"]["N"]["value"] < n45
+    capsys.readouterr()
+    assert main(["analyze", "allan", str(run_dir), "--channel", "HJX", "--scale", str(SCALE)]) == 0
+    text = capsys.readouterr().out
+    assert "== recording noise/15C ==" in text and "== recording noise/45C ==" in text
     assert main(["analyze", "allan", str(run_dir), "--channel", "HJX", "--segment", "noise/15C", "--json"]) == 0
     captured = capsys.readouterr()
     assert "noise/15C" in captured.err and "noise/45C" not in captured.err

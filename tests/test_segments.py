@@ -75,14 +75,14 @@ def run_dir(tmp_path_factory):
 def test_engine_and_rig_analyze_choose_the_same_samples(run_dir, capsys):
     inventory = load_sensors()
     action = Action(index=1, kind="analyze", source="test:1:1",
-                    args={"method": "allan", "channel": "HJX", "segments": "noise/*"})
+                    args={"method": "allan", "channel": "HJX", "segments": "noise/*", "pool": True})
     engine, _ = _noise("allan", inventory, inventory.get("0083"))(action, run_dir, None, load_segments(run_dir))
     allan = engine.results["HJX"].allan
     # [100, 1300) s merged from three segments, and [2000, 2600) s apart: every sample once
     assert (allan.n_samples, allan.n_pieces) == (180_000, 2)
     capsys.readouterr()
     scale = inventory.scale_factor(inventory.get("0083"), "HJX")
-    assert main(["analyze", "allan", str(run_dir), "--channel", "HJX", "--segment", "noise/*",
+    assert main(["analyze", "allan", str(run_dir), "--channel", "HJX", "--segment", "noise/*", "--pool",
                  "--scale", repr(scale), "--json"]) == 0
     cli = json.loads(capsys.readouterr().out)
     assert cli["taus"] == allan.taus and cli["adev"] == allan.adev  # to the last digit
@@ -97,4 +97,39 @@ def test_the_default_pattern_is_the_first_that_matches_the_run():
     assert choose_pattern(both, None, "gravity", "HNZ") == "gravity/*"
     assert choose_pattern(both, "earth/pos1", "gravity", "HNZ") == "earth/pos1"
     assert choose_pattern(both, None, "tilt", "HJX") == "tilt/HJX/*"  # nothing matches: the first, refused later
-    assert choose_pattern(both, None, "allan") == "noise/*"
+    assert choose_pattern(both, None, "allan") == "noise/ambient"  # the first of ambient, baseline, noise/*
+
+
+def test_the_one_recording_analyses_take_the_ambient_recording_first():
+    from analysis.selection import choose_pattern
+
+    def segs(*labels):
+        return [Segment(label=lab, start=T0 + 100 * i, end=T0 + 100 * i + 50) for i, lab in enumerate(labels)]
+
+    campaign = segs("noise/ambient", "noise/baseline", *(f"noise/{t}C" for t in range(20, 55, 5)))
+    for method in ("allan", "psd", "ord"):
+        assert choose_pattern(campaign, None, method) == "noise/ambient"
+        assert choose_pattern(segs("noise/baseline", "noise/35C"), None, method) == "noise/baseline"
+    assert choose_pattern(campaign, None, "temperature") == "noise/*"  # that one compares them
+
+
+def test_recordings_of_different_labels_are_analysed_apart_unless_pooled():
+    from analysis.selection import split_recordings
+
+    resumed = [Segment(label="noise/30C", start=T0, end=T0 + 50), Segment(label="noise/20C", start=T0 + 60, end=T0 + 90),
+               Segment(label="noise/30C", start=T0 + 50, end=T0 + 55)]
+    groups = split_recordings(resumed, "noise/*", "allan")
+    # one label is one recording, also where a resume split it in two
+    assert [(lab, len(s)) for lab, s in groups] == [("noise/30C", 2), ("noise/20C", 1)]
+    assert [(lab, len(s)) for lab, s in split_recordings(resumed, "noise/*", "allan", pool=True)] == [("noise/*", 3)]
+    assert [lab for lab, _ in split_recordings(resumed, "noise/*", "temperature")] == ["noise/*"]
+    assert [lab for lab, _ in split_recordings(resumed, "noise/20C", "psd")] == ["noise/20C"]
+
+
+def test_the_engines_noise_step_analyses_each_recording_apart_by_default(run_dir):
+    inventory = load_sensors()
+    action = Action(index=1, kind="analyze", source="test:1:1", args={"method": "allan", "channel": "HJX"})
+    res, _ = _noise("allan", inventory, inventory.get("0083"))(action, run_dir, None, load_segments(run_dir))
+    assert res.results == {} and list(res.recordings) == ["noise/a", "noise/a/more", "noise/b", "noise/c"]
+    assert res.recordings["noise/b"]["HJX"].allan.n_samples == 30_000  # its own 300 s, nothing pooled
+    assert "each analysed apart" in res.selection

@@ -93,15 +93,18 @@ def _gravity(action: Action, run_dir: Path, ctx: CalibrationContext, segments: l
 
 def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callable[..., tuple[BaseModel, str]]:
     """Allan deviation, PSD, ORD or temperature dependence of every connected channel (or the one
-    named), in SI units with the inventory's scale factors."""
+    named), in SI units with the inventory's scale factors. Allan, PSD and ORD analyse one recording:
+    several recordings (labels) that match are analysed each apart unless the step says ``pool: true``
+    (the same rule as ``rig analyze``, :func:`analysis.selection.split_recordings`)."""
 
     def run(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
             inventory: SensorInventory = inventory) -> tuple[BaseModel, str]:
-        from analysis.selection import select_segments
+        from analysis.selection import select_segments, split_recordings
         from analysis.self_noise import TemperatureSegment
         from rig.engine.channel_jobs import noise_of_channel
 
-        # the same default as `rig analyze` (noise/*): an empty selection must not mean "all data"
+        # the same default as `rig analyze` (noise/ambient, noise/baseline, noise/*): an empty selection
+        # must not mean "all data"
         pattern = choose_pattern(segments, action.args.segments, kind, action.args.channel)
         chosen = select_segments(segments, pattern)
         if not chosen:
@@ -114,19 +117,27 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
             for t, sd in [segment_temperature(run_dir, s.label, s.start, s.end)]
         ] if kind == "temperature" else []
 
-        jobs = [(kind, run_dir, c, chosen, inventory.scale_factor(sensor, c), recordings) for c in channels]
-        results: dict[str, Any] = dict(zip(channels, map_channels(noise_of_channel, jobs), strict=True))
-        return _ChannelResults(results=results), ",".join(channels)
+        groups = split_recordings(segments, pattern, kind, pool=bool(action.args.pool))
+        jobs = [(kind, run_dir, c, segs, inventory.scale_factor(sensor, c), recordings)
+                for _, segs in groups for c in channels]
+        done = iter(map_channels(noise_of_channel, jobs))
+        per_group = {label: {c: next(done) for c in channels} for label, _ in groups}
+        if len(groups) == 1:
+            return _ChannelResults(results=per_group[groups[0][0]], selection=groups[0][0]), ",".join(channels)
+        return _ChannelResults(results={}, recordings=per_group,
+                               selection=f"{len(groups)} recordings matching {pattern!r}, each analysed apart "
+                                         "(pool: true pools them)"), ",".join(channels)
 
     return run
-
 
 #: the analyses run channel by channel (on the worker processes of ``channel_pool``)
 NOISE_METHODS = ("allan", "psd", "ord", "temperature")
 
 
 class _ChannelResults(BaseModel):
-    results: dict[str, Any]
+    results: dict[str, Any]  # channel → result, of the one recording (or the pooled selection)
+    recordings: dict[str, dict[str, Any]] | None = None  # label → channel → result, where analysed apart
+    selection: str | None = None  # the recording (label) or the pooled pattern, or what was analysed apart
 
 
 METHODS: dict[str, Callable[[Action, Path, CalibrationContext, list, SensorInventory], tuple[BaseModel, str]]] = {

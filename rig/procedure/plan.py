@@ -64,6 +64,7 @@ class AnalyzeArgs(PlannedArgs):
     channel: str | None = None
     channels: list[str] | None = None
     segments: str | None = None
+    pool: bool = False
     setup: str | None = None
     angle_rad: float | None = None
     height: float | None = None

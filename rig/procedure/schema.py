@@ -197,6 +197,9 @@ class Analyze(Strict):
     channel: str | None = None
     channels: list[str] | None = None
     segments: str | None = None
+    # allan, psd, ord: pool every recording the segments match (different labels: temperatures or
+    # conditions) into one analysis; without it each recording is analysed apart
+    pool: bool = False
     # the tilt set-up: ``lever`` (the rolling lever, section 2.1; the default) or ``direct`` (the bridge on
     # the table, the temperature set-up of section 2.4); its angle comes from the rig file's geometry
     setup: Literal["lever", "direct"] | None = None
