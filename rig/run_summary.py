@@ -171,7 +171,8 @@ def _result_line(run_dir: Path, ev: Analysis, limits: Any) -> str:
     if channel == "HJ*":  # earth rotation: the vertical gyro's factor is the one with a U and a limit
         channel, value, expanded = _earth_vertical(run_dir, res) or (channel, value, expanded)
     if value is None:
-        return f"  {name:<34} {res.get('file', '')} ({res.get('channels', '')}; a noise figure, no U)"
+        what = "IEEE 952 terms, each ± U or a bound" if ev.method == "allan" else "self-noise curves"
+        return f"  {name:<34} {res.get('file', '')} ({res.get('channels', '')}; {what})"
     if expanded is None:  # one orientation without bias limits: a value, no uncertainty, no verdict
         return f"  {name:<34} {channel:<4} {float(value):.0f} {unit}  indicative — bias not separated, no verdict"
     return (f"  {name:<34} {channel:<4} {_fmt(float(value), expanded)} {unit} (k = {_k(run_dir, res)})  "

@@ -258,4 +258,44 @@ def test_rig_analyze_allan_on_the_run_uses_its_inventory_and_repeats_the_engine(
     # no --scale: the run's sensors.yaml gives it, so the result is in rad/s as the engine's
     assert engine["allan"]["unit"] == "rad/s"
     assert cli["adev"] == engine["allan"]["adev"]
-    assert cli["arw"] == engine["noise"]["arw"]
+    assert cli["coefficients"] == engine["noise"]["fit"]["coefficients"]
+
+
+def test_the_noise_section_gives_each_figure_with_its_uncertainty_or_a_bound(issued):
+    """10 min of self-noise: the ARW/VRW is resolved (± U, k = 2, with its 95 % interval); the bias
+    instability is not, and is a 95 % upper bound, not a dash; the verdicts use them."""
+    cert, paths = issued
+    assert cert.noise.values
+    for v in cert.noise.values:
+        assert v.arw.kind == "estimate" and v.arw.expanded_uncertainty > 0
+        assert v.arw.lower < v.arw.value < v.arw.upper
+        assert v.bias_instability is not None and v.bias_instability.kind in ("estimate", "upper bound")
+    text = "\n".join(p.extract_text() for p in PdfReader(paths["pdf"]).pages)
+    assert "Bias instability ± U" in text and "<" in text and "Read at a slope" in text
+    items = {(c.channel, c.quantity): c for c in cert.conformity}
+    for v in cert.noise.values:
+        if v.channel.startswith("HJ"):
+            arw = items[(v.channel, "angle random walk")]
+            assert arw.expanded_uncertainty == v.arw.expanded_uncertainty and arw.guard_band == arw.expanded_uncertainty
+            if v.bias_instability.kind == "upper bound":
+                b = items[(v.channel, "bias instability (95 % upper bound)")]
+                assert b.value == v.bias_instability.value
+                assert b.verdict == ("pass" if b.value <= b.upper else "marginal")
+
+
+def test_noise_verdicts_by_guarded_acceptance_and_bounds():
+    from rig.certificate.compose import _noise_item
+    from rig.certificate.model import NoiseFigure
+
+    limits = load_limits(LIMITS)
+    est = NoiseFigure(kind="estimate", value=0.0045, expanded_uncertainty=0.001, lower=0.0036, upper=0.0056)
+    assert _noise_item("HJX", "angle random walk", est, "deg/√h", 0.005, limits).verdict == "marginal"
+    low = est.model_copy(update={"value": 0.003})
+    assert _noise_item("HJX", "angle random walk", low, "deg/√h", 0.005, limits).verdict == "pass"
+    high = est.model_copy(update={"value": 0.0065})
+    assert _noise_item("HJX", "angle random walk", high, "deg/√h", 0.005, limits).verdict == "fail"
+    bound = NoiseFigure(kind="upper bound", value=0.08, upper=0.08)
+    # a bound above the limit shows neither conformity nor its absence
+    assert _noise_item("HJX", "bias instability", bound, "deg/h", 0.05, limits).verdict == "marginal"
+    bound_ok = NoiseFigure(kind="upper bound", value=0.03, upper=0.03)
+    assert _noise_item("HJX", "bias instability", bound_ok, "deg/h", 0.05, limits).verdict == "pass"

@@ -28,6 +28,7 @@ from analysis.calibration_earth import INDICATIVE
 from analysis.io import AnalysisInputError
 from analysis.results import EarthRotationResult, GravityResult, SectionScaleFactor, StepCalibrationResult
 from analysis.section_stats import section_type_a
+from analysis.selection import AMBIENT_PATTERNS
 from analysis.uncertainty import (
     STATEMENT_K2,
     UncertaintyBudget,
@@ -51,6 +52,7 @@ from rig.certificate.model import (
     Item,
     Laboratory,
     MethodResult,
+    NoiseFigure,
     NoiseSection,
     NoiseValue,
     OrdCurve,
@@ -189,8 +191,18 @@ def _collect(runs: list[_Run]) -> _Collected:
                 g = GravityResult.model_validate(data)
                 c.gravity[g.channel].append((src, g))
             elif method in ("allan", "psd", "ord", "temperature"):
-                c.noise[method] = (src, data["results"])  # the latest run's analysis of each kind
+                c.noise[method] = (src, _one_recording(data))  # the latest run's analysis of each kind
     return c
+
+
+def _one_recording(data: dict[str, Any]) -> dict[str, Any]:
+    """A noise result's channels: of its one recording, or, where the step analysed several apart (no
+    segments named, several temperatures), of the first, the ambient one where there is one."""
+    if data.get("results") or not data.get("recordings"):
+        return data["results"]
+    recs: dict[str, Any] = data["recordings"]
+    label = next((p for p in AMBIENT_PATTERNS if p in recs), next(iter(recs)))
+    return recs[label]
 
 
 # ------------------------------------------------------------------------------------------- combining
@@ -339,19 +351,33 @@ def _log_decimate(x: list[float], y: list[float], n: int = 400) -> tuple[list[fl
     return [float(v) for v in xa[idx]], [float(v) for v in ya[idx]]
 
 
+def _figure(nt: dict[str, Any], term: str, read_off_key: str, factor: float) -> NoiseFigure | None:
+    """One fitted coefficient in its display unit (× ``factor``): an estimate with U = 2u and its 95 %
+    interval, or an upper bound; for a result analysed before the fit, the read-off without U."""
+    c = ((nt.get("fit") or {}).get("coefficients") or {}).get(term)
+    if c is None:
+        v = nt.get(read_off_key)
+        return None if v is None else NoiseFigure(kind="read off", value=float(v) * factor)
+    rng = tuple(c["tau_range"])
+    if c["kind"] == "estimate":
+        return NoiseFigure(kind="estimate", value=c["value"] * factor, expanded_uncertainty=2.0 * c["u"] * factor,
+                           lower=c["lower"] * factor, upper=c["upper"] * factor, tau_range=rng)
+    return NoiseFigure(kind="upper bound", value=c["upper"] * factor, upper=c["upper"] * factor, tau_range=rng)
+
+
 def _display(channel: str, nt: dict[str, Any]) -> NoiseValue:
     gyro = channel in GYRO_CHANNELS
+
     def conv(v: float | None, f: float) -> float | None:
         return None if v is None else float(v) * f
-    if gyro:  # rad/√s → deg/√h, rad/s → deg/h, rad/s/√s → deg/h/√h
-        return NoiseValue(channel=channel, arw=conv(nt.get("arw"), DEG * 60.0), arw_unit="deg/√h",
-                          bias_instability=conv(nt.get("bias_instability"), DEG * 3600.0),
-                          bias_instability_tau=nt.get("bias_instability_tau"), bias_unit="deg/h",
-                          rrw=conv(nt.get("rrw"), DEG * 3600.0 * 60.0), rrw_unit="deg/h/√h", n_samples=0, segments="")
-    return NoiseValue(channel=channel, arw=conv(nt.get("arw"), 60.0), arw_unit="m/s/√h",
-                      bias_instability=conv(nt.get("bias_instability"), 1.0),
-                      bias_instability_tau=nt.get("bias_instability_tau"), bias_unit="m/s²",
-                      rrw=conv(nt.get("rrw"), 60.0), rrw_unit="m/s²/√h", n_samples=0, segments="")
+    # rad/√s → deg/√h, rad/s → deg/h, rad/s/√s → deg/h/√h; m/s/√s → m/s/√h, m/s²/√s → m/s²/√h
+    f_n, f_b, f_k = (DEG * 60.0, DEG * 3600.0, DEG * 3600.0 * 60.0) if gyro else (60.0, 1.0, 60.0)
+    units = ("deg/√h", "deg/h", "deg/h/√h") if gyro else ("m/s/√h", "m/s²", "m/s²/√h")
+    return NoiseValue(channel=channel, arw=_figure(nt, "N", "arw", f_n), arw_unit=units[0],
+                      bias_instability=_figure(nt, "B", "bias_instability", f_b), bias_unit=units[1],
+                      rrw=_figure(nt, "K", "rrw", f_k), rrw_unit=units[2],
+                      read_off_arw=conv(nt.get("arw"), f_n), read_off_bias_instability=conv(nt.get("bias_instability"), f_b),
+                      bias_instability_tau=nt.get("bias_instability_tau"), n_samples=0, segments="")
 
 
 def _short_tau(sections: list[dict[str, Any]]) -> dict[str, Any]:
@@ -494,17 +520,34 @@ def _conformity(axes: list[AxisResult], noise: NoiseSection, limits: Limits) -> 
                                   verdict=verdict(a.primary.scale_factor, lo, hi, w)))
     for v in noise.values:
         for lim in limits.noise_limits(v.channel):
-            value = getattr(v, lim.quantity)
-            if value is None:
+            fig: NoiseFigure | None = getattr(v, lim.quantity)
+            if fig is None:
                 continue
             unit = {"arw": v.arw_unit, "bias_instability": v.bias_unit, "rrw": v.rrw_unit}[lim.quantity]
             name = {"arw": "angle random walk" if v.channel in GYRO_CHANNELS else "velocity random walk",
                     "bias_instability": "bias instability", "rrw": "rate random walk"}[lim.quantity]
-            w = limits.noise_guard_band * lim.max
-            out.append(ConformityItem(channel=v.channel, quantity=name, value=value, expanded_uncertainty=None,
-                                      unit=unit, lower=None, upper=lim.max, guard_band=w,
-                                      verdict=verdict(value, None, lim.max, w)))
+            out.append(_noise_item(v.channel, name, fig, unit, lim.max, limits))
     return out
+
+
+def _noise_item(channel: str, name: str, fig: NoiseFigure, unit: str, limit: float, limits: Limits) -> ConformityItem:
+    """Guarded acceptance of a noise figure against its upper limit: an estimate as a scale factor is
+    judged (w = guard_band_k × U); an upper bound passes when it is below the limit, and is marginal
+    above it (the term may lie anywhere below the bound: conformity is neither shown nor excluded);
+    a read-off without U (results analysed before the fit) with the limits' noise guard band."""
+    if fig.kind == "estimate" and fig.expanded_uncertainty is not None:
+        w = limits.guard_band_k * fig.expanded_uncertainty
+        return ConformityItem(channel=channel, quantity=name, value=fig.value,
+                              expanded_uncertainty=fig.expanded_uncertainty, unit=unit, lower=None, upper=limit,
+                              guard_band=w, verdict=verdict(fig.value, None, limit, w))
+    if fig.kind == "upper bound":
+        return ConformityItem(channel=channel, quantity=f"{name} (95 % upper bound)", value=fig.value,
+                              expanded_uncertainty=None, unit=unit, lower=None, upper=limit, guard_band=0.0,
+                              verdict="pass" if fig.value <= limit else "marginal")
+    w = limits.noise_guard_band * limit
+    return ConformityItem(channel=channel, quantity=f"{name} (read off, no U)", value=fig.value,
+                          expanded_uncertainty=None, unit=unit, lower=None, upper=limit, guard_band=w,
+                          verdict=verdict(fig.value, None, limit, w))
 
 
 def _software(repo: Path) -> dict[str, str]:

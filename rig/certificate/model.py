@@ -109,15 +109,30 @@ class AxisResult(BaseModel):
     difference_en: float | None = None  # difference / √(U₁² + U₂²)
 
 
+class NoiseFigure(BaseModel):
+    """One self-noise figure in its display unit: an estimate with U (k = 2) and its 95 % interval, an
+    upper bound, or (results analysed before the fit) a value read at a slope without uncertainty."""
+
+    kind: Literal["estimate", "upper bound", "read off"]
+    value: float  # the estimate, the bound, or the read-off
+    expanded_uncertainty: float | None = None  # U = 2u (k = 2), estimates only
+    lower: float | None = None  # 95 % interval of an estimate
+    upper: float | None = None  # its upper end; for a bound, the bound
+    tau_range: tuple[float, float] | None = None  # τ (s) that determine it
+
+
 class NoiseValue(BaseModel):
     channel: str
-    arw: float | None  # angle (velocity) random walk, display unit below
+    arw: NoiseFigure | None  # angle (velocity) random walk, display unit below
     arw_unit: str
-    bias_instability: float | None
-    bias_instability_tau: float | None  # τ at σ_min, s
+    bias_instability: NoiseFigure | None
     bias_unit: str
-    rrw: float | None
+    rrw: NoiseFigure | None
     rrw_unit: str
+    # the paper's read-offs, for comparison: B = σ_min/0.664 at the ADEV minimum τ_min (s)
+    read_off_arw: float | None = None
+    read_off_bias_instability: float | None = None
+    bias_instability_tau: float | None = None
     n_samples: int
     segments: str
     # noise type of the first Allan section (shortest τ), e.g. "white noise (angle random walk)"
@@ -161,8 +176,12 @@ class NoiseSection(BaseModel):
     psd: list[Curve] = []
     temperature: list[TemperatureCurve] = []
     ord: list[OrdCurve] = []
-    convention: str = ("bias instability B = σ_min / 0.664 (IEEE 952 flicker floor), with τ at the ADEV "
-                       "minimum; ARW N read at τ = 1 s on the τ^-1/2 line; RRW K at τ = 3 s on the τ^+1/2 line")
+    convention: str = ("IEEE Std 952 coefficients from a weighted least-squares fit of σ²(τ) = 3Q²/τ² + N²/τ + "
+                       "(0.664·B)² + K²τ/3 + R²τ²/2 to the octave-spaced overlapping Allan variance, weights "
+                       "from the EDF of each τ; value ± U (k = 2) and its 95 % interval; '<' an upper bound "
+                       "(upper end of the 95 % interval) where the recording cannot resolve the term. Beside "
+                       "them the read-offs of the paper: N at τ = 1 s on the τ^-1/2 line, B = σ_min/0.664 at "
+                       "the ADEV minimum τ_min")
 
 
 class ConformityItem(BaseModel):

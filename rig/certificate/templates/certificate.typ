@@ -155,16 +155,25 @@ against local gravity; self-noise by Allan deviation and Welch PSD.
 }
 
 #section[Noise]
+// a fitted noise figure: value ± U (k = 2), "< bound" where the recording cannot resolve the term, or
+// a value read at a slope (results analysed before the fit), marked so
+#let noisefig(f, unit) = if f == none { dash } else if f.kind == "estimate" [
+  #sig(f.value) ± #sig(f.expanded_uncertainty, n: 2) #unit
+] else if f.kind == "upper bound" [< #sig(f.value) #unit] else [#sig(f.value) #unit #text(size: 7pt)[(read off)]]
+#let taurange(f) = if f == none or f.at("tau_range", default: none) == none { dash } else [
+  #sig(f.tau_range.at(0))–#sig(f.tau_range.at(1))]
 #if data.noise.values.len() == 0 [ No self-noise recording in these runs. ] else [
   #grid-table(columns: (auto, 1fr, 1fr, auto, 1fr, auto),
-    header: ("Axis", "ARW / VRW", "Bias instability", [τ#sub[min] (s)], "RRW", "Samples"),
-    ..data.noise.values.map(v => (strong(v.channel), withunit(v.arw, v.arw_unit),
-      withunit(v.bias_instability, v.bias_unit), sig(v.bias_instability_tau), withunit(v.rrw, v.rrw_unit),
+    header: ("Axis", "ARW / VRW ± U", "Bias instability ± U", [τ of B (s)], "RRW ± U", "Samples"),
+    ..data.noise.values.map(v => (strong(v.channel), noisefig(v.arw, v.arw_unit),
+      noisefig(v.bias_instability, v.bias_unit), taurange(v.bias_instability), noisefig(v.rrw, v.rrw_unit),
       str(v.n_samples))).flatten())
+  #text(size: 8pt)[Read at a slope, as the paper does (for comparison): #data.noise.values.map(v => [#v.channel
+    N #withunit(v.at("read_off_arw", default: none), v.arw_unit), B #withunit(v.at("read_off_bias_instability", default: none), v.bias_unit)#if v.at("bias_instability_tau", default: none) != none [ at τ#sub[min] #sig(v.bias_instability_tau) s]]).join("; ").]
   #text(size: 8pt)[Dominant noise at the shortest τ: #data.noise.values.filter(v => v.at("short_tau_noise", default: none) != none).map(v => [#v.channel #v.short_tau_noise (τ #sig(v.short_tau_range.at(0))–#sig(v.short_tau_range.at(1)) s)]).join("; ").]
   #text(size: 8pt)[Recording: #data.noise.values.first().segments.]
-  #text(size: 8pt)[Convention: #data.noise.convention. A dash: the noise type shows no section of that slope in
-  the recording.]
+  #text(size: 8pt)[Convention: #data.noise.convention. U is the expanded uncertainty (k = 2); "<" is a
+  95 % upper bound, with the τ that constrain it; a dash: the result holds no such term.]
 ]
 #figure(image("allan.svg", width: 100%), caption: [Allan (solid, 68 % confidence band) and modified Allan (dashed) deviation.])
 #figure(image("psd.svg", width: 100%), caption: [Self-noise √PSD (Welch, Hann, 70 % overlap).])
