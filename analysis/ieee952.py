@@ -119,7 +119,7 @@ def _irls(a: np.ndarray, y: np.ndarray, edf: np.ndarray, start: np.ndarray | Non
         w = edf / (2.0 * model**2)
         new = _nnls_weighted(a, y, w)
         new_model = np.maximum(a @ new, 1e-300)
-        done = np.allclose(new_model, model, rtol=1e-9, atol=0.0)
+        done = float(np.max(np.abs(new_model - model) / new_model)) < 1e-9
         theta, model = new, new_model
         if done:
             break
@@ -224,9 +224,10 @@ def fit_ieee952(taus: Sequence[float], adev: Sequence[float], edf: Sequence[floa
     # are not the hump's: first leave out the contiguous τ window whose removal lowers χ² most (each τ
     # must pay for itself, as one at the outlier threshold), then single points while any is an outlier.
     use = ok.copy()
-    _, _, nu_ok = fit(use)
-    start, stop = _worst_window(a_all[ok], y_all[ok], nu_ok, max_len=int(ok.sum()) - 2 * p)
-    use[np.flatnonzero(ok)[start:stop]] = False
+    _, model_ok, nu_ok = fit(use)
+    if np.min(_tail_p(y_all[ok], model_ok, nu_ok)) < OUTLIER_P:  # else no τ is beyond the model
+        start, stop = _worst_window(a_all[ok], y_all[ok], nu_ok, max_len=int(ok.sum()) - 2 * p)
+        use[np.flatnonzero(ok)[start:stop]] = False
     while True:
         theta, model, nu = fit(use)
         y = y_all[use]

@@ -61,6 +61,8 @@ class NoiseLimit(_Strict):
 class Limits(_Strict):
     model: str
     guard_band_k: float = Field(1.0, ge=0)
+    # guard band of a noise value read off without U (results analysed before the IEEE 952 fit); fitted
+    # noise terms carry U and are judged with guard_band_k × U as the scale factors
     noise_guard_band: Fraction = 0.1
     decision_rule: str = Field(min_length=10)
     scale_factors: list[ScaleFactorLimit] = []

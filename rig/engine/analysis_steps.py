@@ -179,6 +179,8 @@ def make_runner(
         refused = sync.attempt(lambda: sync.index.add_result(run_id, row))
         summary: dict[str, Any] = {"name": name, "channels": channel, "file": f"results/{name}.json",
                                    "segments": action.args.segments}
+        if payload.get("recordings"):  # several recordings, each analysed apart: the journal says so
+            summary["selection"] = payload.get("selection")
         if row.value is not None:
             unit = "counts/(rad/s)" if channel in GYRO_CHANNELS or channel == "HJ*" else "counts/(m/s^2)"
             summary.update(scale_factor=row.value, expanded_uncertainty=row.uncertainty, unit=unit)
