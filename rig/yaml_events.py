@@ -16,7 +16,7 @@ from ruamel.yaml.events import (
     SequenceEndEvent,
     SequenceStartEvent,
 )
-from ruamel.yaml.parser import RoundTripParser
+from ruamel.yaml.parser import Parser, RoundTripParser
 
 from rig.diagnostics import Diagnostic, DiagnosticError, Mark
 from rig.limits import Limits
@@ -62,16 +62,18 @@ class EventCheck:
                                                   "'*alias' references (limits.max_yaml_aliases)")])
 
 
-def checked_yaml(check: EventCheck) -> YAML:
-    """A round-trip loader whose parser passes every event through ``check``."""
+def checked_yaml(check: EventCheck, *, typ: str = "rt") -> YAML:
+    """A loader whose parser passes every event through ``check``: round-trip (``rt``, keeps the
+    positions), or ``safe`` (plain data, about twice as fast: for files read whole and often)."""
+    base = RoundTripParser if typ == "rt" else Parser
 
-    class CheckedParser(RoundTripParser):
+    class CheckedParser(base):  # type: ignore[valid-type, misc]
         def get_event(self) -> Any:
             ev = super().get_event()
             check(ev)
             return ev
 
-    yaml = YAML(typ="rt")
+    yaml = YAML(typ=typ, pure=True)
     yaml.Parser = CheckedParser
     return yaml
 

@@ -150,10 +150,30 @@ _parsed: dict[tuple[str, Limits, str], SourceDoc] = {}
 _PARSED_MAX = 64
 
 
+def load_yaml_data(path: str | Path, *, display: str | None = None, limits: Limits = DEFAULT_LIMITS) -> Any:
+    """The plain data of ``path`` within ``limits``, without source positions (the fast loader).
+
+    For files read whole that are rarely wrong, such as a run's own ``procedure.yaml``: on a
+    validation error, :func:`load_yaml` reads the file again for the line and column.
+    """
+    name = display or str(path)
+    return _load_checked(read_text(Path(path), name, limits.max_file_bytes), name, limits, "safe")
+
+
 def _parse(text: str, name: str, limits: Limits) -> SourceDoc:
-    yaml = checked_yaml(EventCheck(name, limits))
+    node = _load_checked(text, name, limits, "rt")
+    doc = SourceDoc(path=Path(name), data=None)
+    doc.value_marks[()] = Mark(name, 1, 1)
+    doc.data = _plain(node, (), doc, name, _Budget(limits.max_yaml_nodes, name))
+    return doc
+
+
+def _load_checked(text: str, name: str, limits: Limits, typ: str) -> Any:
+    """``text`` loaded by a ``typ`` loader that checks every event against ``limits``; any problem a
+    DiagnosticError at its place."""
+    yaml = checked_yaml(EventCheck(name, limits), typ=typ)
     try:
-        node = yaml.load(text)
+        return yaml.load(text)
     except (DiagnosticError, RecursionError):  # a deep include chain: the plan loader reports it
         raise
     except MarkedYAMLError as exc:
@@ -172,10 +192,6 @@ def _parse(text: str, name: str, limits: Limits) -> SourceDoc:
     except Exception:  # noqa: BLE001 - ruamel's constructor has bugs on odd scalars (IndexError on '+_')
         raise DiagnosticError([Diagnostic(failing_scalar(text, name), "YAML error: this value "
                                           "cannot be read (quote it if it is text)")]) from None
-    doc = SourceDoc(path=Path(name), data=None)
-    doc.value_marks[()] = Mark(name, 1, 1)
-    doc.data = _plain(node, (), doc, name, _Budget(limits.max_yaml_nodes, name))
-    return doc
 
 
 def pydantic_diagnostics(doc: SourceDoc, exc: ValidationError, base: Loc = ()) -> list[Diagnostic]:
@@ -210,6 +226,6 @@ def validate_model(model: type[M], doc: SourceDoc, data: Any = None, base: Loc =
 
 
 __all__ = [
-    "Diagnostic", "DiagnosticError", "Loc", "Mark", "SourceDoc", "load_yaml", "pydantic_diagnostics",
-    "validate_model",
+    "Diagnostic", "DiagnosticError", "Loc", "Mark", "SourceDoc", "load_yaml", "load_yaml_data",
+    "pydantic_diagnostics", "validate_model",
 ]
