@@ -1,9 +1,17 @@
-"""A journal read while it grows: each call reads only what was added, and a rewritten file from the start."""
+"""A journal read while it grows: each call reads only what was added, and a rewritten file from the start;
+a line longer or deeper than any event is an error naming the file and line."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
+import pytest
+
 from drivers.clock import ManualClock
+from rig.engine.events import event_record, make_event
 from rig.engine.journal import Journal, JournalTail, read_journal
+from rig.run_input import MAX_JOURNAL_LINE
 from rig.run_segments import journal_readings, load_segments
 
 
@@ -61,3 +69,29 @@ def test_segments_and_readings_follow_a_growing_journal(tmp_path):
     assert (seg.label, seg.end - seg.start) == ("noise/21C", 60.0)
     assert [v for _, v in journal_readings(tmp_path, "multimeter")] == [21.5, 21.7]
     assert journal_readings(tmp_path, "temperature") == []
+
+
+def _nested(depth: int) -> bytes:
+    return b"[" * depth + b"]" * depth
+
+
+def _journal_file(tmp_path: Path, *extra: bytes) -> Path:
+    events = [make_event("run_start", 1.0, run_id="r", procedure="p", sensor="0083", rig="sim", simulated=True,
+                         actions=1), make_event("run_end", 2.0, status="completed")]
+    path = tmp_path / "journal.jsonl"
+    path.write_bytes(b"".join(json.dumps(event_record(e)).encode() + b"\n" for e in events) + b"".join(extra))
+    return path
+
+
+def test_journal_lines_are_bounded_in_size_and_nesting(tmp_path):
+    ok = json.dumps({"ts": 3.0, "utc": "x", "event": "note", "x": "y" * (MAX_JOURNAL_LINE - 100)}).encode()
+    path = _journal_file(tmp_path, ok + b"\n", b"\xff\xfe torn\n")  # not UTF-8: skipped as a torn line
+    assert [e.event for e in read_journal(path)] == ["run_start", "run_end", "note"]
+    path = _journal_file(tmp_path, b'{"event": "note", "text": "' + b"y" * MAX_JOURNAL_LINE + b'"}\n')
+    with pytest.raises(ValueError, match=r"journal.jsonl:3:1: a line of more than 1048576 bytes"):
+        list(read_journal(path))
+    with pytest.raises(ValueError, match=r"journal.jsonl:3:1: a line of more than 1048576 bytes"):
+        JournalTail(path).new_events()
+    path = _journal_file(tmp_path, b'{"ts": 3, "utc": "x", "event": "note", "x": ' + _nested(65) + b"}\n")
+    with pytest.raises(ValueError, match=r"journal.jsonl:3:\d+: nested more than 64 levels deep"):
+        list(read_journal(path))

@@ -4,6 +4,9 @@ history and ``rig certificate``; the index's 'running' is only a cache of it."""
 from __future__ import annotations
 
 import json
+import os
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -74,3 +77,34 @@ def test_tui_history_shows_the_run_directory_state(tmp_path):
     assert shown_status(row, None) == "interrupted"
     gone = {"id": "old", "status": "completed", "directory": str(tmp_path / "moved-away")}
     assert shown_status(gone, None) == "completed"  # no directory to ask: the index's word
+
+
+def test_the_last_marker_skips_a_huge_last_line_without_gathering_it(tmp_path):
+    from rig.engine.run_state import last_marker
+
+    run = _run_dir(tmp_path, START, NOISE, END)
+    with open(run / "journal.jsonl", "ab") as fh:
+        fh.write(b'{"event": "run_end", "x": "' + b"z" * (64 << 20))  # a torn 64 MB line
+    t0 = time.perf_counter()
+    marker = last_marker(run / "journal.jsonl")
+    took = time.perf_counter() - t0
+    assert marker is not None and marker["event"] == "run_end" and marker["status"] == "completed"
+    assert took < 5, f"{took:.1f} s: the line was gathered block by block (quadratic)"
+
+
+def test_a_fifo_for_run_lock_or_journal_is_never_opened(tmp_path):
+    from rig.engine.run_state import run_state
+
+    run = _run_dir(tmp_path, START, NOISE, END)
+    os.mkfifo(run / "run.lock")
+    states = []
+    probe = threading.Thread(target=lambda: states.append(run_state(run)), daemon=True)
+    probe.start()
+    probe.join(10)
+    if probe.is_alive():  # the old probe waits in open() for a writer: give it one, then fail
+        os.close(os.open(run / "run.lock", os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("run_state blocked on a FIFO run.lock")
+    assert states[0].state == "ended"  # nobody holds a FIFO's lock: the journal decides
+    (run / "journal.jsonl").unlink()
+    os.mkfifo(run / "journal.jsonl")
+    assert run_state(run).state == "interrupted"  # no journal to read: no run_end

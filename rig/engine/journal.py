@@ -16,12 +16,14 @@ import os
 import threading
 from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 from drivers.clock import Clock
 from rig.engine.events import JournalEvent, JournalEventError, event_record, parse_event
 from rig.engine.observer import EventBus, RunObserver
 from rig.engine.storage import Storage
+from rig.run_input import MAX_JOURNAL_LINE, MAX_JSON_DEPTH, too_deep
+from rig.text_file import open_regular
 
 if TYPE_CHECKING:
     from rig.engine.engine import Progress
@@ -144,14 +146,13 @@ def _journal_path(path: str | Path) -> Path:
     return p / "journal.jsonl" if p.is_dir() else p
 
 
-def _event_of(line: bytes | str, p: Path, n: int, wanted: Collection[str] | None) -> JournalEvent | None:
-    """The event of journal line ``n``, None for a blank or torn line (or one not ``wanted``)."""
-    line = line.strip()
-    if not line:
-        return None
+def _event_of(line: bytes, p: Path, n: int, wanted: Collection[str] | None) -> JournalEvent | None:
+    """The event of journal line ``n`` (checked by :func:`_checked_lines`), None for a blank or torn
+    line (or one not ``wanted``)."""
     try:
-        record = json.loads(line)
-    except json.JSONDecodeError:
+        # decoded here rather than by json (which first guesses the encoding): 0.1 s less per 200,000 lines
+        record = json.loads(line.decode())
+    except ValueError:  # blank, torn (a crash mid-write), or bytes that are not UTF-8
         return None
     if not isinstance(record, dict):
         raise JournalEventError(f"{p}:{n}:1: not a journal event (a JSON object)")
@@ -163,18 +164,67 @@ def _event_of(line: bytes | str, p: Path, n: int, wanted: Collection[str] | None
         raise JournalEventError(f"{p}:{n}:1: {record.get('event')!r} event: {exc}") from None
 
 
+#: every byte but the JSON openers and the newline: what translate() drops to count openers per line
+_NOT_OPENERS = bytes(b for b in range(256) if b not in b"[{\n")
+
+
+def _checked_lines(block: bytes, p: Path, first: int) -> list[bytes]:
+    """The lines of ``block`` (lines ``first``, ``first + 1``... of the journal, without their newline).
+
+    A line longer than any event or nested deeper than any is an error naming the file and line:
+    the journal is input like any other file of a run (:mod:`rig.run_input`). The block is looked
+    at as a whole first (each line's openers counted by one translate(), at C speed: a count per
+    line made reading 5 % slower), and line by line only where a line may be one of those.
+    """
+    lines = block.split(b"\n")
+    if lines and not lines[-1]:
+        lines.pop()
+    if (max(map(len, lines), default=0) > MAX_JOURNAL_LINE
+            or max(map(len, block.translate(None, _NOT_OPENERS).split(b"\n")), default=0) > MAX_JSON_DEPTH):
+        for n, line in enumerate(lines, first):
+            if len(line) > MAX_JOURNAL_LINE:
+                raise JournalEventError(f"{p}:{n}:1: a line of more than {MAX_JOURNAL_LINE} bytes, longer than "
+                                        "any journal event: the journal is damaged")
+            if (deep := too_deep(line)) is not None:
+                raise JournalEventError(f"{p}:{n}:{deep + 1}: nested more than {MAX_JSON_DEPTH} levels deep: "
+                                        "not a journal event")
+    return lines
+
+
 def read_journal(path: str | Path) -> Iterator[JournalEvent]:
     """Events of a journal in order, as their models; a torn line (crash mid-write) is skipped.
 
     Fields and event types of other versions are kept but not used (see :mod:`rig.engine.events`);
-    a line that is JSON but not an event is an error naming the file and line.
+    a line that is JSON but not an event, or longer or more deeply nested than any event, is an
+    error naming the file and line. A FIFO or device is not opened (a NotRegularFile, an OSError).
     """
     p = _journal_path(path)
-    with open(p, encoding="utf-8") as fh:
-        for n, line in enumerate(fh, 1):
-            ev = _event_of(line, p, n, None)
-            if ev is not None:
-                yield ev
+    n = 1
+    with open_regular(p) as fh:
+        for block in _blocks(fh):
+            lines = _checked_lines(block, p, n)
+            for i, line in enumerate(lines, n):
+                ev = _event_of(line, p, i, None)
+                if ev is not None:
+                    yield ev
+            n += len(lines)
+
+
+def _blocks(fh: BinaryIO, size: int = 1 << 20) -> Iterator[bytes]:
+    """``fh`` in blocks of whole lines, read ``size`` bytes at a time (faster than a line at a time);
+    a line longer than any event is its own block once it is (its start only, to be refused)."""
+    rest = b""
+    while chunk := fh.read(size):
+        data = rest + chunk
+        end = data.rfind(b"\n") + 1
+        if end:
+            yield data[:end]
+        rest = data[end:]
+        if len(rest) > MAX_JOURNAL_LINE:
+            yield rest
+            rest = b""
+    if rest:
+        yield rest
 
 
 class JournalTail:
@@ -203,7 +253,7 @@ class JournalTail:
         """Events written since the last call, and whether the journal was read again from the start
         (the caller then drops what it built from earlier events)."""
         restarted = False
-        with open(self.path, "rb") as fh:
+        with open_regular(self.path) as fh:
             if self.offset:
                 fh.seek(self.offset - len(self._tail))
                 if fh.read(len(self._tail)) != self._tail:
@@ -212,8 +262,10 @@ class JournalTail:
                     fh.seek(0)
             data = fh.read()
         end = data.rfind(b"\n") + 1
+        # the line being written is read next time, but none is ever this long: refused now
+        lines = _checked_lines(data[:end] if len(data) - end <= MAX_JOURNAL_LINE else data, self.path, self.lines + 1)
         events = []
-        for line in data[:end].split(b"\n")[:-1]:
+        for line in lines:
             self.lines += 1
             ev = _event_of(line, self.path, self.lines, self.wanted)
             if ev is not None:

@@ -15,6 +15,8 @@ from pathlib import Path
 from typing import Literal
 
 from rig.engine.runlock import lock_holder
+from rig.run_input import MAX_JOURNAL_LINE, too_deep
+from rig.text_file import open_regular
 
 #: the journal lines that open or close a run's process
 _MARKERS = ("run_start", "resume", "run_end")
@@ -57,29 +59,42 @@ def last_marker(journal: Path) -> dict | None:
     """The record of the journal's last run_start, resume or run_end line, None if there is none.
 
     Read backwards a block at a time: the answer is near the end of a finished run's journal, and a
-    campaign's journal has ~200,000 lines that a listing of every run must not parse.
+    campaign's journal has ~200,000 lines that a listing of every run must not parse. A line longer
+    than any event is skipped without being kept (gathering a 200 MB line block by block would copy
+    it thousands of times), and a FIFO or device is never opened (the TUI asks this of every run).
     """
     try:
-        with open(journal, "rb") as fh:
-            pos = fh.seek(0, 2)
-            rest = b""
-            while pos > 0:
-                n = min(_BLOCK, pos)
-                pos -= n
-                fh.seek(pos)
-                lines = (fh.read(n) + rest).split(b"\n")
-                rest = lines.pop(0) if pos > 0 else b""  # the first piece may be the tail of an earlier line
-                for line in reversed(lines):
+        fh = open_regular(journal)
+    except OSError:  # no journal (yet), or not a file: no marker
+        return None
+    with fh:
+        pos = fh.seek(0, 2)
+        rest = b""  # the start of the line that the blocks read so far end
+        long_line = False  # rest belongs to a line longer than any event: its bytes are not kept
+        while pos > 0:
+            n = min(_BLOCK, pos)
+            pos -= n
+            fh.seek(pos)
+            pieces = fh.read(n).split(b"\n")
+            head = pieces.pop(0)  # the end of a line that began in an earlier block (or the first line)
+            if pieces:  # the block ends the line that rest began
+                pieces[-1] = b"" if long_line else pieces[-1] + rest
+                for line in reversed(pieces):
                     if (record := _marker(line)) is not None:
                         return record
-    except OSError:  # no journal (yet): no marker
-        return None
-    return None
+                rest, long_line = head, False
+            elif not long_line:
+                rest = head + rest
+            if len(rest) > MAX_JOURNAL_LINE:
+                rest, long_line = b"", True
+    return None if long_line else _marker(rest)
 
 
 def _marker(line: bytes) -> dict | None:
     if not any(m.encode() in line for m in _MARKERS):
         return None
+    if too_deep(line) is not None:
+        return None  # no event nests so deep (read_journal names the line)
     try:
         record = json.loads(line)
     except ValueError:  # a torn line (the process died while writing it)
