@@ -111,3 +111,19 @@ def test_rig_run_holds_its_run_directory_while_it_runs(tmp_path):
     run_dir = next(p for p in (tmp_path / "runs").iterdir() if p.is_dir())
     with RunLock(run_dir, "resume"):  # released when the run ended
         pass
+
+
+@pytest.mark.parametrize("kind", ["symlink", "fifo"])
+def test_a_run_lock_that_is_not_a_regular_file_is_refused_not_written_through(tmp_path, kind):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    if kind == "symlink":
+        (run_dir / LOCK_NAME).symlink_to(victim)
+    else:
+        os.mkfifo(run_dir / LOCK_NAME)
+    why = "a symlink" if kind == "symlink" else r"not a regular file \(a FIFO\)"
+    with pytest.raises(RunLocked, match=rf"run.lock: {why}, not a lock file: the run directory is damaged"):
+        RunLock(run_dir, "resume").acquire()
+    assert victim.read_text() == "precious\n"  # was: the holder's details written over it

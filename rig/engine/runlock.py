@@ -11,9 +11,12 @@ import fcntl
 import json
 import os
 import socket
+import stat
 from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
+
+from rig.text_file import not_regular, open_regular
 
 LOCK_NAME = "run.lock"
 
@@ -31,10 +34,19 @@ class RunLock:
         self._fd: int | None = None
 
     def acquire(self) -> None:
-        """Take the lock or raise :class:`RunLocked` naming its holder; never waits."""
+        """Take the lock or raise :class:`RunLocked` naming its holder; never waits.
+
+        A ``run.lock`` that is not a regular file of the run (a FIFO, a device, a symlink: a copied
+        or crafted directory) is refused, not opened for writing: the holder's details are written
+        into the lock file, and must not land in a file elsewhere.
+        """
+        if (why := _not_a_lock_file(self.path)) is not None:
+            raise RunLocked(f"{self.path}: {why}, not a lock file: the run directory is damaged")
         # O_RDWR without O_TRUNC: the holder's details must survive our failed attempt
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY, 0o644)
         try:
+            if (why := not_regular(os.fstat(fd).st_mode)) is not None:  # swapped in since the look
+                raise RunLocked(f"{self.path}: {why}, not a lock file: the run directory is damaged")
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = _describe(os.pread(fd, 4096, 0))
@@ -65,23 +77,31 @@ class RunLock:
         self.release()
 
 
+def _not_a_lock_file(path: Path) -> str | None:
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:  # the first process of the run makes it
+        return None
+    return "a symlink" if stat.S_ISLNK(mode) else not_regular(mode)
+
+
 def lock_holder(run_dir: str | Path) -> str | None:
     """Who holds the run's lock (as the refusal names it), or None: probed without taking it.
 
     A shared lock on a read-only descriptor, dropped at once, so the lock file (the holder's name)
     is left as it is. flock locks belong to the open file, so a lock this process holds on another
     descriptor (the run's own engine) counts as held too.
+    A ``run.lock`` that is not a regular file (a FIFO, a device) is never opened: nobody holds it.
     """
     try:
-        fd = os.open(Path(run_dir) / LOCK_NAME, os.O_RDONLY)
+        fh = open_regular(Path(run_dir) / LOCK_NAME)  # a FIFO's open would wait for a writer for ever
     except OSError:
         return None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return _describe(os.pread(fd, 4096, 0))
-    finally:
-        os.close(fd)  # also drops our probe lock
+    with fh:  # closing also drops our probe lock
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return _describe(os.pread(fh.fileno(), 4096, 0))
     return None
 
 
