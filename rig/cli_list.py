@@ -15,7 +15,6 @@ from typing import Any
 
 from rig.config import DEFAULT_SENSORS, REPO_ROOT, load_sensors
 from rig.engine.runstore import RunIndex
-from rig.procedure.plan import Plan
 from rig.procedure.schema import ProcedureFile
 from rig.run_files import check_resumable
 from rig.units import format_duration
@@ -152,24 +151,18 @@ def _find(run: str, runs_dir: Path) -> Path | None:
 
 def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
     """One run: its plan, how it ended and why, and its results."""
-    from ruamel.yaml import YAML
-
-    check_resumable(run_dir)  # every file read below is whole, or a located error
-    meta = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
-    with open(run_dir / "procedure.yaml", encoding="utf-8") as fh:
-        plan = YAML(typ="safe").load(fh)
+    files = check_resumable(run_dir)  # every file the run needs, read as untrusted input
+    meta, plan = files.meta, files.plan
     index = _index(run_dir.parent) or _index(runs_dir)
-    row = index.run(meta["run_id"]) if index is not None else None
-    results = index.results(meta["run_id"]) if index is not None else []
-    actions = plan.get("actions", [])
+    row = index.run(meta.run_id) if index is not None else None
+    results = index.results(meta.run_id) if index is not None else []
     return {
-        "run_id": meta["run_id"], "directory": str(run_dir), "sensor": meta.get("sensor"),
+        "run_id": meta.run_id, "directory": str(run_dir), "sensor": meta.sensor,
         "status": row["status"] if row else "unknown (not in the run index)",
         "reason": (row["message"] or "") if row else "",
         "started": row["started"] if row else None, "ended": row["ended"] if row else None,
-        "plan": {"procedure": plan.get("procedure"), "title": plan.get("title", ""),
-                 "parameters": plan.get("parameters", {}), "steps": Plan.model_validate(plan).last_index,
-                 "duration_s": sum(float(a.get("duration", 0.0)) for a in actions)},
+        "plan": {"procedure": plan.procedure, "title": plan.title, "parameters": plan.parameters,
+                 "steps": plan.last_index, "duration_s": plan.total_duration},
         "results": [{"name": r["name"], "channel": r["channel"], "value": r["value"],
                      "uncertainty": r["uncertainty"], "unit": r["unit"]} for r in results],
         "result_files": sorted(p.name for p in (run_dir / "results").glob("*.json")),

@@ -196,23 +196,15 @@ def _find_run(run: str, runs_dir: Path) -> Path:
     raise FileNotFoundError(f"no run '{run}' (not a run directory, nor a run id in {runs_dir})")
 
 
-def _load_plan(path: Path) -> object:
-    from ruamel.yaml import YAML
-
-    with open(path, encoding="utf-8") as fh:
-        return YAML(typ="safe").load(fh)
-
-
 def cmd_resume(args: argparse.Namespace) -> int:
     """Continue a run whose process died, after its last completed step."""
     try:
         run_dir = _find_run(args.run, args.runs_dir)
         with RunLock(run_dir, "resume"):  # a run another process owns is refused as that, first
             pass
-        check_resumable(run_dir)
+        plan = check_resumable(run_dir).plan
         if (err := _runs_dir_error(run_dir.parent, run_dir / "rig.yaml")) is not None:
             raise DiagnosticError([err])
-        plan = Plan.model_validate(_load_plan(run_dir / "procedure.yaml"))
         done = last_completed(run_dir)[0]
         if plan.next_after(done) is None:
             print(f"run {run_dir.name} had already completed all {plan.last_index} steps: nothing to resume",

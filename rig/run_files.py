@@ -2,97 +2,72 @@
 
 A run directory is written by Sixcal, but it may be damaged (a disk filling up, a hand edit, a copy
 that missed a file). Resume refuses such a directory with the file and place of the problem and
-exit 2, before the index row or the journal is touched.
+exit 2, before the index row or the journal is touched. The files are read as untrusted input
+(:mod:`rig.run_input`): inside the run, regular, bounded.
 """
 
 from __future__ import annotations
 
-import json
+from dataclasses import dataclass
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 
 from rig.config import load_rig_doc, load_sensors
-from rig.limits import Limits
 from rig.procedure.plan import Plan
+from rig.run_input import RUN_PLAN_LIMITS, RunFileError, RunMeta, inside, load_meta, load_run_yaml
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark, load_yaml, validate_model
 
-# a run's own procedure.yaml is the whole unrolled plan: far bigger than any procedure file may be
-RUN_FILE_LIMITS = Limits(max_file_bytes=1 << 30, max_yaml_nodes=50_000_000, max_yaml_aliases=0)
 
+def load_run_plan(run_dir: Path) -> Plan:
+    """The run's own ``procedure.yaml`` as its Plan; any problem a RunFileError at its place.
 
-class RunMeta(BaseModel):
-    """``run.json``: what ``rig run`` recorded about the run."""
-
-    model_config = ConfigDict(extra="allow", allow_inf_nan=False)
-
-    run_id: str
-    sensor: str
-    speed: float | None = Field(None, gt=0)  # None: the simulated run was uncapped (no --speed)
-    seed: int = 0
-
-
-def _run_meta(path: Path) -> RunMeta:
-    name = str(path)
+    Read with the fast loader (no aliases, bounded depth and size); only a plan that does not
+    validate is read again the slow way, for the line and column of the damage.
+    """
+    data = load_run_yaml(run_dir, "procedure.yaml", limits=RUN_PLAN_LIMITS)
     try:
-        text = path.read_text(encoding="utf-8")
-        data = json.loads(text)
-    except OSError as exc:
-        raise DiagnosticError([Diagnostic(Mark(name, 1, 1), f"cannot read: {exc.strerror or exc}")]) from None
-    except UnicodeDecodeError:
-        raise DiagnosticError([Diagnostic(Mark(name, 1, 1), "not UTF-8 text: the file is damaged")]) from None
-    except json.JSONDecodeError as exc:
-        raise DiagnosticError([Diagnostic(Mark(name, exc.lineno, exc.colno), f"not valid JSON: {exc.msg}")]) from None
-    if not isinstance(data, dict):
-        raise DiagnosticError([Diagnostic(Mark(name, 1, 1), "run.json must be a JSON object")])
+        return Plan.model_validate(data)
+    except ValidationError:
+        pass
     try:
-        return RunMeta.model_validate(data)
-    except ValidationError as exc:
-        # JSON keeps no positions: name the key instead
-        raise DiagnosticError([Diagnostic(Mark(name, 1, 1), f"{'.'.join(map(str, e['loc']))}: {e['msg']}")
-                               for e in exc.errors()]) from None
+        validate_model(Plan, load_yaml(run_dir / "procedure.yaml", limits=RUN_PLAN_LIMITS))
+    except DiagnosticError as exc:
+        raise RunFileError(exc.diagnostics) from None
+    raise RunFileError.at(run_dir / "procedure.yaml", "cannot be read as a plan")  # pragma: no cover
 
 
-def _plan_loads(path: Path) -> bool:
-    """True when ``path`` reads as a Plan the way resume reads it (the fast safe loader, no positions)."""
-    from ruamel.yaml import YAML
+@dataclass(frozen=True)
+class RunFiles:
+    """What :func:`check_resumable` read: the run's meta and plan."""
 
-    try:
-        if path.stat().st_size > RUN_FILE_LIMITS.max_file_bytes:
-            return False
-        with open(path, encoding="utf-8") as fh:
-            Plan.model_validate(YAML(typ="safe").load(fh))
-    except Exception:  # noqa: BLE001 - any failure sends the file to the located check
-        return False
-    return True
+    meta: RunMeta
+    plan: Plan
 
 
-def check_resumable(run_dir: Path) -> None:
-    """Raise DiagnosticError naming every file of ``run_dir`` that resume could not use."""
+def check_resumable(run_dir: Path) -> RunFiles:
+    """The run's meta and plan; raises DiagnosticError naming every file of ``run_dir`` that resume
+    could not use."""
     errors: list[Diagnostic] = []
-    meta = None
+    meta = plan = None
     try:
-        meta = _run_meta(run_dir / "run.json")
+        meta = load_meta(run_dir)
     except DiagnosticError as exc:
         errors.extend(exc.diagnostics)
-    proc = run_dir / "procedure.yaml"
-    if not proc.is_file():
-        errors.append(Diagnostic(Mark(str(proc), 1, 1), "missing: the resolved plan of the run is needed to resume it"))
-    elif not _plan_loads(proc):
-        # only a damaged plan is read again the slow way, for the line and column of the damage
+    if not (run_dir / "procedure.yaml").exists() and not (run_dir / "procedure.yaml").is_symlink():
+        errors.append(Diagnostic(Mark(str(run_dir / "procedure.yaml"), 1, 1),
+                                 "missing: the resolved plan of the run is needed to resume it"))
+    else:
         try:
-            doc = load_yaml(proc, limits=RUN_FILE_LIMITS)
-            validate_model(Plan, doc)
+            plan = load_run_plan(run_dir)
         except DiagnosticError as exc:
             errors.extend(exc.diagnostics)
-        else:  # pragma: no cover - the fast reader refused what the located one accepts
-            errors.append(Diagnostic(Mark(str(proc), 1, 1), "cannot be read as a plan"))
     try:
-        load_rig_doc(run_dir / "rig.yaml")
+        load_rig_doc(inside(run_dir, "rig.yaml"))
     except DiagnosticError as exc:
         errors.extend(exc.diagnostics)
     try:
-        inventory = load_sensors(run_dir / "sensors.yaml")
+        inventory = load_sensors(inside(run_dir, "sensors.yaml"))
         if meta is not None:
             inventory.get(meta.sensor)
     except DiagnosticError as exc:
@@ -101,6 +76,8 @@ def check_resumable(run_dir: Path) -> None:
         errors.append(Diagnostic(Mark(str(run_dir / "sensors.yaml"), 1, 1), str(exc.args[0])))
     if errors:
         raise DiagnosticError(errors)
+    assert meta is not None and plan is not None
+    return RunFiles(meta, plan)
 
 
-__all__ = ["check_resumable"]
+__all__ = ["RunFiles", "check_resumable", "load_run_plan"]

@@ -7,6 +7,7 @@ foreign file.
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 
@@ -374,6 +375,21 @@ def test_resume_without_procedure_yaml(tmp_path, capsys, repo):
     assert rc == 2 and "Traceback" not in err
     assert f"{run}/procedure.yaml:1:1: missing: the resolved plan of the run is needed to resume it" in err
     assert not (run / "journal.jsonl").exists() and not (tmp_path / "runs" / "index.sqlite").exists()
+
+
+@pytest.mark.parametrize("command", ["resume", "show"])
+def test_run_files_that_lead_out_of_the_run_or_are_fifos_are_refused(tmp_path, capsys, repo, command):
+    run = _run_dir(tmp_path, repo)
+    (run / "run.json").write_text('{"run_id": "r1", "sensor": "0083"}', encoding="utf-8")
+    (run / "rig.yaml").rename(tmp_path / "rig.yaml")
+    (run / "rig.yaml").symlink_to(tmp_path / "rig.yaml")  # a valid rig file, but not the run's own
+    os.mkfifo(run / "procedure.yaml")
+    rc = main([command, str(run)] + (["--yes"] if command == "resume" else []))
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err
+    assert (f"{run}/rig.yaml:1:1: file leads out of the run directory {run} (to {tmp_path}/rig.yaml): "
+            "refused") in err  # was: rig show read it (and rig resume ran on it)
+    assert f"{run}/procedure.yaml:1:1: file is not a regular file (a FIFO)" in err  # was: "missing"
 
 
 def test_resume_with_a_damaged_procedure_yaml_and_unknown_sensor(tmp_path, capsys, repo):
