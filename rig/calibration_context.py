@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict
 
 from analysis.geometry import TiltGeometry
 from rig.config import DEFAULT_RIG, RigConfig, load_rig
+from rig.run_input import inside
 
 #: latitude tolerance of surveyed site coordinates, degrees (rectangular)
 DEFAULT_LATITUDE_TOL_DEG = 0.01
@@ -101,8 +102,8 @@ class CalibrationContext(BaseModel):
 
     @classmethod
     def of_run(cls, run_dir: str | Path) -> CalibrationContext:
-        """The context of record of a run: its own ``rig.yaml``."""
-        return cls.from_file(Path(run_dir) / "rig.yaml")
+        """The context of record of a run: its own ``rig.yaml`` (a regular file inside the run)."""
+        return cls.from_file(inside(Path(run_dir), "rig.yaml"))
 
     @classmethod
     def for_sources(cls, sources: list[str] | list[Path]) -> CalibrationContext:

@@ -23,6 +23,7 @@ from analysis.io import AnalysisInputError
 from rig.engine.run_state import run_state
 from rig.engine.runstore import INDEX_WAIT_S
 from rig.history import History, drift_table, run_results
+from rig.run_input import inside, load_meta
 from rig.run_segments import is_run_dir
 from rig.yaml_source import DiagnosticError
 
@@ -58,7 +59,7 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
         from rig.certificate.compose import load_run
         from rig.config import load_sensors
 
-        model = load_sensors(load_run(run_dirs[0]).path / "sensors.yaml").model
+        model = load_sensors(inside(load_run(run_dirs[0]).path, "sensors.yaml")).model
         limits_path = default_limits_path(model)
     limits = load_limits(limits_path)
     # compose before drawing a number, so bad input does not use one up
@@ -78,7 +79,10 @@ def _runs_by_sensor(runs_dir: Path) -> dict[str, list[Path]]:
     out: dict[str, list[Path]] = defaultdict(list)
     for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
         if is_run_dir(d) and (d / "run.json").is_file():
-            out[str(json.loads((d / "run.json").read_text())["sensor"])].append(d)
+            try:
+                out[load_meta(d).sensor].append(d)
+            except ValueError as exc:  # a damaged run.json: the other runs are certified all the same
+                print(f"rig certificate: {d} left out: {str(exc).splitlines()[0]}", file=sys.stderr)
     return out
 
 
@@ -93,7 +97,11 @@ def _complete(run: Path) -> bool:
 def _has_calibration(run: Path) -> bool:
     from rig.certificate.compose import load_run
 
-    return any(m in ("tilt", "step", "earth-rotation", "gravity") for m, _ in load_run(run).analyses())
+    try:
+        return any(m in ("tilt", "step", "earth-rotation", "gravity") for m, _ in load_run(run).analyses())
+    except ValueError as exc:  # a damaged file of the run (named): the other runs are certified all the same
+        print(f"rig certificate: {run} left out: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return False
 
 
 def cmd_certificate(args: argparse.Namespace) -> int:

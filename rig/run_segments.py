@@ -13,6 +13,7 @@ from analysis.io import AnalysisInputError, Segment
 from rig.config import DEFAULT_RIG, load_rig
 from rig.engine.events import Reading, Resume, RunStart, SegmentEnd, SegmentStart
 from rig.engine.journal import JournalTail
+from rig.run_input import inside
 
 
 def is_run_dir(path: str | Path) -> bool:
@@ -93,7 +94,7 @@ def instruments_of_kind(run_dir: str | Path, kind: str) -> list[str]:
     its rig file (made by another program) is read with the lab's default rig file, as for the
     calibration context."""
     own = Path(run_dir) / "rig.yaml"
-    return load_rig(own if own.is_file() else DEFAULT_RIG).names_of_kind(kind)
+    return load_rig(inside(Path(run_dir), "rig.yaml") if own.is_file() else DEFAULT_RIG).names_of_kind(kind)
 
 
 def segment_temperature(

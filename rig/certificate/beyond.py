@@ -7,9 +7,8 @@ model; None when the runs hold none of them.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Protocol
 
 from analysis.cross_axis import AccelTiltResult, SensitivityMatrixResult
 from analysis.earth_multiposition import EarthMultipositionResult
@@ -22,6 +21,7 @@ from rig.certificate.model import (
     MisalignmentValue,
     SensitivityMatrix,
 )
+from rig.run_input import load_run_json, validated
 
 RAD_TO_DEG_H = 180.0 / 3.141592653589793 * 3600.0
 
@@ -54,19 +54,20 @@ def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
         for method, path in run.analyses():
             if method not in ("accelerometer-tilt", "cross-axis", "earth-multiposition", "tilt-crosscheck"):
                 continue
-            data: dict[str, Any] = json.loads(path.read_text())
+            data = load_run_json(run.path, path.relative_to(run.path), folder="results")
             src = f"{run.run_id}/{path.relative_to(run.path)}"
             if method == "accelerometer-tilt":
-                a = AccelTiltResult.model_validate(data)
+                a = validated(AccelTiltResult, data, path)
                 accel[a.channel] = BeyondScale(channel=a.channel, method=a.method, scale_factor=a.scale_factor,
                                                expanded_uncertainty=a.uncertainty.expanded, unit=a.unit,
                                                result=a.uncertainty.result, n=a.n_steps, budget=a.uncertainty,
                                                sources=[src])
             elif method == "cross-axis":
                 for key in ("gyro", "accelerometer"):
-                    matrices[key] = _matrix(SensitivityMatrixResult.model_validate(data[key]), src)
+                    part = data.get(key) if isinstance(data, dict) else None
+                    matrices[key] = _matrix(validated(SensitivityMatrixResult, part, path, f"{key}."), src)
             elif method == "earth-multiposition":
-                e = EarthMultipositionResult.model_validate(data)
+                e = validated(EarthMultipositionResult, data, path)
                 for ch, g in e.gyros.items():
                     biases[ch] = GyroBias(channel=ch, method=e.method, scale_factor=g.scale_factor,
                                           scale_factor_expanded=g.uncertainty.expanded, bias_deg_h=g.bias_deg_h,
@@ -74,7 +75,7 @@ def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
                                           single_position_scale_factor=g.single_position_scale_factor,
                                           n_positions=g.n_positions, sources=[src])
             else:
-                c = TiltCrossCheckResult.model_validate(data)
+                c = validated(TiltCrossCheckResult, data, path)
                 worst = max((abs(s.difference_rad) / s.expanded_rad for s in c.steps if s.expanded_rad > 0),
                             default=0.0)
                 checks[c.gyro] = CrossCheck(gyro=c.gyro, accelerometer=c.accelerometer, method=c.method,

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.metadata
-import json
 import math
 import subprocess
 from collections import defaultdict
@@ -26,8 +25,11 @@ from pydantic import BaseModel
 
 from analysis.calibration_earth import INDICATIVE
 from analysis.io import AnalysisInputError
+from analysis.ord import OperatingRange
 from analysis.results import EarthRotationResult, GravityResult, SectionScaleFactor, StepCalibrationResult
 from analysis.section_stats import section_type_a
+from analysis.self_noise import AllanAnalysis, PsdAnalysis
+from analysis.temperature_dependence import TemperatureDependence
 from analysis.uncertainty import (
     STATEMENT_K2,
     UncertaintyBudget,
@@ -66,7 +68,12 @@ from rig.engine.journal import read_journal
 from rig.engine.recorder import station_code
 from rig.engine.run_state import run_state
 from rig.history import History, HistoryEntry, drift_values
+from rig.procedure.plan import Plan
+from rig.run_files import load_run_plan
+from rig.run_input import RunMeta, data_files, inside, load_meta, load_run_json, non_finite, validated
 from rig.run_segments import instruments_of_kind, is_run_dir
+from rig.text_file import open_regular
+from rig.yaml_source import DiagnosticError, load_yaml
 
 DEG = 180.0 / math.pi
 GYRO_UNIT = "counts/(rad/s)"
@@ -80,16 +87,20 @@ class CertificateInputError(AnalysisInputError):
 @dataclass
 class _Run:
     path: Path
-    meta: dict[str, Any]
+    meta: RunMeta
     events: list[JournalEvent]
-    plan: dict[str, Any]
+    plan: Plan
 
     @property
     def run_id(self) -> str:
-        return str(self.meta["run_id"])
+        return self.meta.run_id
 
     def analyses(self) -> list[tuple[str, Path]]:
-        """(method, result file) of every analysis the engine wrote, in order."""
+        """(method, result file) of every analysis the engine wrote, in order.
+
+        A result file must be a regular file inside the run's ``results/``: a journal that names
+        ``../other_run/results/...`` would otherwise certify another run's result as this one's.
+        """
         out = []
         for ev in self.events:
             if not isinstance(ev, Analysis):
@@ -98,7 +109,8 @@ class _Run:
             if ev.status == "ok" and res.get("file"):
                 if str(res.get("segments") or "").startswith("temperature/"):
                     continue  # the sweep's scale factor against temperature, not the basement calibration
-                out.append((ev.method, self.path / str(res["file"])))
+                out.append((ev.method, inside(self.path, str(res["file"]), folder="results",
+                                              role=f"result of the {ev.method} analysis named in the journal")))
         return out
 
 
@@ -111,15 +123,12 @@ class _Collected:
 
 
 def load_run(path: Path) -> _Run:
-    """Read what a certificate needs from a run directory."""
+    """Read what a certificate needs from a run directory (as untrusted input: :mod:`rig.run_input`)."""
     if not is_run_dir(path) or not (path / "run.json").is_file():
         raise CertificateInputError(f"{path}: not a run directory (no journal.jsonl / run.json)")
-    from ruamel.yaml import YAML
-
-    meta = json.loads((path / "run.json").read_text())
-    with open(path / "procedure.yaml", encoding="utf-8") as fh:
-        plan = YAML(typ="safe").load(fh)
-    return _Run(path=path, meta=meta, events=list(read_journal(path)), plan=plan)
+    meta = load_meta(path)
+    plan = load_run_plan(path)
+    return _Run(path=path, meta=meta, events=list(read_journal(inside(path, "journal.jsonl"))), plan=plan)
 
 
 @dataclass(frozen=True)
@@ -140,7 +149,7 @@ def _completeness(run: _Run, own_run: Path | None) -> _Completeness:
     if state.state == "ended":
         return _Completeness(state.status or "ended")
     if state.state == "running" and own_run is not None and run.path.resolve() == own_run.resolve():
-        last = max((int(a["index"]) for a in run.plan.get("actions", [])), default=0)
+        last = run.plan.last_index
         now = max((e.index for e in run.events if isinstance(e, ActionStart)), default=0)
         if now == last:
             return _Completeness("running its last step (this certificate)")
@@ -172,25 +181,37 @@ def _rel(run: _Run, p: Path) -> str:
     return f"{run.run_id}/{p.relative_to(run.path)}"
 
 
+#: the model of each channel's result of a noise analysis (the engine writes them per channel)
+_NOISE_MODELS: dict[str, type[BaseModel]] = {"allan": AllanAnalysis, "psd": PsdAnalysis, "ord": OperatingRange,
+                                             "temperature": TemperatureDependence}
+
+
 def _collect(runs: list[_Run]) -> _Collected:
     c = _Collected()
     for run in runs:
         for method, path in run.analyses():
-            if not path.is_file():
-                raise CertificateInputError(f"{path}: result named in the journal is missing")
-            data = json.loads(path.read_text())
+            if method not in ("tilt", "step", "earth-rotation", "gravity", *_NOISE_MODELS):
+                continue
+            data = load_run_json(run.path, path.relative_to(run.path), folder="results")
             src = _rel(run, path)
             if method in ("tilt", "step"):
-                r = StepCalibrationResult.model_validate(data)
+                r = validated(StepCalibrationResult, data, path)
                 c.steps[f"{r.method}:{r.channel}"].append((src, r))
             elif method == "earth-rotation":
-                c.earth.append((src, EarthRotationResult.model_validate(data)))
+                c.earth.append((src, validated(EarthRotationResult, data, path)))
             elif method == "gravity":
-                g = GravityResult.model_validate(data)
+                g = validated(GravityResult, data, path)
                 c.gravity[g.channel].append((src, g))
-            elif method in ("allan", "psd", "ord", "temperature"):
-                c.noise[method] = (src, data["results"])  # the latest run's analysis of each kind
+            else:  # the latest run's analysis of each kind, each channel as its model wrote it
+                channels = validated(_ChannelResults, data, path).results
+                model = _NOISE_MODELS[method]
+                c.noise[method] = (src, {ch: validated(model, v, path, f"results.{ch}.").model_dump(mode="json")
+                                         for ch, v in channels.items()})
     return c
+
+
+class _ChannelResults(BaseModel):
+    results: dict[str, dict[str, Any]]
 
 
 # ------------------------------------------------------------------------------------------- combining
@@ -366,74 +387,97 @@ def _short_tau(sections: list[dict[str, Any]]) -> dict[str, Any]:
     return {"short_tau_noise": name, "short_tau_range": (float(s["tau_min"]), float(s["tau_max"]))}
 
 
+def _allan(src: str, res: dict[str, Any], out: NoiseSection) -> None:
+    for ch in CHANNELS:
+        if ch not in res:
+            continue
+        a, nt = res[ch]["allan"], res[ch]["noise"]
+        v = _display(ch, nt).model_copy(update={"n_samples": int(a["n_samples"]), "segments": src,
+                                                 **_short_tau(nt.get("sections") or [])})
+        out.values.append(v)
+        out.allan.append(Curve(channel=ch, x=a["taus"], y=a["adev"], y2=a["mdev"], lo=a["adev_lo"],
+                               hi=a["adev_hi"], unit=a["unit"]))
+
+
+def _psd(src: str, res: dict[str, Any], out: NoiseSection) -> None:
+    for ch in CHANNELS:
+        if ch in res:
+            p = res[ch]["psd"]
+            f, s = _log_decimate(p["frequency"], p["psd"])
+            out.psd.append(Curve(channel=ch, x=f, y=[math.sqrt(max(v, 0.0)) for v in s], unit=p["unit"]))
+
+
+def _temperature(src: str, res: dict[str, Any], out: NoiseSection) -> None:
+    for ch in CHANNELS:
+        if ch not in res:
+            continue
+        t = res[ch]
+        for fit in t["fits"]:
+            j = int(np.argmin(np.abs(np.asarray(t["band_centres"]) - fit["band_centre"])))
+            out.temperature.append(TemperatureCurve(
+                channel=ch, temperatures=t["temperatures"], band_centre=fit["band_centre"],
+                median=[row[j] for row in t["median"]], slope=fit["slope"], unit=t["unit"]))
+
+
+def _ord(src: str, res: dict[str, Any], out: NoiseSection) -> None:
+    for ch in CHANNELS:
+        if ch in res:
+            o = res[ch]
+            out.ord.append(OrdCurve(channel=ch, band_centres=o["band_centres"], noise_rms=o["noise_rms"],
+                                    clip_rms=o["clip_rms"], unit=o["unit"], convention=o["convention"]))
+
+
+#: the certificate's noise section, part by part, in the order it shows them
+_NOISE_PARTS = {"allan": _allan, "psd": _psd, "temperature": _temperature, "ord": _ord}
+
+
 def _noise(c: _Collected) -> NoiseSection:
     out = NoiseSection()
-    if "allan" in c.noise:
-        src, res = c.noise["allan"]
-        for ch in CHANNELS:
-            if ch not in res:
-                continue
-            a, nt = res[ch]["allan"], res[ch]["noise"]
-            v = _display(ch, nt).model_copy(update={"n_samples": int(a["n_samples"]), "segments": src,
-                                                     **_short_tau(nt.get("sections") or [])})
-            out.values.append(v)
-            out.allan.append(Curve(channel=ch, x=a["taus"], y=a["adev"], y2=a["mdev"], lo=a["adev_lo"],
-                                   hi=a["adev_hi"], unit=a["unit"]))
-    if "psd" in c.noise:
-        _, res = c.noise["psd"]
-        for ch in CHANNELS:
-            if ch in res:
-                p = res[ch]["psd"]
-                f, s = _log_decimate(p["frequency"], p["psd"])
-                out.psd.append(Curve(channel=ch, x=f, y=[math.sqrt(max(v, 0.0)) for v in s], unit=p["unit"]))
-    if "temperature" in c.noise:
-        _, res = c.noise["temperature"]
-        for ch in CHANNELS:
-            if ch not in res:
-                continue
-            t = res[ch]
-            for fit in t["fits"]:
-                j = int(np.argmin(np.abs(np.asarray(t["band_centres"]) - fit["band_centre"])))
-                out.temperature.append(TemperatureCurve(
-                    channel=ch, temperatures=t["temperatures"], band_centre=fit["band_centre"],
-                    median=[row[j] for row in t["median"]], slope=fit["slope"], unit=t["unit"]))
-    if "ord" in c.noise:
-        _, res = c.noise["ord"]
-        for ch in CHANNELS:
-            if ch in res:
-                o = res[ch]
-                out.ord.append(OrdCurve(channel=ch, band_centres=o["band_centres"], noise_rms=o["noise_rms"],
-                                        clip_rms=o["clip_rms"], unit=o["unit"], convention=o["convention"]))
+    for kind, part in _NOISE_PARTS.items():
+        if kind in c.noise:
+            src, res = c.noise[kind]
+            try:
+                part(src, res, out)
+            except (ValueError, IndexError) as exc:  # arrays of the model's types that do not fit together
+                raise CertificateInputError(f"{src}: the {kind} result cannot be used: "
+                                            f"{str(exc).splitlines()[0]}") from None
     return out
 
 
 # ------------------------------------------------------------------------------------------- the rest
 def sha256_file(path: Path) -> str:
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
+    with open_regular(path) as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
 
 
 def _data_files(runs: list[_Run]) -> list[DataFile]:
+    """The hash of every file of each run's ``data/`` tree: only regular files inside it (a symlink
+    that leads out, or a FIFO or device, is refused: the certificate vouches for the run's own data)."""
     out = []
     for run in runs:
-        for p in sorted(q for q in (run.path / "data").rglob("*") if q.is_file()):
+        for p in data_files(run.path):
             out.append(DataFile(path=_rel(run, p), sha256=sha256_file(p), bytes=p.stat().st_size))
     return out
 
 
 def _defaults(procedure_file: str, base: Path) -> dict[str, str]:
-    """The procedure file's parameter defaults as text (to name the overridden ones)."""
+    """The procedure file's parameter defaults as text (to name the overridden ones); none when the
+    file is gone or is no procedure (it is read within the procedure files' limits)."""
+    if not procedure_file:
+        return {}
     for cand in (Path(procedure_file), base / procedure_file):
         if cand.is_file():
-            from ruamel.yaml import YAML
-
-            with open(cand, encoding="utf-8") as fh:
-                doc = YAML(typ="safe").load(fh) or {}
-            params = doc.get("parameters") or {}
-            return {k: _as_text(v.get("default")) for k, v in params.items() if isinstance(v, dict) and "default" in v}
+            try:
+                doc = load_yaml(cand).data
+            except DiagnosticError:
+                return {}
+            params = doc.get("parameters") if isinstance(doc, dict) else None
+            if not isinstance(params, dict):
+                return {}
+            return {k: _as_text(v["default"]) for k, v in params.items() if isinstance(v, dict) and "default" in v}
     return {}
 
 
@@ -450,12 +494,12 @@ def _same(a: str, b: str) -> bool:
 
 
 def _procedure(run: _Run, repo: Path, status: str) -> ProcedureRun:
-    params = {k: _as_text(v) for k, v in (run.plan.get("parameters") or {}).items()}
-    defaults = _defaults(str(run.meta.get("procedure_file", "")), repo)
+    params = {k: _as_text(v) for k, v in run.plan.parameters.items()}
+    defaults = _defaults(run.meta.procedure_file, repo)
     dev = [f"{k} = {v} (default {defaults[k]})" for k, v in params.items()
            if k in defaults and not _same(defaults[k], v)]
-    return ProcedureRun(run_id=run.run_id, procedure=str(run.plan.get("procedure")), title=str(run.plan.get("title", "")),
-                        revision=str(run.plan.get("revision", "")), status=status, parameters=params, deviations=dev,
+    return ProcedureRun(run_id=run.run_id, procedure=run.plan.procedure, title=run.plan.title,
+                        revision=run.plan.revision, status=status, parameters=params, deviations=dev,
                         sha256=sha256_file(run.path / "procedure.yaml"))
 
 
@@ -463,8 +507,10 @@ def _environment(runs: list[_Run]) -> Environment:
     # the reference thermometers by kind: each run's own rig file names them
     names = {r.path: instruments_of_kind(r.path, "thermometer") for r in runs}
     shown = ", ".join(dict.fromkeys(n for ns in names.values() for n in ns)) or "reference thermometer"
+    # a thermometer's NaN is journalled as read; it is no temperature of the calibration
     vals = [e.value for r in runs for e in r.events
-            if isinstance(e, Reading) and e.instrument in names[r.path] and e.value is not None]
+            if isinstance(e, Reading) and e.instrument in names[r.path] and e.value is not None
+            and math.isfinite(e.value)]
     if not vals:
         return Environment(source=f"{shown} (no readings in these runs)", n_readings=0, mean=None, minimum=None,
                            maximum=None)
@@ -541,18 +587,18 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
     from rig.config import REPO_ROOT
 
     runs = [load_run(Path(p)) for p in run_dirs]
-    serials = sorted({str(r.meta["sensor"]) for r in runs})
+    serials = sorted({r.meta.sensor for r in runs})
     if serial is not None:
-        runs = [r for r in runs if str(r.meta["sensor"]) == serial]
+        runs = [r for r in runs if r.meta.sensor == serial]
         if not runs:
             raise CertificateInputError(f"no run of sensor {serial} among {', '.join(map(str, run_dirs))}")
     elif len(serials) > 1:
         raise CertificateInputError(f"the runs are of several sensors ({', '.join(serials)}): give --sensor")
-    serial = str(runs[0].meta["sensor"])
+    serial = runs[0].meta.sensor
     runs.sort(key=lambda r: next((e.ts for e in r.events if isinstance(e, RunStart)), 0.0))
     statuses, mark = _refuse_incomplete(runs, own_run, provisional)
     ctx = CalibrationContext.of_run(runs[0].path)
-    inventory = load_sensors(runs[0].path / "sensors.yaml")
+    inventory = load_sensors(inside(runs[0].path, "sensors.yaml"))
     spec = inventory.get(serial)
     collected = _collected_or_fail(runs)
     axes, other = _results(collected)
@@ -588,7 +634,7 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
         "thermometer, each with the certificate listed under reference equipment. Earth-rotation results use "
         f"the IERS nominal rate 7.292115e-5 rad/s and the site latitude {ctx.latitude_deg:g}°; gravity results "
         f"use g = {ctx.gravity:.5f} m/s² ({ctx.gravity_source or 'source not stated'}).")
-    return Certificate(
+    cert = Certificate(
         number=issue.number,
         laboratory=Laboratory(name=ctx.rig_name, site=ctx.site_name, latitude_deg=ctx.latitude_deg,
                               longitude_deg=ctx.longitude_deg, height_m=ctx.height_m, simulated=ctx.simulated),
@@ -605,6 +651,14 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
         traceability=traceability, uncertainty_statement=STATEMENT_K2, statements=statements,
         software=_software(REPO_ROOT), data_files=_data_files(runs), beyond=collect_beyond(runs),
     )
+    # the results' files hold finite numbers only (rig.run_input), but arithmetic on them can still
+    # overflow: refused here, before a number is drawn or a file written (a NaN scale factor made
+    # the PDF, then failed the history's NOT NULL)
+    where = non_finite(cert.model_dump())
+    if where is not None:
+        raise CertificateInputError(f"{', '.join(str(r.path) for r in runs)}: not certified: the certificate's "
+                                    f"{where} is not a finite number")
+    return cert
 
 
 def _shown(path: Path, repo: Path) -> str:
