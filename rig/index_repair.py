@@ -11,7 +11,6 @@ certified results (the calibration history).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -21,6 +20,7 @@ from pydantic import ValidationError
 from rig.engine.index_sync import rows_of_run
 from rig.engine.runstore import IndexDamaged, RunIndex
 from rig.history import History, HistoryEntry, number_of
+from rig.run_input import load_run_json
 from rig.run_segments import is_run_dir
 
 
@@ -99,7 +99,7 @@ def _restore_certificates(runs_dir: Path, history: History, report: Repair) -> N
     entries: list[HistoryEntry] = []
     for f in sorted(runs_dir.glob("*/certificate-*.json")):
         try:
-            cert = Certificate.model_validate(json.loads(f.read_text(encoding="utf-8")))
+            cert = Certificate.model_validate(load_run_json(f.parent, f.name))
             number_of(cert.number)
         except (OSError, ValueError, ValidationError, IndexError) as exc:
             report.skipped.append(f"{f}: not a certificate this version reads ({str(exc).splitlines()[0]})")

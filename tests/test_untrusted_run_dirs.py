@@ -127,3 +127,24 @@ def test_certificate_all_leaves_out_a_damaged_run_and_certifies_the_rest(base, t
     assert rc == 0, err  # was: TypeError from run.json's ["sensor"]
     assert f"rig certificate: {bad} left out: {bad}/run.json:1:1: run.json must be a JSON object" in err
     assert len(list((tmp_path / "out").glob("certificate-*.pdf"))) == 1
+
+
+def test_repair_skips_crafted_runs_and_certificate_files_and_rebuilds_the_rest(base, tmp_path, capsys):
+    good = copy_run(base, tmp_path / "repair")
+    runs = good.parent
+    nested, outside = runs / "nested", runs / "outside"
+    shutil.copytree(good, nested)
+    shutil.copytree(good, outside)
+    (nested / RESULT).write_text('{"method": "tilt", "steps": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    (outside / RESULT).unlink()
+    (outside / RESULT).symlink_to(good / RESULT)  # another run's result
+    deep_cert = sorted(good.glob("certificate-*.json"))[0]
+    deep_cert.write_text("[" * 5000 + "]" * 5000)
+    (runs / "index.sqlite").write_bytes(b"no sqlite file\n" * 40)  # a new index restores certificate numbers
+    rc = main(["runs", "--repair", "--runs-dir", str(runs)])
+    err = capsys.readouterr().err
+    assert rc == 0 and "Traceback" not in err  # was: RecursionError
+    assert "rebuilt the rows of 1 run(s) and 1 result(s)" in err
+    assert f"skipped {nested}: {nested / RESULT}:1:92: nested more than 64 levels deep" in err
+    assert f"skipped {outside}: {outside / RESULT}:1:1: result named in the journal leads out of {outside}/results/" in err
+    assert f"skipped {deep_cert}: not a certificate this version reads ({deep_cert}:1:65: nested more than 64" in err

@@ -10,7 +10,6 @@ analysis' summary) and, at the end of the run, the run's rows are written again 
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ from rig.engine.journal import JournalTail
 from rig.engine.observer import EventBus
 from rig.engine.run_state import run_state
 from rig.engine.runstore import REPAIR_HINT, IndexUnavailable, ResultRow, RunIndex, RunRow
+from rig.run_input import RunFileError, inside, load_meta, load_run_json
 
 #: what the rows are rebuilt from (the other journal lines are not parsed)
 _ROW_EVENTS = ("run_start", "analysis")
@@ -50,24 +50,27 @@ def rows_of_run(run_dir: Path) -> tuple[RunRow, list[ResultRow]]:
     """A run's index rows from its directory alone: the run from ``run.json`` and the journal (its
     status from :func:`~rig.engine.run_state.run_state`: a run without run_end stays 'running', as a
     process that died leaves it), a result per analysis the journal records with a result file."""
-    meta = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
-    events, _ = JournalTail(run_dir, wanted=_ROW_EVENTS).new_events()
+    meta = load_meta(run_dir)
+    events, _ = JournalTail(inside(run_dir, "journal.jsonl"), wanted=_ROW_EVENTS).new_events()
     start = next((e for e in events if isinstance(e, RunStart)), None)
     if start is None:
         raise ValueError(f"{run_dir / 'journal.jsonl'}: no run_start line")
     state = run_state(run_dir)
-    sensor = str(meta.get("sensor") or start.sensor)
+    sensor = meta.sensor or start.sensor
     results: dict[str, ResultRow] = {}
     for ev in events:
         res = (ev.result or {}) if isinstance(ev, Analysis) and ev.status == "ok" else {}
         path = run_dir / str(res.get("file", ""))
         if res.get("file") and res.get("name") and path.is_file():
-            # a later analysis of the same name (after a resume) replaces the earlier
-            results[str(res["name"])] = result_row(
-                str(res["name"]), json.loads(path.read_text(encoding="utf-8")), sensor=sensor,
-                channel=res.get("channels"), created=ev.utc)
+            # a later analysis of the same name (after a resume) replaces the earlier; only a file of
+            # the run's results/ is its result (rig.run_input)
+            payload = load_run_json(run_dir, str(res["file"]), folder="results", role="result named in the journal")
+            if not isinstance(payload, dict):
+                raise RunFileError.at(path, "a result file must hold a JSON object")
+            results[str(res["name"])] = result_row(str(res["name"]), payload, sensor=sensor,
+                                                   channel=res.get("channels"), created=ev.utc)
     ended = state.state == "ended"
-    row = RunRow(id=str(meta["run_id"]), procedure=start.procedure, sensor=sensor, rig=start.rig,
+    row = RunRow(id=meta.run_id, procedure=start.procedure, sensor=sensor, rig=start.rig,
                  simulated=start.simulated, started=start.utc, ended=state.ended if ended else None,
                  status=(state.status or "running") if ended else "running",
                  directory=str(run_dir), message=state.message if ended else None)
