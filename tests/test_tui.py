@@ -6,6 +6,7 @@ for what the app shows (a prompt, a journal event) rather than for a length of t
 
 from __future__ import annotations
 
+import json
 import textwrap
 from pathlib import Path
 
@@ -362,6 +363,36 @@ async def test_history_on_a_damaged_index_says_so(tmp_path):
         shown = str(app.query_one("#run-detail", Static).render())
         assert f"{runs}/index.sqlite is damaged: file is not a database" in shown
         assert "rig runs --repair" in shown
+
+
+async def test_history_shows_a_malformed_certificate_file_in_one_line(tmp_path):
+    from datetime import UTC, datetime
+
+    from rig.engine.events import event_record, make_event
+    from rig.engine.runstore import RunIndex
+
+    runs = tmp_path / "runs"
+    run = runs / "r1"
+    run.mkdir(parents=True)
+    t0 = 1_800_000_000.0
+    events = [make_event("run_start", t0, run_id="r1", procedure="p", sensor="0083", rig="sim", simulated=True,
+                         actions=1), make_event("run_end", t0 + 1, status="completed")]
+    (run / "journal.jsonl").write_text("".join(json.dumps(event_record(e)) + "\n" for e in events))
+    (run / "certificate-0083-SXC-2026-000001.json").write_text('{"conformity": [1]}')
+    (run / "certificate-0083-SXC-2026-000002.json").write_text("[" * 1000 + "]" * 1000)
+    index = RunIndex(runs / "index.sqlite")
+    index.add_run("r1", procedure="p", sensor="0083", rig="sim", simulated=True, started=datetime.now(UTC),
+                  directory=run)
+    index.set_status("r1", "completed", ended=datetime.now(UTC))
+    app = _app(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:  # was: AttributeError ('int' object has no attribute 'get')
+        await pilot.press("4")
+        await pilot.pause()
+        assert app.query_one("#runs", DataTable).row_count == 1
+        shown = str(app.query_one("#run-detail", Static).render())
+        assert f"{run}/certificate-0083-SXC-2026-000001.json:1:1: not a certificate: conformity.0: " in shown
+        assert f"{run}/certificate-0083-SXC-2026-000002.json:1:65: nested more than 64 levels deep" in shown
+        assert not app.query_one("#certificate", Button).disabled  # the app goes on
 
 
 def test_journal_lines_in_plain_words():

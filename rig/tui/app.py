@@ -7,7 +7,6 @@ validation as ``rig validate`` (see :mod:`rig.tui.catalog`).
 from __future__ import annotations
 
 import concurrent.futures
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,15 +55,14 @@ from rig.engine.events import (
     SegmentStart,
     Stable,
 )
-from rig.engine.run_state import run_state
 from rig.engine.runstore import IndexUnavailable, RunIndex
 from rig.engine.session import RunOutcome
 from rig.procedure import Plan
 from rig.run_files import check_resumable
-from rig.run_segments import is_run_dir
 from rig.tui.bridge import CHANNELS, RunBridge
 from rig.tui.catalog import Catalog, ProcedureEntry
 from rig.tui.closing import while_shown
+from rig.tui.history_view import detail_lines, shown_status
 from rig.tui.screens import ConfirmScreen, HelpScreen, PromptScreen
 from rig.units import format_duration
 from rig.yaml_source import Diagnostic, DiagnosticError
@@ -75,21 +73,6 @@ T = TypeVar("T")
 SHOWN: tuple[type[JournalEvent], ...] = (
     ActionStart, Prompt, Answer, Pause, Continue, Interlock, InterlockClear, Error, Abort, SafeState, RunEnd,
     Analysis, Stable, SegmentStart, Resume, Repair, Recording)
-
-
-def shown_status(row: dict[str, Any], active_id: str | None) -> str:
-    """The run's status as its directory tells it: 'interrupted' for a run whose process died (the
-    index still says 'running'), the journal's end where the index missed it; else the index status."""
-    status = row["status"]
-    run_dir = Path(row["directory"])
-    if row["id"] == active_id or not is_run_dir(run_dir):
-        return status
-    state = run_state(run_dir)
-    if state.state == "interrupted":
-        return "interrupted"
-    if state.state == "ended" and state.status:
-        return state.status
-    return status
 
 
 @dataclass
@@ -684,34 +667,9 @@ class SixcalApp(App[int]):
             self._update_history_buttons()
             return
         row["shown"] = shown_status(row, self.run_id if self.bridge.active else None)
-        lines = [f"{row['procedure']}  sensor {row['sensor']}  {row['shown']}"
-                 + (f": {row['message']}" if row.get("message") else "")]
-        for r in self._read_index(lambda idx: idx.results(row["id"]), []):
-            if r["value"] is not None:
-                u = f" +/- {r['uncertainty']:.1f}" if r["uncertainty"] is not None else ""
-                lines.append(f"  {r['name']}: {r['value']:.1f}{u} (U, k=2) {r['unit'] or ''}")
-        cert = Path(row["directory"]) / "certificate.json"
-        lines += self._verdicts(Path(row["directory"]))
-        if not cert.is_file() and len(lines) == 1:
-            lines.append("  no scale-factor results")
+        lines = detail_lines(row, self._read_index(lambda idx: idx.results(row["id"]), []))
         detail.update("\n".join(lines))
         self._update_history_buttons()
-
-    @staticmethod
-    def _verdicts(run_dir: Path) -> list[str]:
-        out = []
-        for p in sorted(run_dir.glob("*.json")):
-            if p.name == "run.json":
-                continue
-            try:
-                doc = json.loads(p.read_text())
-            except (OSError, ValueError):
-                continue
-            if isinstance(doc, dict) and "conformity" in doc:
-                verdicts = ", ".join(f"{c.get('channel')} {c.get('verdict')}" for c in doc["conformity"])
-                out.append(f"  certificate {doc.get('number', '')}: {verdicts}")
-                out.append(f"  {p.with_suffix('.pdf')}")
-        return out
 
     @while_shown
     def _update_history_buttons(self) -> None:
@@ -729,8 +687,7 @@ class SixcalApp(App[int]):
             return
         run_dir = Path(row["directory"])
         try:
-            check_resumable(run_dir)
-            plan = Plan.model_validate(_load_yaml(run_dir / "procedure.yaml"))
+            plan = check_resumable(run_dir).plan
             simulated = load_rig(run_dir / "rig.yaml").simulated
         except (DiagnosticError, OSError, ValueError) as exc:
             self.notify(f"cannot resume: {exc}", severity="error")
@@ -837,10 +794,3 @@ class SixcalApp(App[int]):
                                                           "resume_selected", "certificate", "quit_app", "help"}:
             return False
         return True
-
-
-def _load_yaml(path: Path) -> Any:
-    from ruamel.yaml import YAML
-
-    with open(path, encoding="utf-8") as fh:
-        return YAML(typ="safe").load(fh)

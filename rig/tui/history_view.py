@@ -1,0 +1,81 @@
+"""What the History tab says of a past run: its status as its directory tells it, its results and its
+certificates' verdicts.
+
+The run directories are input like any other (:mod:`rig.run_input`): nothing here opens a FIFO or a
+device (one would block the app's thread for ever), and a malformed file is one line of the run's
+detail, never an exception that takes the app down.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict
+
+from rig.engine.run_state import run_state
+from rig.run_input import RunFileError, load_run_json, validated
+from rig.run_segments import is_run_dir
+
+
+def shown_status(row: dict[str, Any], active_id: str | None) -> str:
+    """The run's status as its directory tells it: 'interrupted' for a run whose process died (the
+    index still says 'running'), the journal's end where the index missed it; else the index status."""
+    status = row["status"]
+    run_dir = Path(row["directory"])
+    if row["id"] == active_id or not is_run_dir(run_dir):
+        return status
+    state = run_state(run_dir)
+    if state.state == "interrupted":
+        return "interrupted"
+    if state.state == "ended" and state.status:
+        return state.status
+    return status
+
+
+class ConformityVerdict(BaseModel):
+    channel: str
+    verdict: str
+
+
+class _Verdicts(BaseModel):
+    """What the History shows of a certificate file (the rest of the model is not read)."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    number: str = ""
+    conformity: list[ConformityVerdict]
+
+
+def certificate_lines(run_dir: Path) -> list[str]:
+    """Each certificate of the run directory: its number and verdicts, and its PDF; a file that
+    cannot be read is one line saying why."""
+    out = []
+    for p in sorted(run_dir.glob("certificate-*.json")):
+        try:
+            cert = validated(_Verdicts, load_run_json(run_dir, p.name, finite=False), p, what="certificate")
+        except RunFileError as exc:
+            out.append(f"  {str(exc).splitlines()[0]}")
+            continue
+        out.append(f"  certificate {cert.number}: {', '.join(f'{c.channel} {c.verdict}' for c in cert.conformity)}")
+        out.append(f"  {p.with_suffix('.pdf')}")
+    return out
+
+
+def detail_lines(row: dict[str, Any], results: list[dict[str, Any]]) -> list[str]:
+    """The run's detail: procedure, sensor and status (``row['shown']``), its scale factors with U
+    (``results``: its rows of the run index) and its certificates."""
+    lines = [f"{row['procedure']}  sensor {row['sensor']}  {row['shown']}"
+             + (f": {row['message']}" if row.get("message") else "")]
+    for r in results:
+        value, u = r["value"], r["uncertainty"]
+        if isinstance(value, int | float):
+            shown_u = f" +/- {u:.1f}" if isinstance(u, int | float) else ""
+            lines.append(f"  {r['name']}: {value:.1f}{shown_u} (U, k=2) {r['unit'] or ''}")
+    lines += certificate_lines(Path(row["directory"]))
+    if len(lines) == 1:
+        lines.append("  no scale-factor results")
+    return lines
+
+
+__all__ = ["certificate_lines", "detail_lines", "shown_status"]
