@@ -129,9 +129,11 @@ recording:
   network: XX
   location: "00"
   # 5 min chunks, not 10 s: writing a chunk costs ~1 ms per channel in ObsPy whatever its length, which
-  # on virtual time was a third of a simulated day's work; a crash loses at most 5 simulated minutes,
-  # and a simulated run can be repeated from its seed
+  # on virtual time was a third of a simulated day's work. Between chunks every batch of frames goes
+  # raw to data/.tail (some 50 µs a batch), and `rig resume` writes it into the archive: a kill loses
+  # only the frames the simulated adapter had not yet handed over (its bursts are 10 s apart)
   chunk: 300 s
+  tail: 1 s
   reading_interval: 10 s
   # A simulated run repeats to the bit from its seed, so it need not survive a power cut: no fsync
   # (4 ms per call on a laptop disk, minutes per simulated day). A killed process still loses

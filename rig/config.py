@@ -272,6 +272,10 @@ class Recording(Strict):
     network: str = Field("XX", max_length=2)
     location: str = Field("00", max_length=2)
     chunk: PositiveDuration = 10.0
+    # between chunks, every batch of frames taken is appended to data/.tail at most this often, so
+    # that a killed process loses only what it had not yet taken (rig resume writes it into the
+    # archive); none: a kill loses up to a chunk
+    tail: PositiveDuration | None = None
     reading_interval: PositiveDuration = 10.0
     # fsync every journal line and archive chunk: a power cut then loses nothing written. Data
     # survive a killed process without it (they are in the page cache already).

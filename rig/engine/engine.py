@@ -102,7 +102,7 @@ class Engine(Watchers, Teardown, Resume):
                 station=station_code(sensor.serial if sensor else "IMU"),
                 network=rig.recording.network, location=rig.recording.location,
                 sample_rate=getattr(conn.imu, "sample_rate", 100.0), chunk_s=rig.recording.chunk,
-                fsync=rig.recording.fsync, storage=storage,
+                fsync=rig.recording.fsync, storage=storage, tail_s=rig.recording.tail,
             )
         self.conditions = interlocks.Conditions(now=clock.now())
         self._sight = interlocks.ReadingWatch(rig.recording.reading_interval)

@@ -96,7 +96,7 @@ class Repair(JournalEvent):
     """What ``rig resume`` cut back before appending (see :mod:`rig.engine.repair`)."""
 
     event: Literal["repair"] = "repair"
-    what: Literal["archive_tail", "archive_trim", "journal_tail", "spill_restored"]
+    what: Literal["archive_tail", "archive_trim", "journal_tail", "spill_restored", "recorder_tail"]
     file: str
     action: str | None = None  # journal_tail: what was done with the torn line
     at_byte: int | None = None
@@ -110,6 +110,10 @@ class Repair(JournalEvent):
     first_bad_byte: int | None = None
     samples_dropped: int | None = None
     common_end: float | None = None
+    samples_recovered: int | None = None  # recorder_tail: frames of the tail file written into the archive
+    recovered_from: float | None = None
+    recovered_until: float | None = None
+    records_replaced: int | None = None  # records of the chunk the kill interrupted, written again whole
 
 
 class Restore(JournalEvent):

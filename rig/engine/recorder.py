@@ -4,7 +4,8 @@ Sample times come from the frame counter and validity time (see :mod:`rig.engine
 Consecutive counters make one contiguous trace across chunks (each chunk starts exactly where the
 previous one ended), so ObsPy reads the archive back as contiguous traces; a counter gap
 (dropped frames) becomes a gap in the data. Files are split at UTC midnight as SDS requires.
-A crash loses at most the samples not yet flushed (one chunk).
+A crash loses at most the samples not yet flushed (one chunk), or with a tail
+(``recording.tail``, :mod:`rig.engine.sample_tail`) those taken since the last tail write.
 
 A flush encodes every channel's chunk first, then appends the records of all channels in the
 order their data end, each record one ``write`` call, and only then fsyncs the files: a kill at
@@ -24,16 +25,18 @@ import os
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import obspy
 
 from drivers.base import CHANNELS, FrameBatch
-from drivers.clock import Clock
+from drivers.clock import Clock, ManualClock
 from drivers.frame_accounting import CounterTracker
 from drivers.virtual_time import offload
+from rig.engine.sample_tail import TAIL_NAME, TailContents, TailFile, TailState, batch_block, state_block
 from rig.engine.storage import Storage, StorageFailure, describe
-from rig.engine.timebase import LOCKED_RESIDUAL_S, TimeBase, Unwrapper, timing_quality
+from rig.engine.timebase import LOCKED_RESIDUAL_S, TimeBase, TimeBaseState, Unwrapper, timing_quality
 from rig.names import check_name
 
 log = logging.getLogger(__name__)
@@ -42,8 +45,15 @@ RECORD_LENGTH = 512
 CLOCK_FLAGS_BYTE = 37  # I/O and clock flags in the fixed header (SEED 2.4, field 12)
 CLOCK_LOCKED = 0x20  # its bit 5
 
-# (time base, counter, ticks, counts, the batch's own offset candidate) per batch
-_Pending = tuple[TimeBase, np.ndarray, np.ndarray, np.ndarray, float]
+class _Pending(NamedTuple):
+    """A batch taken and not yet written, with the time base of its IMU epoch."""
+
+    tb: TimeBase
+    counter: np.ndarray
+    ticks: np.ndarray
+    counts: np.ndarray
+    candidate: float  # the batch's own offset candidate
+    epoch: int
 
 
 @dataclass
@@ -100,6 +110,7 @@ class Recorder:
         chunk_s: float = 10.0,
         fsync: bool = True,
         storage: Storage | None = None,
+        tail_s: float | None = None,
     ) -> None:
         # the codes are folder and file names of the archive (sds_path): one with a '/' would write
         # outside it
@@ -131,6 +142,12 @@ class Recorder:
         self._written_tb: TimeBase | None = None  # time base of the last written samples
         self._last_flush = clock.now()
         self._lock = asyncio.Lock()
+        # the tail file: batches taken since the last chunk, at most tail_s apart (None: no tail)
+        self.tail_s = tail_s
+        self._tail = TailFile(self.root / TAIL_NAME, fsync=fsync) if tail_s is not None else None
+        self._tail_state = state_block(self._state())  # what the file starts with until the next chunk
+        self._tailed = 0  # pending batches already in the tail file
+        self._last_tail = clock.now()
 
     # ------------------------------------------------------------------ intake (fast, on the loop)
     def add(self, batch: FrameBatch) -> None:
@@ -151,7 +168,8 @@ class Recorder:
         self._last_ticks = int(ticks[-1])
         candidate = self._timebase.observe(ticks, batch.host_time)
         assert candidate is not None  # n > 0
-        self._pending.append((self._timebase, counter, ticks, np.asarray(batch.counts, dtype=np.int32), candidate))
+        self._pending.append(_Pending(self._timebase, counter, ticks, np.asarray(batch.counts, dtype=np.int32),
+                                      candidate, self.stats.epochs))
         self.stats.frames += n
         self.stats.last_arrival = float(batch.host_time[-1])
         # for live displays (the TUI's traces): cheap, one mean per channel per batch
@@ -173,6 +191,33 @@ class Recorder:
         self._last_ticks = None
         self.stats.epochs += 1
 
+    # ------------------------------------------------------------------ the tail
+    def _state(self) -> TailState:
+        """The recorder as a tail file's state block records it: what is written, and the time base."""
+        return TailState(network=self.network, station=self.station, location=self.location,
+                         sample_rate=self.sample_rate, written_counter=self._written_counter,
+                         written_end=self._written_end, epoch=self.stats.epochs, timebase=self._timebase.state())
+
+    def tail_due(self) -> bool:
+        """True when batches wait that the tail file has not got, and ``tail_s`` has passed since its last write."""
+        return (self._tail is not None and len(self._pending) > self._tailed
+                and self.clock.now() - self._last_tail >= self.tail_s)
+
+    def _untailed_blocks(self, pending: list[_Pending], since: int) -> bytes:
+        return b"".join(batch_block(p.epoch, p.candidate, p.counter, p.ticks, p.counts) for p in pending[since:])
+
+    async def write_tail(self) -> None:
+        """Append the batches taken since the tail's last write to it (skipped while a chunk is written:
+        the chunk replaces the file when it is done)."""
+        if self._tail is None or self._lock.locked():
+            return
+        async with self._lock:
+            data = (b"" if self._tail.path.exists() else self._tail_state) + self._untailed_blocks(
+                self._pending, self._tailed)
+            self._tailed = len(self._pending)
+            self._last_tail = self.clock.now()
+            await offload(self._tail.append, data)
+
     # ------------------------------------------------------------------ output
     def due(self) -> bool:
         """True when a chunk's worth of clock time has passed since the last flush."""
@@ -192,24 +237,51 @@ class Recorder:
             taken, self._pending = self._pending, []  # every batch's time base has seen its frames
             if not taken:
                 return 0
+            # the tail gets every batch of the chunk first: a kill while the chunk is written leaves
+            # them all there; and the time base as it is now, having seen exactly these batches
+            timebase, epoch = self._timebase.state(), self.stats.epochs
+            if self._tail is not None:
+                first = b"" if self._tail.path.exists() else self._tail_state
+                await offload(self._tail.append, first + self._untailed_blocks(taken, self._tailed))
+            self._tailed = 0
             while True:
                 job = asyncio.ensure_future(offload(self._write_pending, taken))
                 try:
-                    return await asyncio.shield(job)
+                    written = await asyncio.shield(job)
                 except asyncio.CancelledError:
                     try:
                         await job
                     except OSError:
-                        self._pending[:0] = taken
+                        self._restore(taken)
+                    else:
+                        await self._new_tail(timebase, epoch)
                     raise
                 except OSError as exc:
                     if self.storage is None:
-                        self._pending[:0] = taken
+                        self._restore(taken)
                         raise
                     if self.storage.failed(exc):  # the reserve was released: once more
                         continue
-                    self._pending[:0] = taken
+                    self._restore(taken)
                     raise StorageFailure(describe(exc)) from exc
+                await self._new_tail(timebase, epoch)
+                return written
+
+    def _restore(self, taken: list[_Pending]) -> None:
+        # a refused chunk: its batches wait for the next one; the tail file still has all of them
+        self._pending[:0] = taken
+        self._tailed = len(taken)
+
+    async def _new_tail(self, timebase: TimeBaseState, epoch: int) -> None:
+        """After a chunk: the tail file starts again from what is written now (and the batches taken meanwhile)."""
+        if self._tail is None:
+            return
+        state = self._state().model_copy(update={"timebase": timebase, "epoch": epoch})
+        self._tail_state = state_block(state)
+        data = self._tail_state + self._untailed_blocks(self._pending, 0)
+        self._tailed = len(self._pending)
+        self._last_tail = self.clock.now()
+        await offload(self._tail.replace, data)
 
     def _write_pending(self, pending: list[_Pending]) -> int:
         # all or nothing: a failure anywhere cuts the files back and restores the trace state
@@ -219,9 +291,9 @@ class Recorder:
             written = 0
             i = 0
             while i < len(pending):
-                tb = pending[i][0]
+                tb = pending[i].tb
                 j = i
-                while j < len(pending) and pending[j][0] is tb:
+                while j < len(pending) and pending[j].tb is tb:
                     j += 1
                 written += self._write_epoch(tb, pending[i:j])
                 i = j
@@ -248,17 +320,18 @@ class Recorder:
             if self._written_tb is not None:
                 self.stats.gaps += 1
             self._written_tb, self._written_counter = tb, None
-        counter = np.concatenate([p[1] for p in pending])
-        ticks = np.concatenate([p[2] for p in pending])
-        counts = np.concatenate([p[3] for p in pending])
+        counter = np.concatenate([p.counter for p in pending])
+        ticks = np.concatenate([p.ticks for p in pending])
+        counts = np.concatenate([p.counts for p in pending])
         # how far this chunk's own frames sit above the fitted lower envelope, or the envelope's own
         # uncertainty where the chunk holds the minimum
-        fit = max(min(p[4] for p in pending) - tb.offset, tb.spread)
+        fit = max(min(p.candidate for p in pending) - tb.offset, tb.spread)
         breaks = np.flatnonzero(np.diff(counter) != 1) + 1
         written = 0
         for lo, hi in zip(np.r_[0, breaks], np.r_[breaks, len(counter)], strict=True):
             first = int(counter[lo])
-            if self._written_counter is not None and first == self._written_counter + 1 and self._written_end:
+            if self._continues(first):
+                assert self._written_end is not None
                 start = self._written_end
             else:
                 if self._written_counter is not None:
@@ -338,7 +411,8 @@ class Recorder:
 
     async def close(self) -> None:
         """Write what is left; what the archive refuses goes to the storage's spill folder instead
-        (it continues the archive's traces: ``rig resume`` appends it)."""
+        (it continues the archive's traces: ``rig resume`` appends it). The tail file goes once
+        everything is written somewhere."""
         try:
             await self.flush()
         except StorageFailure:
@@ -347,8 +421,55 @@ class Recorder:
             try:
                 await self.flush()
             except (StorageFailure, OSError) as exc:
-                lost = sum(len(p[1]) for p in self._pending)
+                lost = sum(len(p.counter) for p in self._pending)
                 log.error("%d frames could not be written anywhere: %s", lost, exc)
                 raise StorageFailure(f"{lost} frames could not be written anywhere: {exc}") from exc
             self.spilled = self._out
+            self._drop_tail()
             raise StorageFailure(f"the archive refused the last samples; they are in {self._out}") from None
+        self._drop_tail()
+
+    def _drop_tail(self) -> None:
+        if self._tail is not None:
+            self._tail.remove()
+
+    # ------------------------------------------------------------------ after a kill
+    @classmethod
+    def from_tail(cls, data_dir: Path, tail: TailContents) -> Recorder:
+        """A recorder in the state a dead process's tail file recorded, its batches taken and not yet
+        written: :meth:`write_now` writes the records that process's next chunk would have written."""
+        st = tail.state
+        rec = cls(data_dir, ManualClock(), station=st.station, network=st.network, location=st.location,
+                  sample_rate=st.sample_rate, fsync=True)
+        timebases = {st.epoch: TimeBase(st.timebase)}
+        rec._written_counter, rec._written_end = st.written_counter, st.written_end
+        rec._written_tb = timebases[st.epoch] if st.written_counter is not None else None
+        for b in tail.batches:
+            tb = timebases.setdefault(b.epoch, TimeBase())
+            tb.observe_candidate(b.candidate, len(b.counter))
+            rec._pending.append(_Pending(tb, b.counter, b.ticks, b.counts, b.candidate, b.epoch))
+        return rec
+
+    def pending_start(self) -> float | None:
+        """Where the first batch not yet written would start in the archive (None: nothing pending)."""
+        if not self._pending:
+            return None
+        p = self._pending[0]
+        if p.tb is self._written_tb and self._continues(int(p.counter[0])):
+            assert self._written_end is not None
+            return self._written_end
+        return float(p.tb.times(p.ticks[:1])[0])
+
+    def _continues(self, first: int) -> bool:
+        """Does a run of frames starting at counter ``first`` continue the written trace?"""
+        return self._written_counter is not None and first == self._written_counter + 1 and bool(self._written_end)
+
+    @property
+    def written_end(self) -> float | None:
+        """Time just after the last sample written (None before the first)."""
+        return self._written_end
+
+    def write_now(self) -> int:
+        """Write every pending batch, here and now (no event loop); returns the samples written."""
+        taken, self._pending = self._pending, []
+        return self._write_pending(taken)

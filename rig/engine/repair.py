@@ -3,7 +3,9 @@
 A kill or power loss can leave the last miniSEED record of a file cut short (or a tail of zeros),
 channels that end at different times (a kill between two channels' writes), and a journal whose
 last line is half written. Appending to any of them would glue new data to the fragment, so
-``rig resume`` calls these first and journals what each one did.
+``rig resume`` calls these first and journals what each one did. Where the recorder kept a tail
+file (:mod:`rig.engine.sample_tail`), the frames a dead process had taken since its last chunk are
+written into the archive first, as the records that chunk would have been.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from typing import Any
 import numpy as np
 
 from analysis.mseed_records import Records, scan_file
+from rig.engine.recorder import Recorder
+from rig.engine.sample_tail import TAIL_NAME, TailFile, read_tail
 
 
 def _truncate(path: Path, size: int, *, remove_empty: bool = True) -> None:
@@ -44,9 +48,23 @@ def repair_archive(data_dir: Path, run_dir: Path | None = None) -> list[dict[str
     """
     base = run_dir or data_dir
     repairs: list[dict[str, Any]] = []
-    files = sorted(f for f in data_dir.rglob("*") if f.is_file() and not f.name.startswith("."))
+    tables = _cut_torn(data_dir, base, repairs)
+    recovered = recover_tail(data_dir, base)
+    if recovered:
+        repairs += recovered
+        tables = _cut_torn(data_dir, base, repairs)  # read again: the tail's records are there now
+    repairs += _trim_to_common_end(tables, base)
+    return repairs
+
+
+def _archive_files(data_dir: Path) -> list[Path]:
+    return sorted(f for f in data_dir.rglob("*") if f.is_file() and not f.name.startswith("."))
+
+
+def _cut_torn(data_dir: Path, base: Path, repairs: list[dict[str, Any]]) -> dict[Path, Records]:
+    """Every file cut back to its last whole record; the records of those that keep any."""
     tables: dict[Path, Records] = {}
-    for f in files:
+    for f in _archive_files(data_dir):
         recs = scan_file(f)
         keep = recs.good_prefix()
         if keep * recs.reclen < recs.size:
@@ -56,8 +74,48 @@ def repair_archive(data_dir: Path, run_dir: Path | None = None) -> list[dict[str
                             "first_bad_byte": recs.first_bad_offset()})
         if keep:
             tables[f] = recs
-    repairs += _trim_to_common_end(tables, base)
-    return repairs
+    return tables
+
+
+def recover_tail(data_dir: Path, base: Path | None = None) -> list[dict[str, Any]]:
+    """Write the frames of the recorder's tail file into the archive, as the chunk its process did
+    not live to write (or finish: records of that chunk already on disk are written again, whole).
+
+    Returns the journal-ready dict (``what``: ``recorder_tail``), or nothing when there was no tail.
+    """
+    base = base or data_dir
+    path = data_dir / TAIL_NAME
+    tail = read_tail(path)
+    rec = Recorder.from_tail(data_dir, tail) if tail is not None else None
+    start = rec.pending_start() if rec is not None else None
+    if tail is None or rec is None or start is None:
+        TailFile(path, fsync=True).remove()
+        return []
+    # an interrupted chunk's records begin exactly where the written trace ended
+    replaced = _cut_from(data_dir, (tail.state.network, tail.state.station, tail.state.location),
+                         start - 0.5 / tail.state.sample_rate)
+    samples = rec.write_now()
+    TailFile(path, fsync=True).remove()
+    return [{"what": "recorder_tail", "file": str(path.relative_to(base)), "samples_recovered": samples,
+             "recovered_from": float(start), "recovered_until": float(rec.written_end or start), "records_replaced": replaced,
+             "bytes": tail.torn_bytes}]
+
+
+def _cut_from(data_dir: Path, station: tuple[str, str, str], t: float) -> int:
+    """Cut every file of ``station`` back to its records that start before ``t``; returns records cut."""
+    cut = 0
+    for f in _archive_files(data_dir):
+        key = _sds_key(f)
+        if key is None or key[:3] != station:
+            continue
+        recs = scan_file(f)
+        keep = good = recs.good_prefix()
+        while keep and recs.start[keep - 1] >= t:
+            keep -= 1
+        if keep < good:
+            _truncate(f, keep * recs.reclen)
+            cut += good - keep
+    return cut
 
 
 def _trim_to_common_end(tables: dict[Path, Records], base: Path) -> list[dict[str, Any]]:

@@ -18,6 +18,7 @@ residual into the 0-100 timing quality of miniSEED blockette 1001.
 from __future__ import annotations
 
 import numpy as np
+from pydantic import BaseModel
 
 TICK_S = 1e-4
 _WRAP = 2**32
@@ -62,13 +63,27 @@ class Unwrapper:
         return out
 
 
+class TimeBaseState(BaseModel):
+    """What a :class:`TimeBase` knows, to be carried across a process's death (the recorder's tail file)."""
+
+    offset: float | None = None
+    lowest: list[float] = []
+    observations: int = 0
+
+
 class TimeBase:
     """Estimates the offset between device ticks and clock time from (ticks, arrival) pairs."""
 
-    def __init__(self) -> None:
-        self._offset: float | None = None
-        self._lowest = np.empty(0)
-        self.observations = 0
+    def __init__(self, state: TimeBaseState | None = None) -> None:
+        state = state or TimeBaseState()
+        self._offset: float | None = state.offset
+        self._lowest = np.array(state.lowest, dtype=np.float64)
+        self.observations = state.observations
+
+    def state(self) -> TimeBaseState:
+        """What the fit knows now; ``TimeBase(state)`` continues from it exactly."""
+        return TimeBaseState(offset=self._offset, lowest=[float(x) for x in self._lowest],
+                             observations=self.observations)
 
     def observe(self, ticks: np.ndarray, arrival: np.ndarray) -> float | None:
         """Add frames: their unwrapped ticks and host arrival times (clock seconds).
@@ -79,10 +94,14 @@ class TimeBase:
         if ticks.size == 0:
             return None
         candidate = float(np.min(np.asarray(arrival, dtype=np.float64) - ticks * TICK_S))
+        self.observe_candidate(candidate, int(ticks.size))
+        return candidate
+
+    def observe_candidate(self, candidate: float, frames: int) -> None:
+        """Add a batch of ``frames`` frames by its offset candidate (what :meth:`observe` found for it)."""
         self._offset = candidate if self._offset is None else min(self._offset, candidate)
         self._lowest = np.sort(np.append(self._lowest, candidate))[:_LOWEST]
-        self.observations += int(ticks.size)
-        return candidate
+        self.observations += frames
 
     @property
     def spread(self) -> float:

@@ -63,6 +63,8 @@ class Watchers:
                     self._mark_alive(name)
                     if rec.due():
                         await self._flush(rec)
+                    elif rec.tail_due():
+                        await rec.write_tail()
             except InstrumentLinkLost as exc:
                 self._mark_lost(name, exc)
                 self.journal.write("error", message=str(exc))
