@@ -11,8 +11,9 @@ import numpy as np
 
 from analysis.io import AnalysisInputError, Segment
 from rig.config import DEFAULT_RIG, load_rig
-from rig.engine.events import Reading, Resume, RunStart, SegmentEnd, SegmentStart
+from rig.engine.events import Reading, Resume, RunStart
 from rig.engine.journal import JournalTail
+from rig.engine.segment_windows import SegmentWindows
 
 
 def is_run_dir(path: str | Path) -> bool:
@@ -24,12 +25,12 @@ class _Digest:
     """What analysis takes from one journal, kept up to date as the journal grows (see JournalTail)."""
 
     def __init__(self, path: Path) -> None:
-        self.tail = JournalTail(path, wanted=("segment_start", "segment_end", "reading", "run_start", "resume"))
+        self.tail = JournalTail(path, wanted=("segment_start", "segment_end", "segment_cut", "reading", "run_start",
+                                              "resume"))
         self._clear()
 
     def _clear(self) -> None:
-        self.open: dict[str, float] = {}
-        self.segments: list[Segment] = []
+        self.windows = SegmentWindows()
         self.starts: list[float] = []  # when the process (and with it the IMU on a simulated rig) started
         self.readings: dict[tuple[str, str], list[tuple[float, float]]] = {}
 
@@ -38,11 +39,8 @@ class _Digest:
         if restarted:
             self._clear()
         for ev in events:
-            if isinstance(ev, SegmentStart):
-                self.open[ev.label] = ev.ts
-            elif isinstance(ev, SegmentEnd) and ev.label in self.open:
-                self.segments.append(Segment(label=ev.label, start=self.open.pop(ev.label), end=ev.ts))
-            elif isinstance(ev, Reading) and ev.value is not None:
+            self.windows.feed(ev)
+            if isinstance(ev, Reading) and ev.value is not None:
                 self.readings.setdefault((ev.instrument, ev.quantity), []).append((ev.ts, ev.value))
             elif isinstance(ev, RunStart | Resume):
                 self.starts.append(ev.ts)
@@ -70,9 +68,11 @@ def load_segments(run_dir: str | Path) -> list[Segment]:
     """Closed segments of a run, from ``segment_start``/``segment_end`` journal events.
 
     A segment still open when the journal ends (a crash) is dropped; ``rig resume`` closes it where
-    the data stopped and opens it again, so one label may give several segments.
+    the data stopped and opens it again, so one label may give several segments (a position: each
+    window holds whole steps), and it drops the windows of steps it runs again (``segment_cut``), so
+    a step's label gives one window (:mod:`rig.engine.segment_windows`).
     """
-    return sorted((s.model_copy() for s in _digest(run_dir).segments), key=lambda s: s.start)
+    return sorted((s.model_copy() for s in _digest(run_dir).windows.closed), key=lambda s: s.start)
 
 
 def power_on_before(run_dir: str | Path, t: float) -> float | None:

@@ -113,7 +113,7 @@ def test_every_event_written_anywhere_is_in_the_one_list():
 
 #: event types added after tests/data/journal-v1.jsonl was written: the index's refusals, link outages,
 #: interlocks without a reading (tests/test_index_faults.py and tests/test_link_journal.py write them)
-NEWER_THAN_V1 = {"index", "link_lost", "link_restored", "interlock_blind", "interlock_sighted"}
+NEWER_THAN_V1 = {"index", "link_lost", "link_restored", "interlock_blind", "interlock_sighted", "segment_cut"}
 
 
 def test_a_journal_of_the_previous_version_still_reads(tmp_path):

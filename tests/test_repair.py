@@ -161,10 +161,12 @@ def test_resume_repairs_before_appending_and_journals_the_repairs(tmp_path, monk
 
     async def fake_execute(**kw):
         calls.append(kw)
-        if len(calls) == 1:  # the first run records, then "dies" mid-step
+        if len(calls) == 1:  # the first run records 20 s from T0, then "dies" mid-step 5 s in
             await arecord(kw["run_dir"] / "data", 0, 2000)
             j = Journal(kw["run_dir"] / "journal.jsonl", kw["clock"])
             j.write("segment_start", label="noise")
+            await asyncio.sleep(5.0)  # simulated seconds
+            j.write("reading", instrument="multimeter", value=15.0)
             j.close()
             with open(kw["run_dir"] / "journal.jsonl", "ab") as fh:
                 fh.write(b'{"ts": 17650')
@@ -173,7 +175,7 @@ def test_resume_repairs_before_appending_and_journals_the_repairs(tmp_path, monk
     monkeypatch.setattr(session, "_execute", fake_execute)
     first = run_virtual(session.start_run(plan, rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS,
                                           sensor_serial="0083", runs_dir=tmp_path / "runs",
-                                          operator=ScriptedOperator()))
+                                          operator=ScriptedOperator(), start_time=T0))
     run_dir = first.run_dir
     hjz = channel_file(run_dir / "data", "HJZ")
     with open(hjz, "r+b") as fh:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -89,11 +89,16 @@ class Engine(Watchers, Teardown, Resume):
         start_after: int = 0,
         unattended: bool = False,
         storage: Storage | None = None,
+        reopen: Sequence[str] = (),
+        lead_in: float = 0.0,
     ) -> None:
         self.plan, self.rig, self.conn, self.clock = plan, rig, conn, clock
         self.run_dir, self.journal, self.operator, self.sensor = run_dir, journal, operator, sensor
         self.analysis = analysis
         self.start_after = start_after
+        # a resumed run: the segments it opens again once the rig is restored, and the quiet time it
+        # records inside them before it goes on (rig.engine.resume_point)
+        self.reopen, self.lead_in = list(reopen), lead_in
         self.unattended = unattended
         self.recorder: Recorder | None = None
         if conn.imu is not None:
@@ -231,6 +236,7 @@ class Engine(Watchers, Teardown, Resume):
         try:
             if self.start_after:
                 await self._restore_state()
+            await self._reenter()
             for action in self.plan.actions:
                 if action.index <= self.start_after:
                     continue

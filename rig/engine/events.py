@@ -83,13 +83,27 @@ class RunEnd(JournalEvent):
 
 
 class Resume(JournalEvent):
-    """``rig resume`` continues the run after action ``after_index``."""
+    """``rig resume`` continues the run after action ``after_index`` (see :mod:`rig.engine.resume_point`).
+
+    ``crashed_at`` is the dead process's last journal line, ``data_end`` where the archive's channels
+    end (after the repair); windows of the journal from ``void_from`` on were cut (``segment_cut``),
+    the completed steps ``redone`` are run again, the steps ``missing`` cannot be (``missing_reason``).
+    ``reopened_segments`` were open at the crash and go on after the restore and ``lead_in_s``
+    seconds recorded at rest inside them.
+    """
 
     event: Literal["resume"] = "resume"
     after_index: int
     crashed_at: float
     speed: float | None = None
     reopened_segments: list[str] = Field(default_factory=list)
+    completed_index: int | None = None  # the last action the journal records as done
+    data_end: dict[str, float] = Field(default_factory=dict)
+    void_from: float | None = None
+    redone: list[str] = Field(default_factory=list)
+    missing: list[str] = Field(default_factory=list)
+    missing_reason: str | None = None
+    lead_in_s: float = 0.0
 
 
 class Repair(JournalEvent):
@@ -122,6 +136,7 @@ class Restore(JournalEvent):
     event: Literal["restore"] = "restore"
     table_target: float | None = None
     setpoint: float | None = None
+    mount: dict[str, Any] | None = None  # the set-up of the last prompt before the restart
 
 
 class Resoak(JournalEvent):
@@ -166,6 +181,17 @@ class SegmentEnd(JournalEvent):
     event: Literal["segment_end"] = "segment_end"
     label: str
     closed_by: str | None = None  # 'resume': closed where the data of a crashed run stopped
+
+
+class SegmentCut(JournalEvent):
+    """``rig resume`` takes back the end of a window whose data did not reach the disk (the steps there
+    are run again, or were lost): the window of ``label`` that started at ``start`` ends at ``until``;
+    one that starts at or after ``until`` is gone, open or closed (:mod:`rig.engine.segment_windows`)."""
+
+    event: Literal["segment_cut"] = "segment_cut"
+    label: str
+    start: float
+    until: float
 
 
 class Command(JournalEvent):
@@ -371,7 +397,7 @@ class UnknownEvent(JournalEvent):
 #: the one list of event types; a new event is a model above and a line here
 EVENT_TYPES: tuple[type[JournalEvent], ...] = (
     RunStart, Connected, RunEnd, Resume, Repair, Restore, Resoak,
-    ActionStart, ActionEnd, SegmentStart, SegmentEnd, Command, Reading, Stable, ImuCheck, Recording,
+    ActionStart, ActionEnd, SegmentStart, SegmentEnd, SegmentCut, Command, Reading, Stable, ImuCheck, Recording,
     Prompt, Answer, Setup, Pause, Continue, Abort,
     Interlock, InterlockClear, LinkLost, LinkRestored, InterlockBlind, InterlockSighted, SafeState, Error,
     Analysis, IndexWrite,

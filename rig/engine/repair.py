@@ -11,6 +11,7 @@ written into the archive first, as the records that chunk would have been.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections import defaultdict
 from pathlib import Path
@@ -150,6 +151,24 @@ def _trim_to_common_end(tables: dict[Path, Records], base: Path) -> list[dict[st
                                     "from_bytes": recs.good_prefix() * recs.reclen, "to_bytes": keep * recs.reclen,
                                     "samples_dropped": dropped, "common_end": common})
     return repairs
+
+
+def archive_ends(data_dir: Path) -> dict[str, float]:
+    """Where each channel of the archive ends (time just after its last whole record's last sample),
+    from the newest file of each channel."""
+    newest: dict[str, Path] = {}
+    for f in _archive_files(data_dir) if data_dir.is_dir() else []:
+        key = _sds_key(f)
+        if key is not None and (key[3] not in newest or _day(f) > _day(newest[key[3]])):
+            newest[key[3]] = f
+    ends = {cha: _last_end(scan_file(f)) for cha, f in newest.items()}
+    return {cha: end for cha, end in ends.items() if math.isfinite(end)}
+
+
+def _day(path: Path) -> tuple[int, int]:
+    # NET.STA.LOC.CHAN.D.YEAR.DOY
+    year, doy = path.name.split(".")[-2:]
+    return (int(year), int(doy)) if year.isdigit() and doy.isdigit() else (0, 0)
 
 
 def _last_end(recs: Records) -> float:

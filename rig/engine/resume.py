@@ -1,8 +1,10 @@
 """Resuming a run in the same engine: the rig brought back to the state the plan had reached.
 
 Each instrument goes back to the state its kind's planner recorded in the plan after the last
-action done with it (nothing is worked out again here), then a step marked ``resume: resoak`` is
-repeated if its instrument says the run's absence left it out of its band.
+action done with it (nothing is worked out again here), a simulated rig's sensor is mounted as the
+last prompt before the restart declared it, then a step marked ``resume: resoak`` is repeated if
+its instrument says the run's absence left it out of its band. Only then are the segments the crash
+interrupted opened again, so no movement of the restore lies inside a window the analysis reads.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from rig.kinds.base import InstrumentState
 from rig.kinds.registry import KINDS
+from rig.procedure.plan import PromptArgs
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
@@ -27,9 +30,11 @@ class Resume:
     conn: RigConnection
     journal: Journal
     start_after: int
+    reopen: list[str]
+    lead_in: float
     _current: Action | None
     _action_started: float
-    # and the control loop's call, read_temperatures, temperatures_for, _execute
+    # and the control loop's call, read_temperatures, temperatures_for, sleep, _execute
 
     async def _restore_state(self) -> None:
         """Bring the rig back to the state the plan had reached, with the steps' resume rules.
@@ -42,11 +47,16 @@ class Resume:
         fields: dict[str, Any] = {"table_target": None, "setpoint": None}
         for state in states.values():
             fields.update(state.restore_fields())
-        self.journal.write("restore", table_target=fields["table_target"], setpoint=fields["setpoint"])
+        mount = next((x.args.mount for x in reversed(done) if isinstance(x.args, PromptArgs) and x.args.mount), None)
+        self.journal.write("restore", table_target=fields["table_target"], setpoint=fields["setpoint"],
+                           mount=mount.model_dump() if mount is not None else None)
         for name, state in states.items():
             kind = KINDS.get(self.conn.kinds.get(name, ""))
             if kind is not None and kind.restore is not None and name in self.conn.drivers:
                 await kind.restore(self, name, state)
+        if mount is not None:
+            # the sensor is where the operator last set it: a simulated rig starts with its own default
+            self.conn.declare_setup(mount.model_dump())
         soak = next((x for x in reversed(done) if x.resume == "resoak"), None)
         if soak is None or soak.instrument not in states:
             return
@@ -60,6 +70,14 @@ class Resume:
             self._current = soak
             self._action_started = self.clock.now()
             await self._execute(soak)
+
+    async def _reenter(self) -> None:
+        """Open again the segments the crash interrupted, and record at rest inside them what the plan
+        records before the step that comes next (its flat before the movement)."""
+        for label in self.reopen:
+            self.journal.write("segment_start", label=label, reopened=True)
+        if self.lead_in > 0:
+            await self.sleep(self.lead_in)
 
 
 def expected_states(done: list[Action]) -> dict[str, InstrumentState]:

@@ -22,16 +22,18 @@ from drivers.virtual_time import is_virtual
 from rig.config import RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
 from rig.engine import channel_pool, safe_state
 from rig.engine.engine import Engine
-from rig.engine.events import ActionEnd, SegmentEnd, SegmentStart
+from rig.engine.events import ActionEnd, Connected
 from rig.engine.index_sync import IndexSync, with_repair
 from rig.engine.instruments import open_rig
 from rig.engine.journal import Journal, read_journal
 from rig.engine.observer import RunObserver
 from rig.engine.operator import Operator
-from rig.engine.repair import repair_archive, repair_journal
+from rig.engine.repair import archive_ends, repair_archive, repair_journal
+from rig.engine.resume_point import ResumePoint, resume_point
 from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
 from rig.engine.runstore import INDEX_WAIT_S, RunIndex, new_run_id
+from rig.engine.segment_windows import SegmentWindows
 from rig.engine.storage import Storage, format_bytes, free_bytes, restore_spilled, spill_dir
 from rig.names import inside
 from rig.procedure.plan import AnalyzeArgs, Plan
@@ -113,6 +115,8 @@ async def _execute(
     on_engine: Callable[[Engine], None] | None = None,
     seed: int = 0,
     constants_seed: int | None = None,
+    reopen: Sequence[str] = (),
+    lead_in: float = 0.0,
 ) -> RunOutcome:
     from rig.engine.analysis_steps import NOISE_METHODS, make_runner
 
@@ -152,7 +156,8 @@ async def _execute(
                             operator=operator, sensor=sensor,
                             analysis=make_runner(rig=rig, inventory=inventory, sensor=sensor, sync=sync,
                                                  run_id=run_id),
-                            start_after=start_after, unattended=unattended, storage=storage)
+                            start_after=start_after, unattended=unattended, storage=storage,
+                            reopen=reopen, lead_in=lead_in)
             if on_engine is not None:
                 on_engine(engine)
             status = await engine.run()
@@ -334,16 +339,20 @@ async def _start_locked(
 def last_completed(run_dir: Path) -> tuple[int, float, list[str]]:
     """From a journal: the last completed action index, the last timestamp, and open segment labels."""
     done, last_ts = 0, 0.0
-    open_: list[str] = []
+    windows = SegmentWindows()
     for ev in read_journal(run_dir):
         last_ts = max(last_ts, ev.ts)
+        windows.feed(ev)
         if isinstance(ev, ActionEnd):
             done = max(done, ev.index)
-        elif isinstance(ev, SegmentStart):
-            open_.append(ev.label)
-        elif isinstance(ev, SegmentEnd) and ev.label in open_:
-            open_.remove(ev.label)
-    return done, last_ts, open_
+    return done, last_ts, list(windows.open)
+
+
+def _recorded(events: Sequence[Any], rig: RigConfig) -> bool:
+    """Did the dead process record the IMU (it connected one)?"""
+    connected = [e for e in events if isinstance(e, Connected)]
+    imus = set(rig.names_of_kind("imu"))
+    return bool(connected) and bool(imus & set(connected[-1].instruments))
 
 
 async def resume_run(
@@ -356,7 +365,8 @@ async def resume_run(
     unattended: bool = False,
     index_wait: float = INDEX_WAIT_S,
 ) -> RunOutcome:
-    """Continue a run whose process died, after its last completed step, on the rig it recorded.
+    """Continue a run whose process died, on the rig it recorded: from its first step whose data did
+    not all reach the disk (:mod:`rig.engine.resume_point`), after its last completed step at the latest.
 
     Raises :class:`RunLocked` if another process still holds the run.
     """
@@ -387,11 +397,13 @@ async def _resume_locked(
     # line); then torn tails: what gets appended next must start on a whole line and a whole record
     restored = restore_spilled(run_dir, run_id)
     repairs = [r for r in [repair_journal(run_dir / "journal.jsonl")] if r is not None]
-    done, last_ts, open_segments = last_completed(run_dir)
-    next_action = plan.next_after(done)
-    if next_action is None:
+    done, last_ts, _ = last_completed(run_dir)
+    if plan.next_after(done) is None:
         return RunOutcome(run_id, run_dir, "completed", "nothing left to run")
     repairs += repair_archive(run_dir / "data", run_dir)
+    events = list(read_journal(run_dir))
+    point = resume_point(plan, events, archive_ends(run_dir / "data"), records=_recorded(events, rig))
+    assert point is not None  # an action is left (above)
     # simulated time must continue after what the crashed run already recorded
     clock = make_clock(rig, start=max(last_ts + 1.0, datetime.now(UTC).timestamp()) if rig.simulated else None)
     # the process that died may have left the index behind the directory: rewritten at the end
@@ -411,16 +423,27 @@ async def _resume_locked(
                       action="appended what the disk had refused", **restored)
     for r in repairs:
         journal.write("repair", **r)
-    # segments open at the crash are closed where the data stopped and reopened now
-    for label in reversed(open_segments):
-        journal.write("segment_end", label=label, ts=last_ts, closed_by="resume")
-    journal.write("resume", after_index=done, crashed_at=last_ts, speed=speed, reopened_segments=open_segments)
-    for label in next_action.segments:
-        journal.write("segment_start", label=label, reopened=True)
+    _journal_resume(journal, point, speed)
     journal.close()
     with run_log(run_dir / "run.log"):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
                               run_dir=run_dir, sync=sync, operator=operator, observers=observers,
-                              start_after=done, unattended=unattended, on_engine=on_engine,
+                              start_after=point.after, unattended=unattended, on_engine=on_engine,
                               # new noise, the same rig and unit (a crash does not change them)
-                              seed=int(meta.get("seed", 0)) + 1, constants_seed=int(meta.get("seed", 0)))
+                              seed=int(meta.get("seed", 0)) + 1, constants_seed=int(meta.get("seed", 0)),
+                              # opened again once the rig is restored: its movements lie outside them
+                              reopen=point.reopen, lead_in=point.lead_in)
+
+
+def _journal_resume(journal: Journal, point: ResumePoint, speed: float | None) -> None:
+    """The windows the crash left: those still open end where their data do, those reaching past the
+    restart are cut back (or dropped); then the resume itself."""
+    for cut in reversed(point.cuts):
+        if cut.open and not cut.dropped:
+            journal.write("segment_end", label=cut.label, ts=cut.until, closed_by="resume")
+        else:
+            journal.write("segment_cut", label=cut.label, start=cut.start, until=cut.until)
+    journal.write("resume", after_index=point.after, crashed_at=point.crashed_at, speed=speed,
+                  reopened_segments=point.reopened, completed_index=point.completed, data_end=point.data_end,
+                  void_from=point.void_from, redone=point.redone, missing=point.missing,
+                  missing_reason=point.missing_reason, lead_in_s=point.lead_in)
