@@ -5,8 +5,9 @@ guarded-acceptance verdict against the sensor model's limits (``config/limits/<M
 certificate judges it), the time the run took on the rig's clock, interlock trips, instrument link
 outages and the intervals the interlocks had no temperature reading to judge, operator deviations (an
 answer other than the prompt's first choice, a pause, an abort, a resume), the recorder's account of
-the IMU frames (recorded, dropped, corrupted, gaps in the data), then the run directory
-and the certificate PDF where one was made. ``rig run``/``rig resume`` print it at the end; it reads
+the IMU frames (recorded, dropped, corrupted, gaps in the data), each resume with the gap it left in
+every channel (read from the archive's record headers) and the steps it ran again or lost, then the
+run directory and the certificate PDF where one was made. ``rig run``/``rig resume`` print it at the end; it reads
 the files again rather than trusting the process's memory, so it shows what a later reader will find.
 """
 
@@ -15,9 +16,11 @@ from __future__ import annotations
 import json
 import sys
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, TextIO
 
+from rig.engine.archive_files import data_after
 from rig.engine.events import (
     Abort,
     Analysis,
@@ -36,6 +39,7 @@ from rig.engine.events import (
     utc_text,
 )
 from rig.engine.journal import read_journal
+from rig.run_segments import describe_labels
 
 RECORDING_FIELDS = ("frames", "dropped", "corrupted", "gaps")
 
@@ -54,6 +58,7 @@ class _Journal:
     outages: list[str] = field(default_factory=list)
     blind: list[str] = field(default_factory=list)
     deviations: list[str] = field(default_factory=list)
+    resumes: list[Resume] = field(default_factory=list)
     #: the recorder's frame accounting, summed over the processes of the run (each writes its own)
     recording: dict[str, int] = field(default_factory=dict)
 
@@ -98,6 +103,7 @@ def _read(run_dir: Path) -> _Journal:
                     j.recording[k] = j.recording.get(k, 0) + int(getattr(ev, k))
             case Resume():
                 j.deviations.append(f"{when} resumed after the process stopped")
+                j.resumes.append(ev)
     end = j.end if j.end is not None else last
     j.outages += [_outage(ev, "not back when the run ended") for ev in down.values()]
     j.blind += [_blind(ev, end - ev.since, " (until the run ended)") for ev in blind.values()]
@@ -197,12 +203,44 @@ def _earth_vertical(run_dir: Path, res: dict[str, Any]) -> tuple[str, float, flo
         return None
 
 
-def _recording_line(rec: dict[str, int]) -> str:
-    """The IMU data as the recorder accounted it (its count of dropped frames is the run's)."""
+def _recording_line(rec: dict[str, int], resumed: int) -> str:
+    """The IMU data as the recorder accounted it (its count of dropped frames is the run's), and the
+    gaps between its processes, which no recorder sees (``resumed``)."""
     if not rec:
         return "  recording: no account (the run wrote none)"
+    where = f" ({resumed} where the run was resumed)" if resumed else ""
     return (f"  recording: {rec['frames']} frames, {rec['dropped']} dropped, {rec['corrupted']} corrupted, "
-            f"{rec['gaps']} gap(s) in the data")
+            f"{rec['gaps'] + resumed} gap(s) in the data{where}")
+
+
+def _clock(ts: float) -> str:
+    """The UTC time of day of ``ts`` to the hundredth of a second."""
+    return datetime.fromtimestamp(round(ts, 2), tz=UTC).strftime("%H:%M:%S.%f")[:11]
+
+
+def _resume_line(run_dir: Path, ev: Resume) -> tuple[str, bool]:
+    """What one resume left: each channel's gap from the end of the data to where they begin again
+    (the archive says), and the steps run again or lost; and whether it left a gap."""
+    head = f"  {ev.utc[:19]} after the process stopped at {_clock(ev.crashed_at)}"
+    if not ev.data_end:
+        return f"{head}: no account of the data (a resume before they were kept)", False
+    again = {cha: data_after(run_dir / "data", cha, end) for cha, end in ev.data_end.items()}
+    gaps = {cha: t - ev.data_end[cha] for cha, t in again.items() if t is not None}
+    ends = sorted(ev.data_end.values())
+    text = f"{head}: the data end at {_clock(ends[0])}" + (f"-{_clock(ends[-1])}" if ends[-1] - ends[0] >= 0.01 else "")
+    if gaps:
+        spans = sorted(gaps.values())
+        each = f"{spans[0]:.2f} s" if spans[-1] - spans[0] < 0.01 else f"{spans[0]:.2f}-{spans[-1]:.2f} s"
+        text += f", again from {_clock(min(t for t in again.values() if t is not None))}: a gap of {each} in "
+        text += ", ".join(sorted(gaps)) if len(gaps) < len(again) else f"each of {', '.join(sorted(gaps))}"
+    else:
+        text += ", no data after them"
+    text += f"; went on from step {ev.after_index + 1}"
+    if ev.redone:
+        text += f", running again {describe_labels(ev.redone)}"
+    if ev.missing:
+        text += f"; lost for good: {describe_labels(ev.missing)} ({ev.missing_reason})"
+    return text, bool(gaps)
 
 
 def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
@@ -214,7 +252,11 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     clock = "simulated clock" if j.simulated else "rig clock"
     lines = [f"run {run_dir.name}: {j.status}" + (f" ({j.message})" if j.message else ""),
              f"  procedure {j.procedure}, sensor {j.sensor}, took {took} ({clock})"]
-    lines.append(_recording_line(j.recording))
+    resumed = [_resume_line(run_dir, ev) for ev in j.resumes]
+    lines.append(_recording_line(j.recording, sum(1 for _, gap in resumed if gap)))
+    if resumed:
+        lines.append(f"resumes: {len(resumed)}")
+        lines += [text for text, _ in resumed]
     lines.append(f"results ({len(j.analyses)}; U expanded with the coverage factor k shown; verdict by guarded acceptance):"
                  if j.analyses else "results: none")
     lines += [_result_line(run_dir, ev, limits) for ev in j.analyses]

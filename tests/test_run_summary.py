@@ -10,7 +10,7 @@ from rig.run_summary import print_summary, summary_lines
 
 
 def _journal(run: Path, events: list[dict]) -> None:
-    run.mkdir(parents=True)
+    run.mkdir(parents=True, exist_ok=True)
     (run / "journal.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
 
 
@@ -75,3 +75,36 @@ def test_rig_run_ends_with_the_summary(tmp_path, capsys, monkeypatch):
     assert "allan-noise_ambient" in captured.err and "interlock trips: 0" in captured.err
     assert "FAILED" not in captured.err
     assert captured.err.index("operator deviations: 0") > captured.err.index("results (3;")
+
+
+def test_the_summary_reports_the_gap_each_resume_left_in_every_channel(tmp_path):
+    """The recorder counts the gaps of its own process; the one between a dead process's last sample
+    and the resumed process's first is read from the archive at the resume's data ends."""
+    from rig.engine.archive_files import archive_ends
+    from tests.test_repair import T0, record
+
+    run = tmp_path / "r"
+    record(run / "data", 0, 2000)  # 20 s, then the process dies
+    ends = archive_ends(run / "data")
+    record(run / "data", 3000, 2000)  # the resumed process records from 30 s on
+    _journal(run, [
+        {"ts": T0, "event": "run_start", "run_id": "r", "procedure": "x", "sensor": "0083", "rig": "sim",
+         "simulated": True, "speed": None, "parameters": {}, "actions": 9},
+        {"ts": T0 + 26.0, "event": "resume", "after_index": 21, "crashed_at": T0 + 24.0, "data_end": ends,
+         "redone": ["tilt/HJY/pos1/step05", "tilt/HJY/pos1/step06"], "missing": ["tilt/HJY/pos1/step04"],
+         "missing_reason": "their data did not reach the disk before the prompt of step 20 was answered"},
+        {"ts": T0 + 40.0, "event": "resume", "after_index": 30, "crashed_at": T0 + 39.0},  # an earlier version's
+        {"ts": T0 + 60.0, "event": "recording", "frames": 2000, "written": 2000, "dropped": 0, "corrupted": 0,
+         "gaps": 0},
+        {"ts": T0 + 61.0, "event": "run_end", "status": "completed", "message": ""},
+    ])
+    lines, _ = summary_lines(run)
+    assert "  recording: 2000 frames, 0 dropped, 0 corrupted, 1 gap(s) in the data (1 where the run was resumed)" in lines
+    at = lines.index("resumes: 2")
+    assert lines[at + 1] == (
+        "  2025-12-06T05:47:06 after the process stopped at 05:47:04.00: the data end at 05:47:00.00, again from "
+        "05:47:10.00: a gap of 10.00 s in each of HJX, HJY, HJZ, HNX, HNY, HNZ; went on from step 22, running again "
+        "tilt/HJY/pos1/step05..06; lost for good: tilt/HJY/pos1/step04 (their data did not reach the disk before "
+        "the prompt of step 20 was answered)")
+    assert lines[at + 2].endswith("after the process stopped at 05:47:19.00: no account of the data (a resume "
+                                  "before they were kept)")

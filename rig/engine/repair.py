@@ -11,7 +11,6 @@ written into the archive first, as the records that chunk would have been.
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections import defaultdict
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from analysis.mseed_records import Records, scan_file
+from rig.engine.archive_files import archive_files, last_end, sds_key
 from rig.engine.recorder import Recorder
 from rig.engine.sample_tail import TAIL_NAME, TailFile, read_tail
 
@@ -32,14 +32,6 @@ def _truncate(path: Path, size: int, *, remove_empty: bool = True) -> None:
         fh.truncate(size)
         fh.flush()
         os.fsync(fh.fileno())
-
-
-def _sds_key(path: Path) -> tuple[str, str, str, str] | None:
-    # NET.STA.LOC.CHAN.D.YEAR.DOY -> (NET, STA, LOC), CHAN
-    parts = path.name.split(".")
-    if len(parts) != 7 or parts[4] != "D":
-        return None
-    return parts[0], parts[1], parts[2], parts[3]
 
 
 def repair_archive(data_dir: Path, run_dir: Path | None = None) -> list[dict[str, Any]]:
@@ -58,14 +50,10 @@ def repair_archive(data_dir: Path, run_dir: Path | None = None) -> list[dict[str
     return repairs
 
 
-def _archive_files(data_dir: Path) -> list[Path]:
-    return sorted(f for f in data_dir.rglob("*") if f.is_file() and not f.name.startswith("."))
-
-
 def _cut_torn(data_dir: Path, base: Path, repairs: list[dict[str, Any]]) -> dict[Path, Records]:
     """Every file cut back to its last whole record; the records of those that keep any."""
     tables: dict[Path, Records] = {}
-    for f in _archive_files(data_dir):
+    for f in archive_files(data_dir):
         recs = scan_file(f)
         keep = recs.good_prefix()
         if keep * recs.reclen < recs.size:
@@ -105,8 +93,8 @@ def recover_tail(data_dir: Path, base: Path | None = None) -> list[dict[str, Any
 def _cut_from(data_dir: Path, station: tuple[str, str, str], t: float) -> int:
     """Cut every file of ``station`` back to its records that start before ``t``; returns records cut."""
     cut = 0
-    for f in _archive_files(data_dir):
-        key = _sds_key(f)
+    for f in archive_files(data_dir):
+        key = sds_key(f)
         if key is None or key[:3] != station:
             continue
         recs = scan_file(f)
@@ -127,14 +115,14 @@ def _trim_to_common_end(tables: dict[Path, Records], base: Path) -> list[dict[st
     """
     stations: dict[tuple[str, str, str], dict[str, list[Path]]] = defaultdict(lambda: defaultdict(list))
     for f in tables:
-        key = _sds_key(f)
+        key = sds_key(f)
         if key is not None:
             stations[key[:3]][key[3]].append(f)
     repairs: list[dict[str, Any]] = []
     for channels in stations.values():
         if len(channels) < 2:
             continue
-        ends = {cha: max(_last_end(tables[f]) for f in fs) for cha, fs in channels.items()}
+        ends = {cha: max(last_end(tables[f]) for f in fs) for cha, fs in channels.items()}
         common = min(ends.values())
         for fs in channels.values():
             for f in fs:
@@ -151,29 +139,6 @@ def _trim_to_common_end(tables: dict[Path, Records], base: Path) -> list[dict[st
                                     "from_bytes": recs.good_prefix() * recs.reclen, "to_bytes": keep * recs.reclen,
                                     "samples_dropped": dropped, "common_end": common})
     return repairs
-
-
-def archive_ends(data_dir: Path) -> dict[str, float]:
-    """Where each channel of the archive ends (time just after its last whole record's last sample),
-    from the newest file of each channel."""
-    newest: dict[str, Path] = {}
-    for f in _archive_files(data_dir) if data_dir.is_dir() else []:
-        key = _sds_key(f)
-        if key is not None and (key[3] not in newest or _day(f) > _day(newest[key[3]])):
-            newest[key[3]] = f
-    ends = {cha: _last_end(scan_file(f)) for cha, f in newest.items()}
-    return {cha: end for cha, end in ends.items() if math.isfinite(end)}
-
-
-def _day(path: Path) -> tuple[int, int]:
-    # NET.STA.LOC.CHAN.D.YEAR.DOY
-    year, doy = path.name.split(".")[-2:]
-    return (int(year), int(doy)) if year.isdigit() and doy.isdigit() else (0, 0)
-
-
-def _last_end(recs: Records) -> float:
-    ends = recs.end[: recs.good_prefix()]
-    return float(np.nanmax(ends)) if ends.size else float("-inf")
 
 
 def repair_journal(path: Path) -> dict[str, Any] | None:

@@ -21,6 +21,7 @@ from drivers.link import LinkChange
 from drivers.virtual_time import is_virtual
 from rig.config import RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
 from rig.engine import channel_pool, safe_state
+from rig.engine.archive_files import archive_ends
 from rig.engine.engine import Engine
 from rig.engine.events import ActionEnd, Connected
 from rig.engine.index_sync import IndexSync, with_repair
@@ -28,7 +29,7 @@ from rig.engine.instruments import open_rig
 from rig.engine.journal import Journal, read_journal
 from rig.engine.observer import RunObserver
 from rig.engine.operator import Operator
-from rig.engine.repair import archive_ends, repair_archive, repair_journal
+from rig.engine.repair import repair_archive, repair_journal
 from rig.engine.resume_point import ResumePoint, resume_point
 from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
