@@ -52,13 +52,14 @@ class Killed:
     last_event: dict  # the last whole journal line when the process was dead
 
 
-def run_and_kill(runs_dir: Path, offset: float, *, speed: float, timeout: float = 180.0) -> Killed:
-    """Start the tilt run, SIGKILL it when its journal reaches ``offset`` simulated seconds after its
-    first action, and return the dead run."""
+def run_and_kill(runs_dir: Path, offset: float, *, speed: float, axis: str = CHANNEL,
+                 timeout: float = 180.0) -> Killed:
+    """Start the tilt run of ``axis``, SIGKILL it when its journal reaches ``offset`` simulated seconds
+    after its first action, and return the dead run."""
     runs_dir.mkdir(parents=True, exist_ok=True)
     before = set(runs_dir.iterdir())
     proc = subprocess.Popen(rig_command("run", PROCEDURE, "--sim", "--sensor", "0083", "--yes", "--speed",
-                                        f"{speed:g}", "--runs-dir", str(runs_dir)),
+                                        f"{speed:g}", "--runs-dir", str(runs_dir), "--set", f"axis={axis}"),
                             cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         end = time.monotonic() + timeout
@@ -188,11 +189,11 @@ def _data_end_before(run_dir: Path, t: float) -> float:
     return min(ends)
 
 
-def tilt_results(run_dir: Path) -> dict[int, dict]:
+def tilt_results(run_dir: Path, axis: str = CHANNEL) -> dict[int, dict]:
     """The tilt result of each position: its JSON (``n_steps``, ``n_rejected``, ``scale_factor``, U)."""
     out = {}
     for pos in POSITIONS:
-        path = run_dir / "results" / f"tilt-{CHANNEL}-tilt_{CHANNEL}_pos{pos}.json"
+        path = run_dir / "results" / f"tilt-{axis}-tilt_{axis}_pos{pos}.json"
         out[pos] = json.loads(path.read_text())
     return out
 

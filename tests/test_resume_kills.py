@@ -34,3 +34,17 @@ def test_a_killed_tilt_run_resumes_to_16_steps_per_position(tmp_path, clean, off
     gap_line = next(line for line in got.summary if "after the process stopped at" in line)
     assert "a gap of" in gap_line and "each of HJX, HJY, HJZ, HNX, HNY, HNZ" in gap_line
     assert any("1 where the run was resumed" in line for line in got.summary)
+
+
+def test_a_resumed_run_mounts_the_simulated_sensor_as_the_operator_had_it(tmp_path):
+    """HJX along the tilt axis: the resumed process's simulated rig starts with its default mount (Y),
+    and measured no HJX step until the restore declared the set-up of the last prompt again."""
+    from rig.engine.journal import read_journal
+
+    killed = run_and_kill(tmp_path / "runs", KILL_MOMENTS[3], speed=100, axis="HJX")
+    res = resume(killed.run_dir)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert {p: (r["n_steps"], r["n_rejected"]) for p, r in tilt_results(killed.run_dir, "HJX").items()} == {
+        1: (16, 0), 2: (16, 0)}
+    restore = next(e for e in read_journal(killed.run_dir) if e.event == "restore")
+    assert restore.mount["axis"] == "HJX" and restore.mount["position"] == 1
