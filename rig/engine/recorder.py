@@ -24,6 +24,7 @@ import logging
 import os
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import NamedTuple
 
@@ -42,6 +43,9 @@ from rig.names import check_name
 log = logging.getLogger(__name__)
 
 RECORD_LENGTH = 512
+#: ObsPy's miniSEED writer, looked up once as ObsPy's plugin entry point: ``Trace.write`` looks it up
+#: through the package metadata on every call, which was most of what a chunk cost in ObsPy
+_WRITE_MSEED = next(iter(entry_points(group="obspy.plugin.waveform.MSEED", name="writeFormat"))).load()
 CLOCK_FLAGS_BYTE = 37  # I/O and clock flags in the fixed header (SEED 2.4, field 12)
 CLOCK_LOCKED = 0x20  # its bit 5
 
@@ -367,7 +371,7 @@ class Recorder:
             },
         )
         buf = io.BytesIO()
-        tr.write(buf, format="MSEED", encoding="STEIM2", reclen=RECORD_LENGTH)
+        _WRITE_MSEED(obspy.Stream([tr]), buf, encoding="STEIM2", reclen=RECORD_LENGTH)
         recs = np.frombuffer(buf.getvalue(), dtype=np.uint8).reshape(-1, RECORD_LENGTH).copy()
         if locked:  # ObsPy's writer has no clock flags: set the fixed-header bit in each record
             recs[:, CLOCK_FLAGS_BYTE] |= CLOCK_LOCKED
@@ -387,17 +391,19 @@ class Recorder:
             records.append(recs)
         order.sort()
         files = []
+        paths: list[Path] = []
         path = self._out
         try:
             for cha in CHANNELS:
                 path = sds_path(self._out, self.network, self.station, self.location, cha, t0)
+                paths.append(path)
                 if path not in self._sizes:
                     self._sizes[path] = path.stat().st_size if path.exists() else None
                 path.parent.mkdir(parents=True, exist_ok=True)
                 files.append(open(path, "ab", buffering=0))  # noqa: SIM115 - six at once, closed below
             # unbuffered: each record reaches the OS in this order, whatever the process dies of
             for _, i, k in order:
-                path = Path(files[i].name)
+                path = paths[i]
                 _write_fully(files[i], records[i][k])
             if self.fsync:
                 for fh in files:
