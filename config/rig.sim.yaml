@@ -128,10 +128,11 @@ safety:
 recording:
   network: XX
   location: "00"
-  # 5 min chunks, not 10 s: writing a chunk costs ~1 ms per channel in ObsPy whatever its length, which
-  # on virtual time was a third of a simulated day's work. Between chunks every batch of frames goes
-  # raw to data/.tail (some 50 µs a batch), and `rig resume` writes it into the archive: a kill loses
-  # only the frames the simulated adapter had not yet handed over (its bursts are 10 s apart)
+  # 5 min chunks, not 10 s: writing a chunk costs ObsPy 0.2-0.3 ms per channel whatever its length
+  # (1 ms through Trace.write): 10 s chunks cost a simulated day some 16 s more CPU than these. Between
+  # chunks every batch of frames goes raw to data/.tail (about 0.1 ms a batch), and `rig resume` writes
+  # it into the archive: a kill loses only the frames the simulated adapter had not yet handed over
+  # (its bursts are 10 s apart)
   chunk: 300 s
   tail: 1 s
   reading_interval: 10 s

@@ -215,7 +215,7 @@ def _load_plan(path: Path) -> object:
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
-    """Continue a run whose process died, after its last completed step."""
+    """Continue a run whose process died, from its first step whose data did not reach the disk."""
     try:
         run_dir = _find_run(args.run, args.runs_dir)
         with RunLock(run_dir, "resume"):  # a run another process owns is refused as that, first
@@ -352,7 +352,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed_number, default=0, help="random seed of the simulated rig (default 0)")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("resume", help="continue a run whose process died, after its last completed step")
+    p = sub.add_parser("resume", help="continue a run whose process died, from its first step whose data did "
+                                      "not reach the disk")
     p.add_argument("run", help="run directory, or run id with --runs-dir")
     _common(p)
     _prompt_options(p)
