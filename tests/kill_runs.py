@@ -93,6 +93,32 @@ def run_and_kill(runs_dir: Path, offset: float, *, speed: float, axis: str = CHA
     return Killed(run_dir, offset, _events(run_dir / "journal.jsonl")[-1])
 
 
+def resume_and_kill(run_dir: Path, kind: str, *, speed: float, timeout: float = 180.0) -> None:
+    """``rig resume`` of a dead run, SIGKILLed in turn when its journal shows the start of its first
+    action of ``kind`` (``table.step``: the step it runs again, its lead-in recorded)."""
+    proc = subprocess.Popen(rig_command("resume", str(run_dir), "--yes", "--speed", f"{speed:g}"), cwd=REPO_ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    journal = run_dir / "journal.jsonl"
+    seen = len([e for e in _events(journal) if e["event"] == "resume"])
+    try:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            assert proc.poll() is None, "the resume ended before its kill"
+            events = _events(journal)
+            at = [i for i, e in enumerate(events) if e["event"] == "resume"]
+            if len(at) > seen and any(e["event"] == "action_start" and e["kind"] == kind for e in events[at[-1]:]):
+                break
+            time.sleep(0.01)
+        else:
+            raise AssertionError(f"the resume's journal never showed a {kind}")
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+
+
 def resume(run_dir: Path, timeout: float = 300.0) -> subprocess.CompletedProcess[str]:
     """``rig resume`` of a dead run, uncapped, to its end."""
     return subprocess.run(rig_command("resume", str(run_dir), "--yes"), cwd=REPO_ROOT, capture_output=True,

@@ -13,7 +13,15 @@ from __future__ import annotations
 
 import pytest
 
-from tests.kill_runs import KILL_MOMENTS, clean_run, inspect, resume, run_and_kill, tilt_results
+from tests.kill_runs import (
+    KILL_MOMENTS,
+    clean_run,
+    inspect,
+    resume,
+    resume_and_kill,
+    run_and_kill,
+    tilt_results,
+)
 
 #: killed in position 1's steps, in position 1's last step (its analysis next), in position 2's steps
 MOMENTS = (KILL_MOMENTS[2], KILL_MOMENTS[9], KILL_MOMENTS[15])
@@ -48,3 +56,17 @@ def test_a_resumed_run_mounts_the_simulated_sensor_as_the_operator_had_it(tmp_pa
         1: (16, 0), 2: (16, 0)}
     restore = next(e for e in read_journal(killed.run_dir) if e.event == "restore")
     assert restore.mount["axis"] == "HJX" and restore.mount["position"] == 1
+
+
+def test_a_resume_killed_in_turn_resumes_to_16_steps_per_position(tmp_path):
+    """Killed in position 1's steps, and the resume killed as it starts the step it runs again (its
+    restore done, its window reopened and the lead-in recorded): the second resume keeps the lead-in
+    that reached the disk, a window without a step, and the restore's settling lies outside it (the
+    last 80 ms of the restore's movement at the window's edge were a rejected step)."""
+    killed = run_and_kill(tmp_path / "runs", KILL_MOMENTS[7], speed=100)
+    resume_and_kill(killed.run_dir, "table.step", speed=100)
+    res = resume(killed.run_dir)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert {p: (r["n_steps"], r["n_rejected"]) for p, r in tilt_results(killed.run_dir).items()} == {
+        1: (16, 0), 2: (16, 0)}
+    assert "resumes: 2" in res.stderr

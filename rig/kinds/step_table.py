@@ -44,19 +44,23 @@ class TableConfig(InstrumentConfig):
 
 
 # ----------------------------------------------------------------------------- arguments
+#: clock seconds a move is left to settle after the table reports idle (the bridge rings briefly)
+MOVE_SETTLE_S = 2.0
+
+
 class Step(ActionArgs):
     """One table step up or down (``alternate``: up from the home side, down otherwise)."""
 
     direction: Literal["up", "down", "alternate"] = "alternate"
     height: PositiveLength | None = None  # default: the rig's tilt step; 'direction' gives the sign
-    settle: StepDuration = 2.0
+    settle: StepDuration = MOVE_SETTLE_S
 
 
 class MoveTo(ActionArgs):
     """Move the table to an absolute height."""
 
     position: Length
-    settle: StepDuration = 2.0
+    settle: StepDuration = MOVE_SETTLE_S
 
 
 class PlannedStep(PlannedArgs):
@@ -172,13 +176,15 @@ async def run_stop(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
 
 
 async def restore(ctx: RunContext, name: str, state: TableState) -> None:
-    """Home, then go back to where the plan had the table (the controller lost its position)."""
+    """Home, then go back to where the plan had the table (the controller lost its position), and let
+    it settle as after any move: a resumed run opens its windows again right after this."""
     if not (state.homed or state.moved):
         return
     await ctx.call(name, "home")
     if state.position:
         await ctx.call(name, "move_absolute", int(round(state.position * 1e6)))
         await ctx.call(name, "wait_idle", 60.0)
+    await ctx.sleep(MOVE_SETTLE_S)
 
 
 def legacy_state(before: TableState | None, action: str, args: PlannedArgs) -> TableState | None:
