@@ -218,17 +218,21 @@ def _clock(ts: float) -> str:
     return datetime.fromtimestamp(round(ts, 2), tz=UTC).strftime("%H:%M:%S.%f")[:11]
 
 
-def _resume_line(run_dir: Path, ev: Resume) -> tuple[str, bool]:
+def _resume_line(run_dir: Path, ev: Resume, following: Resume | None) -> tuple[str, bool]:
     """What one resume left: each channel's gap from the end of the data to where they begin again
-    (the archive says), and the steps run again or lost; and whether it left a gap."""
+    (the archive says), and the steps run again or lost; and whether it left a gap of its own (a
+    resumed process that died before it wrote anything leaves the next resume the same gap)."""
     head = f"  {ev.utc[:19]} after the process stopped at {_clock(ev.crashed_at)}"
     if not ev.data_end:
         return f"{head}: no account of the data (a resume before they were kept)", False
+    same_gap = following is not None and following.data_end == ev.data_end
     again = {cha: data_after(run_dir / "data", cha, end) for cha, end in ev.data_end.items()}
     gaps = {cha: t - ev.data_end[cha] for cha, t in again.items() if t is not None}
     ends = sorted(ev.data_end.values())
     text = f"{head}: the data end at {_clock(ends[0])}" + (f"-{_clock(ends[-1])}" if ends[-1] - ends[0] >= 0.01 else "")
-    if gaps:
+    if same_gap:
+        text += ", and the resumed process stopped before it wrote any (the next resume's gap)"
+    elif gaps:
         spans = sorted(gaps.values())
         each = f"{spans[0]:.2f} s" if spans[-1] - spans[0] < 0.01 else f"{spans[0]:.2f}-{spans[-1]:.2f} s"
         text += f", again from {_clock(min(t for t in again.values() if t is not None))}: a gap of {each} in "
@@ -240,7 +244,7 @@ def _resume_line(run_dir: Path, ev: Resume) -> tuple[str, bool]:
         text += f", running again {describe_labels(ev.redone)}"
     if ev.missing:
         text += f"; lost for good: {describe_labels(ev.missing)} ({ev.missing_reason})"
-    return text, bool(gaps)
+    return text, bool(gaps) and not same_gap
 
 
 def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
@@ -252,7 +256,8 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     clock = "simulated clock" if j.simulated else "rig clock"
     lines = [f"run {run_dir.name}: {j.status}" + (f" ({j.message})" if j.message else ""),
              f"  procedure {j.procedure}, sensor {j.sensor}, took {took} ({clock})"]
-    resumed = [_resume_line(run_dir, ev) for ev in j.resumes]
+    following: list[Resume | None] = [*j.resumes[1:], None]
+    resumed = [_resume_line(run_dir, ev, following[i]) for i, ev in enumerate(j.resumes)]
     lines.append(_recording_line(j.recording, sum(1 for _, gap in resumed if gap)))
     if resumed:
         lines.append(f"resumes: {len(resumed)}")

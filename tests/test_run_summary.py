@@ -108,3 +108,28 @@ def test_the_summary_reports_the_gap_each_resume_left_in_every_channel(tmp_path)
         "the prompt of step 20 was answered)")
     assert lines[at + 2].endswith("after the process stopped at 05:47:19.00: no account of the data (a resume "
                                   "before they were kept)")
+
+
+def test_a_resumed_process_that_died_before_writing_leaves_one_gap_not_two(tmp_path):
+    from rig.engine.archive_files import archive_ends
+    from tests.test_repair import T0, record
+
+    run = tmp_path / "r"
+    record(run / "data", 0, 2000)
+    ends = archive_ends(run / "data")
+    record(run / "data", 3000, 2000)
+    resume = {"event": "resume", "after_index": 21, "data_end": ends}
+    _journal(run, [
+        {"ts": T0, "event": "run_start", "run_id": "r", "procedure": "x", "sensor": "0083", "rig": "sim",
+         "simulated": True, "speed": None, "parameters": {}, "actions": 9},
+        {"ts": T0 + 22.0, "crashed_at": T0 + 21.0, **resume},
+        {"ts": T0 + 29.0, "crashed_at": T0 + 28.0, **resume},  # its process died before it wrote a sample
+        {"ts": T0 + 60.0, "event": "recording", "frames": 2000, "written": 2000, "dropped": 0, "corrupted": 0,
+         "gaps": 0},
+        {"ts": T0 + 61.0, "event": "run_end", "status": "completed", "message": ""},
+    ])
+    lines, _ = summary_lines(run)
+    assert "1 gap(s) in the data (1 where the run was resumed)" in lines[2]
+    assert lines[4].endswith("the data end at 05:47:00.00, and the resumed process stopped before it wrote any "
+                             "(the next resume's gap); went on from step 22")
+    assert "a gap of 10.00 s in each of" in lines[5]

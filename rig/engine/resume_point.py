@@ -132,8 +132,10 @@ def resume_point(plan: Plan, events: Sequence[JournalEvent], data_end: Mapping[s
 
     cuts = [WindowCut(s.label, s.start, void, open=False) for s in windows.closed if s.end > void]
     cuts += [WindowCut(label, start, void, open=True) for label, start in windows.open.items()]
-    redone = [c.label for c in cuts if c.dropped and c.label not in missing]
     reopen = list(restart.segments)
+    # the windows dropped are run again: steps, and positions begun after the restart (not the
+    # positions the run goes on in, which reopen)
+    redone = [c.label for c in cuts if c.dropped and c.label not in missing and c.label not in reopen]
     lead_in = _lead_in(plan, restart) if reopen and restart.kind != "record" else 0.0
     return ResumePoint(restart=restart, completed=completed, crashed_at=crashed_at, data_end=dict(data_end),
                        void_from=void, cuts=cuts, reopen=reopen, lead_in=lead_in, redone=redone,
