@@ -57,6 +57,8 @@ def test_the_engine_step_makes_a_certificate(campaign):
     assert cert.number == ev[0].result["number"]
     # the run is still running at its last step (run_end comes after it): the run's own, not provisional
     assert cert.provisional is None and cert.procedures[0].status == "running its last step (this certificate)"
+    # the archive's files only: the recorder's tail file is there while the run records, gone after
+    assert cert.data_files and not [f.path for f in cert.data_files if Path(f.path).name.startswith(".")]
 
 
 def test_pdf_text_has_serial_number_on_every_page_results_and_verdicts(issued):

@@ -61,6 +61,7 @@ from rig.certificate.model import (
     TemperatureCurve,
 )
 from rig.config import CHANNELS, GYRO_CHANNELS, load_sensors
+from rig.engine.archive_files import archive_files
 from rig.engine.events import ActionStart, Analysis, JournalEvent, Reading, RunStart
 from rig.engine.journal import read_journal
 from rig.engine.recorder import station_code
@@ -419,7 +420,9 @@ def sha256_file(path: Path) -> str:
 def _data_files(runs: list[_Run]) -> list[DataFile]:
     out = []
     for run in runs:
-        for p in sorted(q for q in (run.path / "data").rglob("*") if q.is_file()):
+        # the archive's files: not the recorder's tail file, which a running run's own certificate
+        # step would otherwise hash as it changes (it is gone when the run ends)
+        for p in archive_files(run.path / "data"):
             out.append(DataFile(path=_rel(run, p), sha256=sha256_file(p), bytes=p.stat().st_size))
     return out
 
