@@ -487,7 +487,9 @@ def _data_files(runs: list[_Run]) -> list[DataFile]:
     that leads out, or a FIFO or device, is refused: the certificate vouches for the run's own data)."""
     out = []
     for run in runs:
-        for p in data_files(run.path):
+        # the archive's files: not the recorder's tail file (nor anything named with a leading '.'),
+        # which a running run's own certificate step would otherwise hash as it changes
+        for p in (f for f in data_files(run.path) if not f.name.startswith(".")):
             out.append(DataFile(path=_rel(run, p), sha256=sha256_file(p), bytes=p.stat().st_size))
     return out
 

@@ -3,7 +3,9 @@
 A kill or power loss can leave the last miniSEED record of a file cut short (or a tail of zeros),
 channels that end at different times (a kill between two channels' writes), and a journal whose
 last line is half written. Appending to any of them would glue new data to the fragment, so
-``rig resume`` calls these first and journals what each one did.
+``rig resume`` calls these first and journals what each one did. Where the recorder kept a tail
+file (:mod:`rig.engine.sample_tail`), the frames a dead process had taken since its last chunk are
+written into the archive first, as the records that chunk would have been.
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ from typing import Any
 import numpy as np
 
 from analysis.mseed_records import Records, scan_file
+from rig.engine.archive_files import archive_files, last_end, sds_key
+from rig.engine.recorder import Recorder
+from rig.engine.sample_tail import TAIL_NAME, TailFile, read_tail
 
 
 def _truncate(path: Path, size: int, *, remove_empty: bool = True) -> None:
@@ -29,14 +34,6 @@ def _truncate(path: Path, size: int, *, remove_empty: bool = True) -> None:
         os.fsync(fh.fileno())
 
 
-def _sds_key(path: Path) -> tuple[str, str, str, str] | None:
-    # NET.STA.LOC.CHAN.D.YEAR.DOY -> (NET, STA, LOC), CHAN
-    parts = path.name.split(".")
-    if len(parts) != 7 or parts[4] != "D":
-        return None
-    return parts[0], parts[1], parts[2], parts[3]
-
-
 def repair_archive(data_dir: Path, run_dir: Path | None = None) -> list[dict[str, Any]]:
     """Cut every file back to its last whole record, then every station's channels back to a common end.
 
@@ -44,9 +41,19 @@ def repair_archive(data_dir: Path, run_dir: Path | None = None) -> list[dict[str
     """
     base = run_dir or data_dir
     repairs: list[dict[str, Any]] = []
-    files = sorted(f for f in data_dir.rglob("*") if f.is_file() and not f.name.startswith("."))
+    tables = _cut_torn(data_dir, base, repairs)
+    recovered = recover_tail(data_dir, base)
+    if recovered:
+        repairs += recovered
+        tables = _cut_torn(data_dir, base, repairs)  # read again: the tail's records are there now
+    repairs += _trim_to_common_end(tables, base)
+    return repairs
+
+
+def _cut_torn(data_dir: Path, base: Path, repairs: list[dict[str, Any]]) -> dict[Path, Records]:
+    """Every file cut back to its last whole record; the records of those that keep any."""
     tables: dict[Path, Records] = {}
-    for f in files:
+    for f in archive_files(data_dir):
         recs = scan_file(f)
         keep = recs.good_prefix()
         if keep * recs.reclen < recs.size:
@@ -56,8 +63,48 @@ def repair_archive(data_dir: Path, run_dir: Path | None = None) -> list[dict[str
                             "first_bad_byte": recs.first_bad_offset()})
         if keep:
             tables[f] = recs
-    repairs += _trim_to_common_end(tables, base)
-    return repairs
+    return tables
+
+
+def recover_tail(data_dir: Path, base: Path | None = None) -> list[dict[str, Any]]:
+    """Write the frames of the recorder's tail file into the archive, as the chunk its process did
+    not live to write (or finish: records of that chunk already on disk are written again, whole).
+
+    Returns the journal-ready dict (``what``: ``recorder_tail``), or nothing when there was no tail.
+    """
+    base = base or data_dir
+    path = data_dir / TAIL_NAME
+    tail = read_tail(path)
+    rec = Recorder.from_tail(data_dir, tail) if tail is not None else None
+    start = rec.pending_start() if rec is not None else None
+    if tail is None or rec is None or start is None:
+        TailFile(path, fsync=True).remove()
+        return []
+    # an interrupted chunk's records begin exactly where the written trace ended
+    replaced = _cut_from(data_dir, (tail.state.network, tail.state.station, tail.state.location),
+                         start - 0.5 / tail.state.sample_rate)
+    samples = rec.write_now()
+    TailFile(path, fsync=True).remove()
+    return [{"what": "recorder_tail", "file": str(path.relative_to(base)), "samples_recovered": samples,
+             "recovered_from": float(start), "recovered_until": float(rec.written_end or start), "records_replaced": replaced,
+             "bytes": tail.torn_bytes}]
+
+
+def _cut_from(data_dir: Path, station: tuple[str, str, str], t: float) -> int:
+    """Cut every file of ``station`` back to its records that start before ``t``; returns records cut."""
+    cut = 0
+    for f in archive_files(data_dir):
+        key = sds_key(f)
+        if key is None or key[:3] != station:
+            continue
+        recs = scan_file(f)
+        keep = good = recs.good_prefix()
+        while keep and recs.start[keep - 1] >= t:
+            keep -= 1
+        if keep < good:
+            _truncate(f, keep * recs.reclen)
+            cut += good - keep
+    return cut
 
 
 def _trim_to_common_end(tables: dict[Path, Records], base: Path) -> list[dict[str, Any]]:
@@ -68,14 +115,14 @@ def _trim_to_common_end(tables: dict[Path, Records], base: Path) -> list[dict[st
     """
     stations: dict[tuple[str, str, str], dict[str, list[Path]]] = defaultdict(lambda: defaultdict(list))
     for f in tables:
-        key = _sds_key(f)
+        key = sds_key(f)
         if key is not None:
             stations[key[:3]][key[3]].append(f)
     repairs: list[dict[str, Any]] = []
     for channels in stations.values():
         if len(channels) < 2:
             continue
-        ends = {cha: max(_last_end(tables[f]) for f in fs) for cha, fs in channels.items()}
+        ends = {cha: max(last_end(tables[f]) for f in fs) for cha, fs in channels.items()}
         common = min(ends.values())
         for fs in channels.values():
             for f in fs:
@@ -92,11 +139,6 @@ def _trim_to_common_end(tables: dict[Path, Records], base: Path) -> list[dict[st
                                     "from_bytes": recs.good_prefix() * recs.reclen, "to_bytes": keep * recs.reclen,
                                     "samples_dropped": dropped, "common_end": common})
     return repairs
-
-
-def _last_end(recs: Records) -> float:
-    ends = recs.end[: recs.good_prefix()]
-    return float(np.nanmax(ends)) if ends.size else float("-inf")
 
 
 def repair_journal(path: Path) -> dict[str, Any] | None:
