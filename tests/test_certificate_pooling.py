@@ -58,3 +58,27 @@ def test_a_list_parameter_left_at_its_default_is_no_deviation(tmp_path):
     assert _same(defaults["temperatures"], _as_text("20 degC,25 degC"))
     assert _same(defaults["temperatures"], _as_text(["20 degC", "25 degC"]))
     assert not _same(defaults["temperatures"], "20 degC,30 degC") and not _same(defaults["soak"], "30 min")
+
+
+def test_two_results_of_the_same_data_are_refused_not_pooled():
+    """Two step-table runs of one simulated seed, positions=1 and positions=2, gave the same steps;
+    pooled, their U shrank from 21558 to 16949 and MARGINAL became PASS."""
+    from rig.certificate.compose import CertificateInputError
+
+    p1 = _position(11, 413_184.0)
+    twin = p1.model_copy(deep=True)
+    with pytest.raises(CertificateInputError, match=r"HNZ: .*pos1.json and .*pos2.json hold the same 18 step values"):
+        combine_steps("HNZ", [("a/results/step-HNZ-step_HNZ_pos1.json", p1), ("b/results/step-HNZ-step_HNZ_pos2.json", twin)])
+    # one step measured differently is another recording: pooled as before
+    twin.steps[0].scale_factor = (twin.steps[0].scale_factor or 0.0) * (1 + 1e-9)
+    assert combine_steps("HNZ", [("a/p_pos1.json", p1), ("b/p_pos2.json", twin)]).n == 2 * p1.n_steps
+
+
+def test_two_streams_of_the_same_data_are_refused_not_pooled():
+    from analysis.results import SectionScaleFactor
+    from rig.certificate.compose import CertificateInputError, combine_sections
+
+    s = SectionScaleFactor(scale_factor=2.0, std=0.1, n_sections=3, reference=1.0, reference_unit="m/s**2",
+                           values=[1.9, 2.0, 2.1], uncertainty=None, indicative="no bias limits")
+    with pytest.raises(CertificateInputError, match="same 3 section values"):
+        combine_sections("gravity", "HNZ", [("a/g1.json", s), ("b/g2.json", s.model_copy())], "counts/(m/s**2)")

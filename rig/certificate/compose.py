@@ -265,6 +265,7 @@ def combine_steps(channel: str, parts: list[tuple[str, StepCalibrationResult]]) 
     values = np.concatenate(per)
     if values.size == 0:
         raise CertificateInputError(f"{channel}: no accepted steps in {', '.join(s for s, _ in parts)}")
+    _refuse_same_data(channel, [s for s, _ in parts], per, "step")
     mean = float(values.mean())
     unit = parts[0][1].unit
     st = type_a(values)
@@ -284,6 +285,20 @@ def combine_steps(channel: str, parts: list[tuple[str, StepCalibrationResult]]) 
     return _method_result(method, channel, budget, int(values.size), std, positions, notes, [s for s, _ in parts])
 
 
+def _refuse_same_data(channel: str, sources: list[str], per: list[np.ndarray], what: str) -> None:
+    """Two recordings never give the same per-step (or per-section) values to the last bit: results
+    that do are one recording analysed twice or a copied run, and pooling them would shrink the Type A
+    line by √2 with no new data."""
+    for i in range(len(per)):
+        for j in range(i + 1, len(per)):
+            if per[i].size and np.array_equal(per[i], per[j]):
+                raise CertificateInputError(
+                    f"{channel}: {sources[i]} and {sources[j]} hold the same {per[i].size} {what} values to the "
+                    "last digit: one recording analysed twice or a copied run (a simulated rig draws the same "
+                    "noise for the same --seed); pooling them would shrink U with no new data: certify one of "
+                    "them, or record the other again")
+
+
 def _position_label(src: str) -> str:
     name = src.rsplit("/", 1)[-1].removesuffix(".json")
     return name.rsplit("_", 1)[-1] if "_pos" in name else name
@@ -293,7 +308,9 @@ def combine_sections(method: str, channel: str, parts: list[tuple[str, SectionSc
     """Several quiet streams (earth rotation or gravity) as one set of sections: the Type A of batch
     means over the streams, each Type B line (the bias limits among them) once. Indicative if any
     stream is (a bias neither separated nor bounded)."""
-    values = np.concatenate([np.asarray(p.values) for _, p in parts])
+    per = [np.asarray(p.values) for _, p in parts]
+    _refuse_same_data(channel, [s for s, _ in parts], per, "section")
+    values = np.concatenate(per)
     mean = float(values.mean())
     positions = [PositionValue(label=src.rsplit("/", 1)[-1].removesuffix(".json"), scale_factor=p.scale_factor,
                                n=p.n_sections, std=p.std) for src, p in parts]
