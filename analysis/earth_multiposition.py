@@ -25,7 +25,6 @@ s: the fit takes one bias for all), each propagated by a numerical derivative of
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 
 import numpy as np
@@ -34,41 +33,22 @@ from pydantic import BaseModel, Field
 from analysis.calibration_earth import EARTH_RATE, section_means, section_points
 from analysis.cross_axis import BEYOND
 from analysis.io import AnalysisInputError, Piece, Segment
+from analysis.orientations import Orientation, in_sensor_frame, orientation_of
 from analysis.section_stats import section_type_a
 from analysis.uncertainty import UncertaintyBudget, UncertaintyComponent, combine, component
 
 GYROS = ("HJX", "HJY", "HJZ")
 GYRO_UNIT = "counts/(rad/s)"
 RAD_S_TO_DEG_H = 180.0 / math.pi * 3600.0
-_LABEL = re.compile(r"/h(?P<h>-?\d+(?:\.\d+)?)/r(?P<r>-?\d+(?:\.\d+)?)(?:/|$)")
-
-
-class Orientation(BaseModel):
-    """One position of the multi-position recording."""
-
-    label: str
-    heading_deg: float
-    roll_deg: float = 0.0
-
-
-def orientation_of(label: str) -> Orientation:
-    """The orientation a segment label carries: ``.../h<heading>/r<roll>`` (degrees)."""
-    m = _LABEL.search(label)
-    if m is None:
-        raise AnalysisInputError(f"segment {label!r} names no orientation (expected '.../h<heading>/r<roll>')")
-    return Orientation(label=label, heading_deg=float(m["h"]), roll_deg=float(m["r"]))
 
 
 def earth_rate_in_sensor(latitude_deg: float, heading_deg: float, roll_deg: float,
-                         tilt_x: float = 0.0, tilt_y: float = 0.0) -> np.ndarray:
+                         tilt_x: float = 0.0, tilt_y: float = 0.0, pitch_deg: float = 0.0) -> np.ndarray:
     """Earth rate (rad/s) along the sensor axes; ``tilt_x``, ``tilt_y``: small levelling errors (rad)."""
-    phi, psi, rho = math.radians(latitude_deg), math.radians(heading_deg), math.radians(roll_deg)
+    phi, psi = math.radians(latitude_deg), math.radians(heading_deg)
     h = EARTH_RATE * math.cos(phi)
     w = np.array([h * math.cos(psi), h * math.sin(psi), EARTH_RATE * math.sin(phi)])
-    c, s = math.cos(rho), math.sin(rho)
-    w = np.array([w[0], c * w[1] + s * w[2], -s * w[1] + c * w[2]])
-    # a small rotation δ of the sensor: ω_sensor ≈ ω − δ × ω
-    return w - np.cross(np.array([tilt_x, tilt_y, 0.0]), w)
+    return in_sensor_frame(w, roll_deg, pitch_deg, tilt_x, tilt_y)
 
 
 class PositionMean(BaseModel):
@@ -146,7 +126,7 @@ def earth_multiposition(
         if m.shape[0] < 2:
             raise AnalysisInputError(f"{orient.label}: needs two {section_s:g} s sections or more for a Type A")
         st = [section_type_a([m[:, i]]).stats for i in range(3)]
-        w = earth_rate_in_sensor(latitude_deg, orient.heading_deg, orient.roll_deg)
+        w = earth_rate_in_sensor(latitude_deg, orient.heading_deg, orient.roll_deg, pitch_deg=orient.pitch_deg)
         means.append(PositionMean(orientation=orient, n_sections=int(m.shape[0]),
                                   mid_time=float(starts.mean()) + section_s / 2.0,
                                   mean_counts={g: s.mean for g, s in zip(GYROS, st, strict=True)},
@@ -168,7 +148,8 @@ def earth_multiposition(
             o = pm.orientation
             tx, ty = (0.0, 0.0) if tilts is None else (tilts[2 * p], tilts[2 * p + 1])
             turn = 0.0 if turns is None else float(turns[p])
-            out.append(earth_rate_in_sensor(lat, o.heading_deg + math.degrees(dpsi + turn), o.roll_deg, tx, ty)[i])
+            out.append(earth_rate_in_sensor(lat, o.heading_deg + math.degrees(dpsi + turn), o.roll_deg, tx, ty,
+                                            o.pitch_deg)[i])
         return np.array(out)
 
     gyros: dict[str, GyroBiasScale] = {}
@@ -270,10 +251,10 @@ def group_positions(segments: Sequence[Segment], pattern: str) -> list[tuple[Ori
     """Segments matching ``pattern`` grouped by the orientation their labels carry, in time order."""
     from fnmatch import fnmatchcase
 
-    groups: dict[tuple[float, float], tuple[Orientation, list[Segment]]] = {}
+    groups: dict[tuple[float, float, float], tuple[Orientation, list[Segment]]] = {}
     for s in sorted(segments, key=lambda s: s.start):
         if not fnmatchcase(s.label, pattern):
             continue
         o = orientation_of(s.label)
-        groups.setdefault((o.heading_deg, o.roll_deg), (o, []))[1].append(s)
+        groups.setdefault(o.key, (o, []))[1].append(s)
     return list(groups.values())

@@ -9,6 +9,8 @@ assumed. Each (unit, seed) runs, on the simulated rig on virtual time, in a fres
     accel_step_table.yaml axes=HNZ   (18 steps in each of two positions)
     earth_reference.yaml duration=2h (two quiet streams: earth rotation and gravity)
     earth_multiposition.yaml duration=20min (five orientations: each gyro's scale factor and bias)
+    multiposition.yaml duration=20min (six faces: each accelerometer's scale factor, bias and
+                                       misalignment, each gyro's scale factor and bias)
 
 (the units with every channel these use connected: 16 of the 20; each job a rig of its own, drawn
 from seed·1000 + serial), and every result is compared with the truth: the unit's scale factor from config/sensors.yaml (the
@@ -65,6 +67,7 @@ PROCEDURES: dict[str, tuple[str, list[str]]] = {
     "step": ("accel_step_table.yaml", ["axes=HNZ"]),
     "earth": ("earth_reference.yaml", ["duration=2h"]),
     "multiposition": ("earth_multiposition.yaml", ["duration=20min"]),
+    "faces": ("multiposition.yaml", ["duration=20min"]),
 }
 
 
@@ -151,7 +154,7 @@ def one_unit(serial: str, seed: int, procedures: list[str], overrides: dict[str,
             run_dirs.append(run_dir)
             for res in _results(run_dir).values():
                 rows += _rows(name, res, serial, seed, sf, sims[name])
-        if run_dirs:
+        if run_dirs and set(procedures) & {"tilt", "step", "earth"}:
             rows += _certificate_rows(run_dirs, serial, seed, sf, sims.get("earth"))
     return rows
 
@@ -181,6 +184,23 @@ def _rows(name: str, res: dict[str, Any], serial: str, seed: int, sf: dict[str, 
     if "g" in res:  # gravity, one stream
         return [Row("gravity (one stream)", serial, seed, res["scale_factor"], _u(res["uncertainty"]),
                     sf[res["channel"]])]
+    if "accelerometers" in res:  # on six faces: scale factor, bias and misalignment of each accelerometer
+        model = sim.sims["imu"].model
+        t_mid = float(np.mean([p["mid_time"] for p in res["positions"]]))
+        bias = model.bias_at(t_mid)
+        mis = model.misalignment[1]
+        acc = ("HNX", "HNY", "HNZ")
+        out = []
+        for a in res["accelerometers"].values():
+            i = acc.index(a["channel"])
+            out.append(Row("faces: accelerometer scale factor", serial, seed, a["scale_factor"],
+                           _u(a["uncertainty"]), sf[a["channel"]]))
+            out.append(Row("faces: accelerometer bias", serial, seed, a["bias_m_s2"], _u(a["bias_uncertainty"]),
+                           float(bias[3 + i])))
+            for other, m in a["misalignment_rad"].items():
+                out.append(Row("faces: accelerometer misalignment", serial, seed, m,
+                               a["misalignment_expanded_rad"][other], float(mis[i, acc.index(other)])))
+        return out
     if "gyros" in res:  # multi-position: scale factor and bias of each gyro
         model = sim.sims["imu"].model
         t_mid = float(np.mean([p["mid_time"] for p in res["positions"]]))
@@ -188,9 +208,10 @@ def _rows(name: str, res: dict[str, Any], serial: str, seed: int, sf: dict[str, 
         out = []
         for g in res["gyros"].values():
             i = ("HJX", "HJY", "HJZ").index(g["channel"])
-            out.append(Row("multi-position scale factor", serial, seed, g["scale_factor"],
+            what = "faces: gyro" if name == "faces" else "multi-position"
+            out.append(Row(f"{what} scale factor", serial, seed, g["scale_factor"],
                            _u(g["uncertainty"]), sf[g["channel"]]))
-            out.append(Row("multi-position bias", serial, seed, g["bias_rad_s"], _u(g["bias_uncertainty"]),
+            out.append(Row(f"{what} bias", serial, seed, g["bias_rad_s"], _u(g["bias_uncertainty"]),
                            float(bias[i])))
         return out
     return []

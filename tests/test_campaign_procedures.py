@@ -25,13 +25,14 @@ SHORT: dict[str, list[str]] = {
     "accel_step_table.yaml": ["steps=3"],
     "earth_reference.yaml": ["duration=15 min"],
     "earth_multiposition.yaml": ["duration=5 min"],
+    "multiposition.yaml": ["duration=5 min"],
     "self_noise.yaml": ["duration=10 min"],
     "heat_soak.yaml": ["temperature=25 degC", "soak=5 min", "tolerance=1 K"],
     "temperature_sweep.yaml": ["temperatures=30 degC", "soak=10 min", "noise=10 min", "steps=3", "tolerance=1 K"],
     "demo.yaml": ["steps=3", "soak=5 min", "noise=10 min"],
     "certificate_campaign.yaml": ["steps=3", "earth=15 min", "noise=10 min"],
     "campaign.yaml": ["noise=5 min", "tilt_steps=3", "accel_steps=3", "earth=10 min", "temperatures=20 degC",
-                      "soak=5 min", "sweep_noise=5 min"],
+                      "soak=5 min", "sweep_noise=5 min", "faces=5 min"],
 }
 
 
@@ -86,7 +87,14 @@ def test_campaign_ends_in_a_certificate_and_a_summary(tmp_path, capsys):
     assert cert["status"] == "ok"
     data = json.loads((out.run_dir / cert["result"]["files"]["json"]).read_text())
     channels = {r["channel"]: r for r in data["results"]}
-    assert {"HJX", "HJY", "HJZ", "HNX", "HNZ"} <= set(channels)
+    # all six axes: HNY from the six faces, where no table reaches it
+    assert {"HJX", "HJY", "HJZ", "HNX", "HNY", "HNZ"} == set(channels)
+    assert channels["HNY"]["primary"]["method"] == "multi-position (gravity)"
+    assert channels["HNX"]["secondary"]["method"] == "multi-position (gravity)"
+    beyond = data["beyond"]
+    assert {b["channel"] for b in beyond["biases"]} == {"HJX", "HJY", "HJZ"}
+    assert {b["channel"] for b in beyond["accelerometer_biases"]} == {"HNX", "HNY", "HNZ"}
+    assert any(m["method"].startswith("gravity, multi-position") for m in beyond["matrices"])
     # the sweep's HJY tilt steps (bridge on the table, hot) are not pooled into the basement calibration
     assert channels["HJY"]["primary"]["n"] == 6 and channels["HNX"]["primary"]["n"] == 6
     assert all(v["short_tau_noise"] for v in data["noise"]["values"])

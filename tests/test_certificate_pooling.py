@@ -58,6 +58,8 @@ def test_a_list_parameter_left_at_its_default_is_no_deviation(tmp_path):
     assert _same(defaults["temperatures"], _as_text("20 degC,25 degC"))
     assert _same(defaults["temperatures"], _as_text(["20 degC", "25 degC"]))
     assert not _same(defaults["temperatures"], "20 degC,30 degC") and not _same(defaults["soak"], "30 min")
+    # a float parameter the plan records as 0.0 against the file's default 0 (multiposition.yaml's heading)
+    assert _same("0", "0.0") and not _same("0", "0.5")
 
 
 def test_two_results_of_the_same_data_are_refused_not_pooled():

@@ -103,7 +103,7 @@ class SimulatedRig:
         self._started: list[str] = []
 
     def declare_setup(self, *, setup: str, axis: str, position: int, heading_deg: float | None = None,
-                      roll_deg: float = 0.0) -> None:
+                      roll_deg: float = 0.0, pitch_deg: float = 0.0) -> None:
         """Mount the simulated sensor as an operator would: ``axis`` (a channel or X/Y/Z) along the
         tilt axis, position 1 or 2 (turned by 180°), on the set-up ``setup``."""
         m = self.world.mount
@@ -113,6 +113,7 @@ class SimulatedRig:
         if heading_deg is not None:
             m.heading_deg = heading_deg
         m.roll_deg = roll_deg
+        m.pitch_deg = pitch_deg
         self.world.place(pier=setup == "pier")
 
     @property

@@ -59,7 +59,8 @@ class Mount:
     ``axis``: the sensor axis the tilt acts about (``X``, ``Y``, ``Z``); ``sign``: position 1 (+1) or
     position 2 (-1, turned by 180°). ``misalignment_rad`` leaks a little of the tilt into the next axis.
     ``roll_deg``: the sensor turned about its own X axis before it is set down (90: on its side, Y up),
-    for multi-position earth-rate recordings; 0 (level) for every table set-up.
+    for multi-position earth-rate recordings; 0 (level) for every table set-up. ``pitch_deg``: then
+    turned about its (rolled) Y axis (-90: X up, 90: X down).
     """
 
     setup: Setup = "tilt_lever"
@@ -68,6 +69,7 @@ class Mount:
     misalignment_rad: float = 2e-3
     heading_deg: float = 30.0
     roll_deg: float = 0.0
+    pitch_deg: float = 0.0
     level_x_rad: float = 0.0  # how far this placement is off level: a small turn about X, then Y
     level_y_rad: float = 0.0
     yaw_rad: float = 0.0  # how far this placement is turned from the heading it states (about the vertical)
@@ -320,14 +322,22 @@ class World:
         return self._placed(self._rolled(level[None, :]))[0]
 
     def _rolled(self, v: np.ndarray) -> np.ndarray:
-        """Vectors (n, 3) of the level frame expressed in the frame of the sensor rolled about X."""
-        if self.mount.roll_deg == 0.0:
-            return v
-        r = math.radians(self.mount.roll_deg)
-        c, s = math.cos(r), math.sin(r)
-        out = v.copy()
-        out[:, 1] = c * v[:, 1] + s * v[:, 2]
-        out[:, 2] = -s * v[:, 1] + c * v[:, 2]
+        """Vectors (n, 3) of the level frame expressed in the frame of the sensor rolled about X, then
+        pitched about its rolled Y."""
+        out = v
+        if self.mount.roll_deg != 0.0:
+            r = math.radians(self.mount.roll_deg)
+            c, s = math.cos(r), math.sin(r)
+            out = v.copy()
+            out[:, 1] = c * v[:, 1] + s * v[:, 2]
+            out[:, 2] = -s * v[:, 1] + c * v[:, 2]
+        if self.mount.pitch_deg != 0.0:
+            p = math.radians(self.mount.pitch_deg)
+            c, s = math.cos(p), math.sin(p)
+            rolled = out
+            out = rolled.copy()
+            out[:, 0] = c * rolled[:, 0] - s * rolled[:, 2]
+            out[:, 2] = s * rolled[:, 0] + c * rolled[:, 2]
         return out
 
     def _placed(self, v: np.ndarray) -> np.ndarray:

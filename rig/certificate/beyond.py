@@ -1,7 +1,7 @@
 """The certificate's "beyond the reference method" section, from the runs' results of those methods.
 
-Reads the results the engine wrote for ``accelerometer-tilt``, ``cross-axis``, ``earth-multiposition``
-and ``tilt-crosscheck`` (the latest of each kind and channel) and turns them into the certificate's
+Reads the results the engine wrote for ``accelerometer-tilt``, ``cross-axis``, ``earth-multiposition``,
+``gravity-multiposition`` and ``tilt-crosscheck`` (the latest of each kind and channel) and turns them into the certificate's
 model; None when the runs hold none of them.
 """
 
@@ -12,8 +12,10 @@ from typing import Protocol
 
 from analysis.cross_axis import AccelTiltResult, SensitivityMatrixResult
 from analysis.earth_multiposition import EarthMultipositionResult
+from analysis.gravity_multiposition import GravityMultipositionResult
 from analysis.tilt_crosscheck import TiltCrossCheckResult
 from rig.certificate.model import (
+    AccelBias,
     BeyondScale,
     BeyondSection,
     CrossCheck,
@@ -44,15 +46,32 @@ def _matrix(res: SensitivityMatrixResult, src: str) -> SensitivityMatrix:
                       for e in res.entries])
 
 
+def _faces_matrix(gm: GravityMultipositionResult, src: str) -> SensitivityMatrix:
+    chans = list(gm.accelerometers)
+    return SensitivityMatrix(
+        triad="accelerometer", method=gm.method, channels=chans,
+        diagonal={c: a.scale_factor for c, a in gm.accelerometers.items()},
+        diagonal_sources={c: "multi-position fit" for c in chans}, sources=[src],
+        misalignment=[MisalignmentValue(row=c, column=o, value_mrad=m * 1e3,
+                                        expanded_mrad=a.misalignment_expanded_rad[o] * 1e3, source="faces")
+                      for c, a in gm.accelerometers.items() for o, m in a.misalignment_rad.items()])
+
+
+#: the methods whose results this section shows
+BEYOND_RESULTS = ("accelerometer-tilt", "cross-axis", "earth-multiposition", "gravity-multiposition",
+                  "tilt-crosscheck")
+
+
 def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
     """The section from every run's beyond-the-reference results; later runs replace earlier ones of the same kind."""
     accel: dict[str, BeyondScale] = {}
     matrices: dict[str, SensitivityMatrix] = {}
     biases: dict[str, GyroBias] = {}
+    accel_biases: dict[str, AccelBias] = {}
     checks: dict[str, CrossCheck] = {}
     for run in runs:
         for method, path in run.analyses():
-            if method not in ("accelerometer-tilt", "cross-axis", "earth-multiposition", "tilt-crosscheck"):
+            if method not in BEYOND_RESULTS:
                 continue
             data = load_run_json(run.path, path.relative_to(run.path), folder="results")
             src = f"{run.run_id}/{path.relative_to(run.path)}"
@@ -66,6 +85,15 @@ def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
                 for key in ("gyro", "accelerometer"):
                     part = data.get(key) if isinstance(data, dict) else None
                     matrices[key] = _matrix(validated(SensitivityMatrixResult, part, path, f"{key}."), src)
+            elif method == "gravity-multiposition":
+                gm = validated(GravityMultipositionResult, data, path)
+                for ch, a in gm.accelerometers.items():
+                    accel_biases[ch] = AccelBias(
+                        channel=ch, method=gm.method, scale_factor=a.scale_factor,
+                        scale_factor_expanded=a.uncertainty.expanded, bias_mg=a.bias_mg,
+                        bias_expanded_mg=a.bias_uncertainty.expanded / gm.gravity * 1e3,
+                        n_positions=a.n_positions, sources=[src])
+                matrices["accelerometer (faces)"] = _faces_matrix(gm, src)
             elif method == "earth-multiposition":
                 e = validated(EarthMultipositionResult, data, path)
                 for ch, g in e.gyros.items():
@@ -81,8 +109,11 @@ def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
                 checks[c.gyro] = CrossCheck(gyro=c.gyro, accelerometer=c.accelerometer, method=c.method,
                                             n_steps=len(c.steps), n_flagged=c.n_flagged, worst=worst,
                                             mean_ratio=c.mean_ratio, verdict=c.verdict, sources=[src])
-    if not (accel or matrices or biases or checks):
+    if not (accel or matrices or biases or accel_biases or checks):
         return None
     return BeyondSection(horizontal_accelerometers=[accel[k] for k in sorted(accel)],
-                         matrices=[matrices[k] for k in ("gyro", "accelerometer") if k in matrices],
-                         biases=[biases[k] for k in sorted(biases)], crosschecks=[checks[k] for k in sorted(checks)])
+                         matrices=[matrices[k] for k in ("gyro", "accelerometer", "accelerometer (faces)")
+                                   if k in matrices],
+                         biases=[biases[k] for k in sorted(biases)],
+                         accelerometer_biases=[accel_biases[k] for k in sorted(accel_biases)],
+                         crosschecks=[checks[k] for k in sorted(checks)])

@@ -24,6 +24,8 @@ import numpy as np
 from pydantic import BaseModel
 
 from analysis.calibration_earth import INDICATIVE
+from analysis.earth_multiposition import EarthMultipositionResult
+from analysis.gravity_multiposition import GravityMultipositionResult
 from analysis.io import AnalysisInputError
 from analysis.ord import OperatingRange
 from analysis.results import EarthRotationResult, GravityResult, SectionScaleFactor, StepCalibrationResult
@@ -123,6 +125,8 @@ class _Collected:
     earth: list[tuple[str, EarthRotationResult]] = field(default_factory=list)
     gravity: dict[str, list[tuple[str, GravityResult]]] = field(default_factory=lambda: defaultdict(list))
     noise: dict[str, tuple[str, dict[str, Any]]] = field(default_factory=dict)  # kind -> (source, results)
+    # channel -> the latest multi-position scale factor (several orientations: the bias separated)
+    multi: dict[str, MethodResult] = field(default_factory=dict)
 
 
 def load_run(path: Path) -> _Run:
@@ -193,7 +197,7 @@ def _collect(runs: list[_Run]) -> _Collected:
     c = _Collected()
     for run in runs:
         for method, path in run.analyses():
-            if method not in ("tilt", "step", "earth-rotation", "gravity", *_NOISE_MODELS):
+            if method not in ("tilt", "step", "earth-rotation", "gravity", *_MULTIPOSITION, *_NOISE_MODELS):
                 continue
             data = load_run_json(run.path, path.relative_to(run.path), folder="results")
             src = _rel(run, path)
@@ -205,6 +209,8 @@ def _collect(runs: list[_Run]) -> _Collected:
             elif method == "gravity":
                 g = validated(GravityResult, data, path)
                 c.gravity[g.channel].append((src, g))
+            elif method in _MULTIPOSITION:
+                c.multi.update(_multiposition(method, data, path, src))
             else:  # the latest run's analysis of each kind, each channel as its model wrote it
                 label, channels = _one_recording(validated(_ChannelResults, data, path))
                 model = _NOISE_MODELS[method]
@@ -217,6 +223,23 @@ def _collect(runs: list[_Run]) -> _Collected:
 class _ChannelResults(BaseModel):
     results: dict[str, dict[str, Any]]
     recordings: dict[str, dict[str, dict[str, Any]]] | None = None  # label → channel → result, analysed apart
+
+
+#: the methods that give scale factors from several orientations, and the name the results table gives them
+_MULTIPOSITION = {"earth-multiposition": "multi-position (earth rate)", "gravity-multiposition": "multi-position (gravity)"}
+
+
+def _multiposition(method: str, data: Any, path: Path, src: str) -> dict[str, MethodResult]:
+    """Each channel's scale factor of a multi-position result, as a method of the results table."""
+    if method == "earth-multiposition":
+        e = validated(EarthMultipositionResult, data, path)
+        fits = {ch: (g.uncertainty, g.n_positions) for ch, g in e.gyros.items()}
+    else:
+        gm = validated(GravityMultipositionResult, data, path)
+        fits = {ch: (a.uncertainty, a.n_positions) for ch, a in gm.accelerometers.items()}
+    note = "beyond the reference method: the bias separated by recording several orientations (see below)"
+    return {ch: _method_result(_MULTIPOSITION[method], ch, budget, n, None, [], [f"{n} orientations; {note}"], [src])
+            for ch, (budget, n) in fits.items()}
 
 
 def _one_recording(data: _ChannelResults) -> tuple[str | None, dict[str, dict[str, Any]]]:
@@ -370,13 +393,17 @@ def _results(c: _Collected) -> tuple[list[AxisResult], list[MethodResult]]:
     for channel, parts in sorted(c.gravity.items()):
         by_channel[channel].append(combine_sections("gravity", channel,
                                                     [(s, _gravity_as_sections(g)) for s, g in parts], ACC_UNIT))
+    for channel, m in c.multi.items():
+        by_channel[channel].append(m)
     axes = []
     for channel in CHANNELS:
         methods = by_channel.get(channel)
         if methods:
-            # the table methods first: they are the primary calibration, the earth signal the check (and
-            # an indicative result, without an uncertainty, never before one with)
-            methods.sort(key=lambda m: (0 if m.method.endswith("table") else 1, m.budget is None))
+            # the table methods first: they are the primary calibration, the paper's earth signal the
+            # check, then the multi-position fits (where a table calibrates no axis, HNY, they are its
+            # calibration); an indicative result, without an uncertainty, never before one with
+            methods.sort(key=lambda m: (m.budget is None, 0 if m.method.endswith("table")
+                                        else 2 if m.method in _MULTIPOSITION.values() else 1))
             axes.append(_axis(channel, methods[0], methods[1] if len(methods) > 1 else None))
     return axes, other
 
@@ -537,8 +564,14 @@ def _as_text(value: object) -> str:
 
 
 def _same(a: str, b: str) -> bool:
-    # '20 degC,25 degC' and '20 degC, 25 degC' are the same value
-    return "".join(a.split()) == "".join(b.split())
+    # '20 degC,25 degC' and '20 degC, 25 degC' are the same value, and so are 0 and 0.0
+    x, y = "".join(a.split()), "".join(b.split())
+    if x == y:
+        return True
+    try:
+        return float(x) == float(y)
+    except ValueError:
+        return False
 
 
 def _procedure(run: _Run, repo: Path, status: str) -> ProcedureRun:
@@ -745,9 +778,10 @@ def method_results(run_dirs: list[Path]) -> tuple[list[AxisResult], list[MethodR
 
 def _collected_or_fail(runs: list[_Run]) -> _Collected:
     c = _collect(runs)
-    if not c.steps and not c.earth and not c.gravity:
+    if not c.steps and not c.earth and not c.gravity and not c.multi:
         raise CertificateInputError(
-            f"{', '.join(str(r.path) for r in runs)}: no scale-factor result (tilt, step, earth-rotation, gravity) "
+            f"{', '.join(str(r.path) for r in runs)}: no scale-factor result (tilt, step, earth-rotation, gravity, "
+            "earth-multiposition, gravity-multiposition) "
             "in the journal; nothing to certify")
     return c
 

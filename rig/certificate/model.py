@@ -263,6 +263,17 @@ class GyroBias(BaseModel):
     sources: list[str]
 
 
+class AccelBias(BaseModel):
+    channel: str
+    method: str
+    scale_factor: float
+    scale_factor_expanded: float
+    bias_mg: float
+    bias_expanded_mg: float
+    n_positions: int
+    sources: list[str]
+
+
 class CrossCheck(BaseModel):
     gyro: str
     accelerometer: str
@@ -284,6 +295,7 @@ class BeyondSection(BaseModel):
     horizontal_accelerometers: list[BeyondScale] = []
     matrices: list[SensitivityMatrix] = []
     biases: list[GyroBias] = []
+    accelerometer_biases: list[AccelBias] = []
     crosschecks: list[CrossCheck] = []
 
 

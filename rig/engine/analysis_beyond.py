@@ -3,10 +3,11 @@
 - ``accelerometer-tilt``: HNX (from the HJY tilt runs) or HNY (from the HJX runs), from the tilt steps;
 - ``tilt-crosscheck``: per tilt step, the gyro angle against asin(Δa/g);
 - ``cross-axis``: the gyro and accelerometer sensitivity matrices from all tilt and HNZ step runs;
-- ``earth-multiposition``: each gyro's earth-rate scale factor and bias from several orientations.
+- ``earth-multiposition``: each gyro's earth-rate scale factor and bias from several orientations;
+- ``gravity-multiposition``: each accelerometer's scale factor, bias and misalignment from several faces.
 
 A tilt run is one top-level position segment ``tilt/<gyro>/pos<n>``; a step run ``step/HNZ/pos<n>``;
-a multi-position recording is the segments ``.../h<heading>/r<roll>``.
+a multi-position recording is the segments ``.../h<heading>/r<roll>`` or ``.../h<heading>/<face>``.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from rig.calibration_context import CalibrationContext
 from rig.config import SensorInventory, SensorSpec
 from rig.procedure.plan import Action
 
-METHODS = ("accelerometer-tilt", "tilt-crosscheck", "cross-axis", "earth-multiposition")
+METHODS = ("accelerometer-tilt", "tilt-crosscheck", "cross-axis", "earth-multiposition", "gravity-multiposition")
 _RUN = re.compile(r"^(tilt|step)/(H[JN][XYZ])/pos([12])$")
 #: relative standard uncertainty given to inventory scale factors used as the cross-check's references
 INVENTORY_REL_U = 1e-3
@@ -129,8 +130,22 @@ def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Me
                                    placement_tol_deg=ctx.placement_tol_deg,
                                    bias_drift_tol=ds.gyro_bias_drift or 0.0), "HJ*"
 
+    def gravity_multi(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
+                      _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
+        from analysis.earth_multiposition import group_positions
+        from analysis.gravity_multiposition import gravity_multiposition
+
+        pattern = action.args.segments or "earth-mp/*"
+        groups = group_positions(segments, pattern)
+        data = [read_channel([run_dir], ch) for ch in ACCELS]
+        positions = [(o, [select_pieces(p, segs, pattern) for p in data]) for o, segs in groups]
+        return gravity_multiposition(positions, ctx.gravity, g_tol=ctx.gravity_uncertainty,
+                                     level_tol_deg=ctx.level_tol_deg,
+                                     bias_drift_tol=inventory.datasheet.accelerometer_bias_drift or 0.0), "HN*"
+
     table: dict[str, Method] = {"accelerometer-tilt": accel_tilt, "tilt-crosscheck": crosscheck,
-                                "cross-axis": cross_axis, "earth-multiposition": multiposition}
+                                "cross-axis": cross_axis, "earth-multiposition": multiposition,
+                                "gravity-multiposition": gravity_multi}
     return table[name]
 
 

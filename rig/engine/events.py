@@ -271,6 +271,8 @@ class Setup(JournalEvent):
     position: int
     heading_deg: float | None = None
     roll_deg: float = 0.0
+    pitch_deg: float = 0.0
+    face: str | None = None  # the sensor axis up, where the prompt named it (Xup, Zdown, ...)
 
 
 class Pause(JournalEvent):

@@ -77,7 +77,8 @@ class RigConnection:
         if self.sim is None:
             return False
         self.sim.declare_setup(setup=mount["setup"], axis=mount["axis"], position=int(mount["position"]),
-                               heading_deg=mount.get("heading_deg"), roll_deg=mount.get("roll_deg", 0.0))
+                               heading_deg=mount.get("heading_deg"), roll_deg=mount.get("roll_deg", 0.0),
+                               pitch_deg=mount.get("pitch_deg", 0.0))
         return True
 
     def on_link_change(self, listener: LinkListener) -> Callable[[], None]:

@@ -47,6 +47,8 @@ class MountArgs(PlannedArgs):
     position: int
     heading_deg: float = 0.0
     roll_deg: float = 0.0
+    pitch_deg: float = 0.0
+    face: str | None = None
 
 
 class PromptArgs(PlannedArgs):

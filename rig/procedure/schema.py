@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
+from analysis.faces import FACES
 from rig.config import ACCEL_CHANNELS, CHANNELS, GYRO_CHANNELS, PositiveDuration, PositiveLength, StepDuration
 from rig.names import label_problem, name_problem
 from rig.units import Quantity, UnitError, parse_quantity
@@ -159,6 +160,17 @@ class Mount(Strict):
     position: Literal[1, 2] = 1
     heading_deg: float = 0.0
     roll_deg: float = 0.0  # turned about its X axis (90: on its side), for multi-position recordings
+    pitch_deg: float = 0.0  # then about its Y axis (-90: X up)
+    # the axis that points up, on the pier: sets roll and pitch (see analysis/orientations.py)
+    face: Literal["Zup", "Zdown", "Yup", "Ydown", "Xup", "Xdown"] | None = None
+
+    @model_validator(mode="after")
+    def _face(self) -> Mount:
+        if self.face is not None:
+            if self.roll_deg or self.pitch_deg:
+                raise ValueError("give either face or roll_deg/pitch_deg, not both")
+            self.roll_deg, self.pitch_deg = FACES[self.face]
+        return self
 
     @field_validator("axis")
     @classmethod
@@ -192,7 +204,7 @@ class Analyze(Strict):
 
     method: Literal[
         "tilt", "step", "earth-rotation", "gravity", "allan", "psd", "temperature", "ord", "certificate",
-        "accelerometer-tilt", "tilt-crosscheck", "cross-axis", "earth-multiposition",
+        "accelerometer-tilt", "tilt-crosscheck", "cross-axis", "earth-multiposition", "gravity-multiposition",
     ]
     channel: str | None = None
     channels: list[str] | None = None

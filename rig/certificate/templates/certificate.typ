@@ -230,6 +230,15 @@ against local gravity; self-noise by Allan deviation and Welch PSD.
           str(g.n_positions))).flatten())
     ]
   }
+  if b.accelerometer_biases.len() > 0 {
+    block(breakable: false)[
+      *Accelerometer bias and scale factor from the six faces* — #text(size: 8pt, b.accelerometer_biases.first().method).
+      #grid-table(columns: (auto, auto, auto, auto),
+        header: ("Axis", "Scale factor ± U", "Bias (mg) ± U", "Faces"),
+        ..b.accelerometer_biases.map(a => (strong(a.channel), [#sig(a.scale_factor, n: 6) ± #sig(a.scale_factor_expanded, n: 2)],
+          [#signed(a.bias_mg, n: 3) ± #sig(a.bias_expanded_mg, n: 2)], str(a.n_positions))).flatten())
+    ]
+  }
   if b.crosschecks.len() > 0 {
     block(breakable: false)[
       *Tilt cross-check, gyro angle against asin(Δa/g)* — #text(size: 8pt, b.crosschecks.first().method).
