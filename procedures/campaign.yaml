@@ -18,7 +18,7 @@ parameters:
   noise: {type: duration, default: 1 h, help: basement self-noise recording}
   tilt_steps: {type: int, default: 16, min: 2, help: tilt-table steps per position and gyro axis}
   accel_steps: {type: int, default: 18, min: 2, help: step-table steps per position and accelerometer axis}
-  earth: {type: duration, default: 6 h, help: "each of the two earth-reference streams (paper: about 59 h)"}
+  earth: {type: duration, default: 6 h, reference: 59 h, help: "each of the two earth-reference streams (paper: about 59 h)"}
   faces: {type: duration, default: 30 min, help: "quiet recording on each of the six faces (beyond the paper)"}
   temperatures: {type: "list[temperature]", default: [20 degC, 25 degC, 30 degC, 35 degC, 40 degC, 45 degC, 50 degC], help: "sweep setpoints above the ~15 C baseline (paper: 14-50 C)"}
   soak: {type: duration, default: 1 h, help: heating time at each sweep setpoint}

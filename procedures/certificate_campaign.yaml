@@ -7,9 +7,9 @@ title: Short calibration campaign with certificate
 revision: 1
 parameters:
   axis: {type: channel, default: HJZ, choices: [HJX, HJY, HJZ], help: gyro axis on the tilt table}
-  steps: {type: int, default: 6, min: 2, help: tilt steps per position}
-  earth: {type: duration, default: 20 min, help: earth-rotation and gravity reference recording}
-  noise: {type: duration, default: 20 min, help: each self-noise recording}
+  steps: {type: int, default: 6, min: 2, reference: 16, help: tilt steps per position}
+  earth: {type: duration, default: 20 min, reference: 59 h, help: earth-rotation and gravity reference recording}
+  noise: {type: duration, default: 20 min, reference: 1 h, help: each self-noise recording}
   hot: {type: temperature, default: 35 degC, help: heat-soak temperature}
 requires: [imu, table, temperature, multimeter]
 steps:

@@ -50,7 +50,7 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     marked PROVISIONAL and enters no calibration history. ``own_run``: the run whose own last step
     asks for this certificate (the engine's ``analyze: {method: certificate}``).
     """
-    from rig.certificate.compose import Issue, compose, history_entries
+    from rig.certificate.compose import Issue, compose, history_entries, issue_date
     from rig.certificate.limits import default_limits_path, load_limits
     from rig.certificate.render import write_certificate
 
@@ -68,7 +68,7 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     now = datetime.now(UTC)
     number = history.next_number(draft.item.serial, now)
     cert = draft.model_copy(update={"number": number,
-                                    "dates": draft.dates.model_copy(update={"issued": now.date().isoformat()})})
+                                    "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
     paths = write_certificate(cert, out_dir or run_dirs[-1], template)
     if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
         history.record(history_entries(cert))
@@ -95,10 +95,10 @@ def _complete(run: Path) -> bool:
 
 
 def _has_calibration(run: Path) -> bool:
-    from rig.certificate.compose import load_run
+    from rig.certificate.compose import CALIBRATION_METHODS, load_run
 
     try:
-        return any(m in ("tilt", "step", "earth-rotation", "gravity") for m, _ in load_run(run).analyses())
+        return any(m in CALIBRATION_METHODS for m, _ in load_run(run).analyses())
     except ValueError as exc:  # a damaged file of the run (named): the other runs are certified all the same
         print(f"rig certificate: {run} left out: {str(exc).splitlines()[0]}", file=sys.stderr)
         return False

@@ -302,3 +302,19 @@ def test_noise_verdicts_by_guarded_acceptance_and_bounds():
     assert _noise_item("HJX", "bias instability", bound, "deg/h", 0.05, limits).verdict == "marginal"
     bound_ok = NoiseFigure(kind="upper bound", value=0.03, upper=0.03)
     assert _noise_item("HJX", "bias instability", bound_ok, "deg/h", 0.05, limits).verdict == "pass"
+
+
+def test_the_date_of_issue_is_never_before_the_end_of_calibration(issued):
+    """The demo's certificate was dated 2026-12-18 (wall clock) for a calibration that ended
+    2026-12-19T16:34 on the simulated run's clock."""
+    from datetime import UTC, datetime
+
+    from rig.certificate.compose import issue_date
+
+    cert, _ = issued
+    assert cert.laboratory.simulated and cert.dates.issued == cert.dates.calibration_end[:10]
+    before = datetime(2000, 1, 1, tzinfo=UTC)
+    real = cert.model_copy(update={"laboratory": cert.laboratory.model_copy(update={"simulated": False})})
+    assert issue_date(before, real) == cert.dates.calibration_end[:10]
+    later = datetime(2100, 6, 1, tzinfo=UTC)
+    assert issue_date(later, real) == "2100-06-01"

@@ -84,3 +84,21 @@ def test_two_streams_of_the_same_data_are_refused_not_pooled():
                            values=[1.9, 2.0, 2.1], uncertainty=None, indicative="no bias limits")
     with pytest.raises(CertificateInputError, match="same 3 section values"):
         combine_sections("gravity", "HNZ", [("a/g1.json", s), ("b/g2.json", s.model_copy())], "counts/(m/s**2)")
+
+
+def test_a_value_other_than_the_reference_methods_is_a_deviation(tmp_path):
+    """The demo's certificate said "Deviations: none" for 6 h earth streams against the paper's 59 h."""
+    from types import SimpleNamespace
+
+    from rig.certificate.compose import _procedure
+
+    proc = tmp_path / "p.yaml"
+    proc.write_text("procedure: p\nparameters:\n  earth: {type: duration, default: 6 h, reference: 59 h}\n"
+                    "  steps: {type: int, default: 16}\nsteps: []\n")
+    (tmp_path / "procedure.yaml").write_text("x")
+    run = SimpleNamespace(meta=SimpleNamespace(procedure_file=str(proc)), run_id="r", path=tmp_path,
+                          plan=SimpleNamespace(parameters={"earth": "6 h", "steps": 16}, procedure="p", title="t",
+                                               revision="1"))
+    assert _procedure(run, tmp_path, "completed").deviations == ["earth = 6 h (reference method: 59 h)"]
+    run.plan.parameters = {"earth": "59 h", "steps": 4}
+    assert _procedure(run, tmp_path, "completed").deviations == ["earth = 59 h (default 6 h)", "steps = 4 (default 16)"]

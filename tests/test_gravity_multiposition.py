@@ -65,18 +65,26 @@ def test_faces_that_never_excite_an_axis_name_it_not_separable():
     assert res.accelerometers["HNZ"].scale_factor == pytest.approx(412_000.0, rel=1e-4)
 
 
-def test_six_faces_on_the_simulated_rig_give_every_axis_its_truth(tmp_path):
+@pytest.fixture(scope="module")
+def six_faces(tmp_path_factory):
+    """multiposition.yaml, 10 min per face, on the simulated rig (seed 3): the run and its simulator."""
     rig, doc = load_rig_doc(DEFAULT_SIM_RIG)
     inventory = load_sensors(DEFAULT_SENSORS)
     plan = load_plan(REPO_ROOT / "procedures/multiposition.yaml", rig, rig_doc=doc, sensor=inventory.get("0083"),
                      overrides=parse_overrides(["duration=10 min"]))
     captured = {}
     out = run_virtual(start_run(plan, rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
-                                runs_dir=tmp_path / "runs", operator=ScriptedOperator(default_first=True),
-                                unattended=True, seed=3, on_engine=lambda e: captured.setdefault("sim", e.conn.sim)))
+                                runs_dir=tmp_path_factory.mktemp("faces") / "runs",
+                                operator=ScriptedOperator(default_first=True), unattended=True, seed=3,
+                                on_engine=lambda e: captured.setdefault("sim", e.conn.sim)))
     assert out.status == "completed", out.message
+    return out, captured["sim"], inventory
+
+
+def test_six_faces_on_the_simulated_rig_give_every_axis_its_truth(six_faces):
+    out, sim, inventory = six_faces
     res = json.loads((out.run_dir / "results/gravity-multiposition-mp.json").read_text())
-    model = captured["sim"].sims["imu"].model
+    model = sim.sims["imu"].model
     t_mid = float(np.mean([p["mid_time"] for p in res["positions"]]))
     bias, mis = model.bias_at(t_mid), model.misalignment[1]
     spec = inventory.get("0083")
@@ -100,3 +108,20 @@ def test_six_faces_on_the_simulated_rig_give_every_axis_its_truth(tmp_path):
         i = ("HJX", "HJY", "HJZ").index(g["channel"])
         assert abs(g["bias_rad_s"] - bias[i]) <= 2 * g["bias_uncertainty"]["expanded"]
     assert math.isfinite(gyros["HJZ"]["bias_deg_h"])
+
+
+def test_rig_analyze_runs_the_engine_method_on_a_run_directory(six_faces, capsys):
+    from rig.cli import main
+
+    out, _, _ = six_faces
+    assert main(["analyze", "gravity-multiposition", str(out.run_dir), "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    engine = json.loads((out.run_dir / "results/gravity-multiposition-mp.json").read_text())
+    assert cli["accelerometers"] == engine["accelerometers"] and cli["sources"] == [str(out.run_dir)]
+    assert main(["analyze", "earth-multiposition", str(out.run_dir)]) == 0
+    text = capsys.readouterr().out
+    assert "6 orientations" in text and all(f"{g}: scale factor" in text for g in ("HJX", "HJY", "HJZ"))
+    # a run without tilt positions: the method's refusal, exit 2, the run named
+    assert main(["analyze", "cross-axis", str(out.run_dir)]) == 2
+    err = capsys.readouterr().err
+    assert str(out.run_dir) in err and "no tilt position segment" in err

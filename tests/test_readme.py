@@ -38,7 +38,7 @@ SUBSTITUTIONS: list[tuple[str, str, str]] = [
     (r"^(rig run (?!.*--(yes|answers)\b).*)$", r"\1 --yes", "nobody at a terminal answers its prompts"),
     (r"(rig run procedures/campaign\.yaml .*?)( --set earth=\S+)?$",
      r"\1 --set earth=10min --set noise=5min --set tilt_steps=3 --set accel_steps=3 --set temperatures=20degC"
-     r" --set soak=5min --set sweep_noise=5min", "the whole campaign, shortened to a minute of CPU"),
+     r" --set soak=5min --set sweep_noise=5min --set faces=5min", "the whole campaign, shortened to a minute of CPU"),
 ]
 
 # `runs/<id>` (and a bare `<id>` after `rig show`/`rig resume`): the newest run of the procedure the
@@ -48,6 +48,7 @@ NEEDS: list[tuple[str, str | None]] = [
     (r"^rig analyze step ", "accel_step_table"),
     (r"^rig analyze (earth-rotation|gravity) ", "earth_reference"),
     (r"^rig analyze (allan|psd) ", "self_noise"),
+    (r"^rig analyze (gravity|earth)-multiposition ", "multiposition"),
     (r"^rig (resume|show) ", None),  # any run: the newest
 ]
 PREPARE = {
@@ -55,6 +56,7 @@ PREPARE = {
     "accel_step_table": ["--yes", "--set", "steps=4"],
     "earth_reference": ["--yes", "--set", "duration=20min"],
     "self_noise": ["--set", "duration=10min"],
+    "multiposition": ["--yes", "--set", "duration=5min"],
 }
 
 # a run id written out in the README (from an example's output) stands for the newest run of its procedure

@@ -197,7 +197,7 @@ def _collect(runs: list[_Run]) -> _Collected:
     c = _Collected()
     for run in runs:
         for method, path in run.analyses():
-            if method not in ("tilt", "step", "earth-rotation", "gravity", *_MULTIPOSITION, *_NOISE_MODELS):
+            if method not in (*CALIBRATION_METHODS, *_NOISE_MODELS):
                 continue
             data = load_run_json(run.path, path.relative_to(run.path), folder="results")
             src = _rel(run, path)
@@ -224,6 +224,9 @@ class _ChannelResults(BaseModel):
     results: dict[str, dict[str, Any]]
     recordings: dict[str, dict[str, dict[str, Any]]] | None = None  # label → channel → result, analysed apart
 
+
+#: the methods whose results a certificate is made of (besides the noise analyses)
+CALIBRATION_METHODS = ("tilt", "step", "earth-rotation", "gravity", "earth-multiposition", "gravity-multiposition")
 
 #: the methods that give scale factors from several orientations, and the name the results table gives them
 _MULTIPOSITION = {"earth-multiposition": "multi-position (earth rate)", "gravity-multiposition": "multi-position (gravity)"}
@@ -538,9 +541,10 @@ def _data_files(runs: list[_Run]) -> list[DataFile]:
     return out
 
 
-def _defaults(procedure_file: str, base: Path) -> dict[str, str]:
-    """The procedure file's parameter defaults as text (to name the overridden ones); none when the
-    file is gone or is no procedure (it is read within the procedure files' limits)."""
+def _defaults(procedure_file: str, base: Path, key: str = "default") -> dict[str, str]:
+    """The procedure file's parameter defaults (or, ``key="reference"``, the reference method's values)
+    as text; none when the file is gone or is no procedure (it is read within the procedure files'
+    limits)."""
     if not procedure_file:
         return {}
     for cand in (Path(procedure_file), base / procedure_file):
@@ -552,7 +556,8 @@ def _defaults(procedure_file: str, base: Path) -> dict[str, str]:
             params = doc.get("parameters") if isinstance(doc, dict) else None
             if not isinstance(params, dict):
                 return {}
-            return {k: _as_text(v["default"]) for k, v in params.items() if isinstance(v, dict) and "default" in v}
+            return {k: _as_text(v[key]) for k, v in params.items()
+                    if isinstance(v, dict) and v.get(key) is not None}
     return {}
 
 
@@ -579,6 +584,9 @@ def _procedure(run: _Run, repo: Path, status: str) -> ProcedureRun:
     defaults = _defaults(run.meta.procedure_file, repo)
     dev = [f"{k} = {v} (default {defaults[k]})" for k, v in params.items()
            if k in defaults and not _same(defaults[k], v)]
+    reference = _defaults(run.meta.procedure_file, repo, key="reference")
+    dev += [f"{k} = {v} (reference method: {reference[k]})" for k, v in params.items()
+            if k in reference and not _same(reference[k], v)]
     return ProcedureRun(run_id=run.run_id, procedure=run.plan.procedure, title=run.plan.title,
                         revision=run.plan.revision, status=status, parameters=params, deviations=dev,
                         sha256=sha256_file(run.path / "procedure.yaml"))
@@ -672,6 +680,16 @@ class Issue(BaseModel):
 
     number: str
     issued: str
+
+
+def issue_date(now: datetime, cert: Certificate) -> str:
+    """The date of issue: never before the end of calibration. A simulated rig's runs have the run's
+    own clock, whose days lie ahead of the wall clock's (31 simulated hours in a minute): its
+    certificate is dated the day the calibration ended on that clock."""
+    end = cert.dates.calibration_end[:10]
+    if cert.laboratory.simulated:
+        return end
+    return max(now.date().isoformat(), end)
 
 
 def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history: History | None,
@@ -780,8 +798,7 @@ def _collected_or_fail(runs: list[_Run]) -> _Collected:
     c = _collect(runs)
     if not c.steps and not c.earth and not c.gravity and not c.multi:
         raise CertificateInputError(
-            f"{', '.join(str(r.path) for r in runs)}: no scale-factor result (tilt, step, earth-rotation, gravity, "
-            "earth-multiposition, gravity-multiposition) "
+            f"{', '.join(str(r.path) for r in runs)}: no scale-factor result ({', '.join(CALIBRATION_METHODS)}) "
             "in the journal; nothing to certify")
     return c
 

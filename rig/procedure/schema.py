@@ -30,10 +30,13 @@ class Strict(BaseModel):
 
 
 class ParameterSpec(Strict):
-    """A declared procedure parameter: type, default, allowed values, help text."""
+    """A declared procedure parameter: type, default, allowed values, help text, and where the file's
+    default departs from the reference method (the paper), that method's value: a certificate lists a
+    run whose value differs from it as a deviation from the reference method."""
 
     type: str = "str"
     default: Any = None
+    reference: Any = None
     choices: list[Any] | None = Field(None, min_length=1)
     min: float | None = None
     max: float | None = None

@@ -91,7 +91,7 @@
 
 #section[Methods and procedures]
 #grid-table(columns: (auto, auto, auto, auto, 1fr),
-  header: ("Run", "Procedure", "Rev.", "Status", "Deviations (parameters changed from the procedure)"),
+  header: ("Run", "Procedure", "Rev.", "Status", "Deviations (from the procedure's defaults and from the reference method)"),
   ..data.procedures.map(p => (text(size: 7pt, p.run_id), [#p.procedure \ #text(size: 7pt, p.title)], p.revision,
     p.status, if p.deviations.len() == 0 { "none" } else { p.deviations.join("; ") })).flatten())
 Methods (Murray-Bergquist et al. 2021, section 2): FOG scale factor from tilt-table steps (both sensor
