@@ -23,6 +23,8 @@ parameters:
   temperatures: {type: "list[temperature]", default: [20 degC, 25 degC, 30 degC, 35 degC, 40 degC, 45 degC, 50 degC], help: "sweep setpoints above the ~15 C baseline (paper: 14-50 C)"}
   soak: {type: duration, default: 1 h, help: heating time at each sweep setpoint}
   sweep_noise: {type: duration, default: 55 min, help: self-noise recording at each sweep temperature}
+  customer: {type: str, default: "", help: "the customer the certificate names (empty: none stated)"}
+  received: {type: str, default: "", help: "the date the item was received, YYYY-MM-DD (empty: not stated)"}
 requires: [imu, table, temperature, multimeter]
 steps:
   - include: {file: self_noise.yaml, with: {duration: "{noise}", label: ambient}}

@@ -11,6 +11,8 @@ parameters:
   earth: {type: duration, default: 20 min, reference: 59 h, help: earth-rotation and gravity reference recording}
   noise: {type: duration, default: 20 min, reference: 1 h, help: each self-noise recording}
   hot: {type: temperature, default: 35 degC, help: heat-soak temperature}
+  customer: {type: str, default: "", help: "the customer the certificate names (empty: none stated)"}
+  received: {type: str, default: "", help: "the date the item was received, YYYY-MM-DD (empty: not stated)"}
 requires: [imu, table, temperature, multimeter]
 steps:
   - include: {file: fog_tilt_table.yaml, with: {axis: "{axis}", steps: "{steps}"}}  # both positions

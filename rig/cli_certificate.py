@@ -43,7 +43,8 @@ def index_path(run_dirs: list[Path]) -> Path:
 def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_dir: Path | None = None,
                       limits_path: Path | None = None, template: Path = DEFAULT_TEMPLATE,
                       index: Path | None = None, provisional: bool = False, own_run: Path | None = None,
-                      index_wait: float = INDEX_WAIT_S) -> tuple[Certificate, dict[str, Path]]:
+                      index_wait: float = INDEX_WAIT_S, lab_path: Path | None = None,
+                      ) -> tuple[Certificate, dict[str, Path]]:
     """Compose, number, write and record one certificate; returns it and its files.
 
     A run still running or interrupted is refused unless ``provisional``; such a certificate is
@@ -64,7 +65,8 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     limits = load_limits(limits_path)
     # compose before drawing a number, so bad input does not use one up
     draft = compose(run_dirs, limits=limits, limits_path=limits_path, history=history,
-                    issue=Issue(number="DRAFT", issued=""), serial=serial, own_run=own_run, provisional=provisional)
+                    issue=Issue(number="DRAFT", issued=""), serial=serial, own_run=own_run, provisional=provisional,
+                    lab_path=lab_path)
     now = datetime.now(UTC)
     number = history.next_number(draft.item.serial, now)
     cert = draft.model_copy(update={"number": number,
@@ -127,7 +129,8 @@ def cmd_certificate(args: argparse.Namespace) -> int:
         for serial, runs in groups.items():
             t0 = time.perf_counter()
             cert, paths = issue_certificate(runs, serial=serial or None, out_dir=args.out, limits_path=args.limits,
-                                            template=args.template, index=index, provisional=args.provisional)
+                                            template=args.template, index=index, provisional=args.provisional,
+                                            lab_path=args.lab)
             took = time.perf_counter() - t0
             print(f"certificate {cert.number} for sensor {cert.item.serial} ({took:.1f} s)"
                   + (f", {cert.provisional}" if cert.provisional else "") + ":", file=sys.stderr)
@@ -190,6 +193,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="acceptance limits (default: config/limits/<MODEL>.yaml of the sensor's model)")
     p.add_argument("--template", type=Path, default=DEFAULT_TEMPLATE,
                    help="Typst template of the PDF (files beside it, e.g. a logo, are available to it)")
+    p.add_argument("--lab", type=Path, metavar="FILE", default=None,
+                   help="the laboratory's name, address and accreditation (default: config/laboratory.yaml)")
     p.add_argument("--provisional", action="store_true",
                    help="certify runs that are still running or were interrupted: the certificate is marked "
                         "PROVISIONAL on every page and in its JSON, and enters no calibration history")

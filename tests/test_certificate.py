@@ -32,7 +32,8 @@ def campaign(tmp_path_factory, run_sim_campaign) -> Path:
     """procedures/certificate_campaign.yaml, shortened, on the simulated rig; it ends in a certificate."""
     runs = tmp_path_factory.mktemp("cert") / "runs"
     return run_sim_campaign(REPO_ROOT / "procedures/certificate_campaign.yaml", runs,
-                            ["steps=4", "earth=12 min", "noise=10 min"])
+                            ["steps=4", "earth=12 min", "noise=10 min", "customer=Geophysik LMU",
+                             "received=2026-12-01"])
 
 
 @pytest.fixture(scope="module")
@@ -318,3 +319,27 @@ def test_the_date_of_issue_is_never_before_the_end_of_calibration(issued):
     assert issue_date(before, real) == cert.dates.calibration_end[:10]
     later = datetime(2100, 6, 1, tzinfo=UTC)
     assert issue_date(later, real) == "2100-06-01"
+
+
+def test_the_laboratory_file_and_the_customer_are_on_the_certificate(campaign, tmp_path):
+    """ISO/IEC 17025 7.8.2.1: the laboratory's name and address, the customer, the date of receipt."""
+    from rig.certificate.laboratory import load_lab
+    from rig.yaml_source import DiagnosticError
+
+    run = tmp_path / "runs" / campaign.name
+    shutil.copytree(campaign, run)
+    lab = tmp_path / "lab.yaml"
+    lab.write_text("name: Test lab\naddress: 1 Pier Road, Fürstenfeldbruck\naccreditation: DAkkS D-K-0-01-00\n")
+    cert, paths = issue_certificate([run], out_dir=tmp_path / "out", lab_path=lab)
+    assert (cert.laboratory.organisation, cert.laboratory.accreditation) == ("Test lab", "DAkkS D-K-0-01-00")
+    text = "".join(page.extract_text() for page in PdfReader(paths["pdf"]).pages)
+    assert "1 Pier Road" in text and "DAkkS D-K-0-01-00" in text
+    assert (cert.item.customer, cert.item.received) == ("Geophysik LMU", "2026-12-01")
+    assert "Geophysik LMU" in text and "2026-12-01" in text
+    # administrative parameters are no deviation from the method
+    assert not [d for p in cert.procedures for d in p.deviations if d.startswith(("customer", "received"))]
+    # the shipped file; a file with an unknown key is refused with its place
+    assert load_lab().name
+    lab.write_text("name: x\naddress: y\nphone: 1\n")
+    with pytest.raises(DiagnosticError, match=r"lab.yaml:3:1"):
+        load_lab(lab)

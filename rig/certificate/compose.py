@@ -15,6 +15,7 @@ import importlib.metadata
 import math
 import subprocess
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -561,6 +562,17 @@ def _defaults(procedure_file: str, base: Path, key: str = "default") -> dict[str
     return {}
 
 
+#: parameters that say who and when, not how: never a deviation from the method
+_ADMINISTRATIVE = ("customer", "received")
+
+
+def _run_parameter(runs: list[_Run], name: str, pick: Callable[[list[str]], str]) -> str | None:
+    """A parameter the runs' procedures declare (``customer``, ``received``), where given: ``pick`` of the
+    runs' values (the earliest receipt date)."""
+    values = [str(v).strip() for r in runs if (v := r.plan.parameters.get(name)) is not None and str(v).strip()]
+    return pick(values) if values else None
+
+
 def _as_text(value: object) -> str:
     """A parameter value as the plan records it: lists comma-separated (the --set form)."""
     if isinstance(value, list | tuple):
@@ -583,7 +595,7 @@ def _procedure(run: _Run, repo: Path, status: str) -> ProcedureRun:
     params = {k: _as_text(v) for k, v in run.plan.parameters.items()}
     defaults = _defaults(run.meta.procedure_file, repo)
     dev = [f"{k} = {v} (default {defaults[k]})" for k, v in params.items()
-           if k in defaults and not _same(defaults[k], v)]
+           if k in defaults and not _same(defaults[k], v) and k not in _ADMINISTRATIVE]
     reference = _defaults(run.meta.procedure_file, repo, key="reference")
     dev += [f"{k} = {v} (reference method: {reference[k]})" for k, v in params.items()
             if k in reference and not _same(reference[k], v)]
@@ -694,14 +706,16 @@ def issue_date(now: datetime, cert: Certificate) -> str:
 
 def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history: History | None,
             issue: Issue, serial: str | None = None, own_run: Path | None = None,
-            provisional: bool = False) -> Certificate:
+            provisional: bool = False, lab_path: Path | None = None) -> Certificate:
     """The certificate of one sensor from ``run_dirs`` (all of that sensor).
 
     A run that is still running or was interrupted is refused, unless ``provisional`` (the
     certificate is then marked so); ``own_run``: the run whose last step makes this certificate.
     """
+    from rig.certificate.laboratory import DEFAULT_LAB, load_lab
     from rig.config import REPO_ROOT
 
+    lab = load_lab(lab_path or DEFAULT_LAB)
     runs = [load_run(Path(p)) for p in run_dirs]
     serials = sorted({r.meta.sensor for r in runs})
     if serial is not None:
@@ -752,12 +766,14 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
         f"use g = {ctx.gravity:.5f} m/s² ({ctx.gravity_source or 'source not stated'}).")
     cert = Certificate(
         number=issue.number,
-        laboratory=Laboratory(name=ctx.rig_name, site=ctx.site_name, latitude_deg=ctx.latitude_deg,
+        laboratory=Laboratory(name=ctx.rig_name, organisation=lab.name, address=lab.address,
+                              accreditation=lab.accreditation, site=ctx.site_name, latitude_deg=ctx.latitude_deg,
                               longitude_deg=ctx.longitude_deg, height_m=ctx.height_m, simulated=ctx.simulated),
         item=Item(manufacturer=inventory.manufacturer, model=inventory.model, serial=serial,
                   station=f"{ctx.network}.{station_code(serial)}.{ctx.location}", channels=connected,
                   not_connected=[c for c in CHANNELS if c not in connected],
-                  condition="as received; no adjustment made by the laboratory"),
+                  condition="as received; no adjustment made by the laboratory",
+                  customer=_run_parameter(runs, "customer", min), received=_run_parameter(runs, "received", min)),
         dates=Dates(calibration_start=start, calibration_end=end, issued=issue.issued),
         procedures=[_procedure(r, REPO_ROOT, statuses[r.run_id]) for r in runs], provisional=mark,
         references=refs, environment=_environment(runs), results=axes, other_results=other,

@@ -17,6 +17,9 @@ Verdict = Literal["pass", "marginal", "fail"]
 
 class Laboratory(BaseModel):
     name: str  # the rig, as its rig file names it
+    organisation: str | None = None  # the laboratory file's
+    address: str | None = None
+    accreditation: str | None = None  # None: not accredited
     site: str
     latitude_deg: float
     longitude_deg: float
@@ -32,6 +35,8 @@ class Item(BaseModel):
     channels: list[str]  # connected
     not_connected: list[str]  # 'nc' channels, named
     condition: str
+    customer: str | None = None  # the runs' `customer` parameter
+    received: str | None = None  # the date the item was received (the runs' `received` parameter)
 
 
 class Dates(BaseModel):

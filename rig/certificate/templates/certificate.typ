@@ -76,10 +76,13 @@
 
 #section[Laboratory, item and dates]
 #kv(
-  ("Laboratory (rig)", data.laboratory.name),
+  ("Laboratory", [#data.laboratory.at("organisation", default: none) \ #text(size: 8pt, data.laboratory.at("address", default: none))]),
+  ("Accreditation", if data.laboratory.at("accreditation", default: none) == none { "not accredited" } else { data.laboratory.accreditation }),
+  ("Rig", data.laboratory.name),
   ("Place of calibration", [#data.laboratory.site (#sig(data.laboratory.latitude_deg, n: 6)° N,
     #sig(data.laboratory.longitude_deg, n: 6)° E, #data.laboratory.height_m m)]),
-  ("Customer", dash),
+  ("Customer", if data.item.at("customer", default: none) == none { dash } else { data.item.customer }),
+  ("Item received", if data.item.at("received", default: none) == none { dash } else { data.item.received }),
   ("Item", [#data.item.manufacturer #data.item.model, serial #strong(data.item.serial)]),
   ("Channels connected", data.item.channels.join(", ")),
   ("Channels not connected ('nc')", if data.item.not_connected.len() == 0 { "none" } else { data.item.not_connected.join(", ") }),
@@ -91,12 +94,14 @@
 
 #section[Methods and procedures]
 #grid-table(columns: (auto, auto, auto, auto, 1fr),
-  header: ("Run", "Procedure", "Rev.", "Status", "Deviations (from the procedure's defaults and from the reference method)"),
+  header: ("Run", "Procedure", "Rev.", "Status", "Deviations"),
   ..data.procedures.map(p => (text(size: 7pt, p.run_id), [#p.procedure \ #text(size: 7pt, p.title)], p.revision,
     p.status, if p.deviations.len() == 0 { "none" } else { p.deviations.join("; ") })).flatten())
 Methods (Murray-Bergquist et al. 2021, section 2): FOG scale factor from tilt-table steps (both sensor
 positions pooled) and against the earth's rotation; accelerometer scale factor from step-table steps and
-against local gravity; self-noise by Allan deviation and Welch PSD.
+against local gravity; self-noise by Allan deviation and Welch PSD. Deviations: parameters changed from
+the procedure's defaults, and values other than the reference method's. Methods beyond the reference
+method, where a run used them, are named so.
 
 #section[Reference equipment]
 #grid-table(columns: (auto, 1fr, auto, auto, auto),

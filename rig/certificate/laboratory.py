@@ -1,0 +1,31 @@
+"""The laboratory file (``config/laboratory.yaml``): the name, address and accreditation a
+certificate states for the laboratory that issues it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict
+
+from rig.config import REPO_ROOT
+
+DEFAULT_LAB = REPO_ROOT / "config" / "laboratory.yaml"
+
+
+class LabFile(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: str
+    address: str
+    accreditation: str | None = None  # None: the laboratory is not accredited
+    contact: str | None = None
+
+
+def load_lab(path: Path = DEFAULT_LAB) -> LabFile:
+    """The laboratory file, read as the limits file is (errors carry file:line:column)."""
+    from rig.yaml_source import Diagnostic, DiagnosticError, Mark, load_yaml, validate_model
+
+    doc = load_yaml(path)
+    if not isinstance(doc.data, dict):
+        raise DiagnosticError([Diagnostic(Mark(doc.name, 1, 1), "a laboratory file must be a mapping")])
+    return validate_model(LabFile, doc)
