@@ -68,6 +68,7 @@ from rig.certificate.model import (
     ReferenceItem,
     TemperatureCurve,
 )
+from rig.certificate.sweep import sweep_tempcos
 from rig.config import CHANNELS, GYRO_CHANNELS, load_sensors
 from rig.engine.events import ActionStart, Analysis, JournalEvent, Reading, RunStart
 from rig.engine.journal import read_journal
@@ -777,6 +778,7 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
         dates=Dates(calibration_start=start, calibration_end=end, issued=issue.issued),
         procedures=[_procedure(r, REPO_ROOT, statuses[r.run_id]) for r in runs], provisional=mark,
         references=refs, environment=_environment(runs), results=axes, other_results=other,
+        tempcos=sweep_tempcos(runs),
         not_calibrated=[c for c in connected if c not in {a.channel for a in axes}],
         noise=noise, limits_file=_shown(limits_path, REPO_ROOT), limits_sha256=sha256_file(limits_path),
         decision_rule=limits.decision_rule, conformity=_conformity(axes, noise, limits), previous=previous,

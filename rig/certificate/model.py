@@ -10,6 +10,7 @@ from typing import Literal
 
 from pydantic import BaseModel, Field
 
+from analysis.scale_tempco import ScaleTempco
 from analysis.uncertainty import UncertaintyBudget
 
 Verdict = Literal["pass", "marginal", "fail"]
@@ -339,6 +340,7 @@ class Certificate(BaseModel):
     environment: Environment
     results: list[AxisResult]
     other_results: list[MethodResult] = []  # not per axis (e.g. earth rotation, horizontal)
+    tempcos: list[ScaleTempco] = []  # scale factor against temperature (the sweep)
     not_calibrated: list[str] = []  # connected channels without a scale factor in these runs
     noise: NoiseSection
     limits_file: str

@@ -93,7 +93,7 @@
 )
 
 #section[Methods and procedures]
-#grid-table(columns: (auto, auto, auto, auto, 1fr),
+#grid-table(columns: (auto, 1fr, auto, auto, 1fr),
   header: ("Run", "Procedure", "Rev.", "Status", "Deviations"),
   ..data.procedures.map(p => (text(size: 7pt, p.run_id), [#p.procedure \ #text(size: 7pt, p.title)], p.revision,
     p.status, if p.deviations.len() == 0 { "none" } else { p.deviations.join("; ") })).flatten())
@@ -141,6 +141,24 @@ method, where a run used them, are named so.
 #if data.other_results.len() > 0 [
   Results not assigned to one axis:
   #for m in data.other_results [ #m.channel, #m.method: *#m.result* #m.unit (#m.n sections). ]
+]
+
+#if data.at("tempcos", default: ()).len() > 0 [
+  #block(breakable: false)[
+  #section[Scale factor against temperature]
+  The temperature sweep's scale factors at the reference thermometer's mean temperature of each (not
+  pooled into the calibration above), and the slope of a straight line weighted by their repeatability;
+  U (k as stated) includes the share the common Type B lines give the slope.]
+  #for c in data.tempcos [
+    #block(breakable: false)[
+      *#c.channel*: temperature coefficient *#signed(c.slope, n: 3) ± #sig(c.expanded_uncertainty, n: 2)* #text(size: 7pt, c.unit) per K
+      (#signed(c.relative_ppm_per_k, n: 3) ± #sig(c.relative_expanded_ppm_per_k, n: 2) ppm/K, k = #sig(c.k, n: 3), ν = #c.dof,
+      #sig(c.scale_factor_at_mean, n: 6) at #sig(c.mean_temperature, n: 3) °C)
+      #grid-table(columns: (auto, auto, auto),
+        header: ("Temperature (°C)", "Scale factor", "u (repeatability)"),
+        ..c.points.map(p => (sig(p.temperature, n: 4), sig(p.scale_factor, n: 6), sig(p.u_type_a, n: 2))).flatten())
+    ]
+  ]
 ]
 
 #section[Uncertainty budgets]
