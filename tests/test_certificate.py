@@ -343,3 +343,20 @@ def test_the_laboratory_file_and_the_customer_are_on_the_certificate(campaign, t
     lab.write_text("name: x\naddress: y\nphone: 1\n")
     with pytest.raises(DiagnosticError, match=r"lab.yaml:3:1"):
         load_lab(lab)
+
+
+def test_noise_figures_are_in_the_certified_scale_factors(issued, campaign):
+    """The noise analyses divide counts by the inventory's scale factor; the certificate's figures use
+    the scale factor it certifies (HJZ 200610 here, the inventory's 200499)."""
+    cert, _ = issued
+    inv = load_sensors(campaign / "sensors.yaml")
+    spec = inv.get(cert.item.serial)
+    for a in cert.results:
+        if a.primary.expanded_uncertainty is not None:
+            assert cert.noise.scaled_by[a.channel] == pytest.approx(inv.scale_factor(spec, a.channel)
+                                                                   / a.primary.scale_factor)
+    hjz = next(v for v in cert.noise.values if v.channel == "HJZ")
+    raw = json.loads(next((campaign / "results").glob("allan*.json")).read_text())["results"]["HJZ"]
+    n = raw["noise"]["fit"]["coefficients"]["N"]["value"] * 180 / math.pi * 60
+    assert hjz.arw.value == pytest.approx(n * cert.noise.scaled_by["HJZ"], rel=1e-9)
+    assert cert.noise.scaled_by["HJZ"] != 1.0

@@ -68,6 +68,7 @@ from rig.certificate.model import (
     ReferenceItem,
     TemperatureCurve,
 )
+from rig.certificate.noise_scale import in_certified_scale
 from rig.certificate.sweep import sweep_tempcos
 from rig.config import CHANNELS, GYRO_CHANNELS, load_sensors
 from rig.engine.events import ActionStart, Analysis, JournalEvent, Reading, RunStart
@@ -733,7 +734,9 @@ def compose(run_dirs: list[Path], *, limits: Limits, limits_path: Path, history:
     spec = inventory.get(serial)
     collected = _collected_or_fail(runs)
     axes, other = _results(collected)
-    noise = _noise(collected)
+    noise = in_certified_scale(_noise(collected), {
+        a.channel: inventory.scale_factor(spec, a.channel) / a.primary.scale_factor
+        for a in axes if a.primary.expanded_uncertainty is not None and spec.is_connected(a.channel)})
     start, end = _times(runs)
     connected = [c for c in CHANNELS if spec.is_connected(c)]
     previous: list[PreviousCalibration] = []

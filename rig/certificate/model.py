@@ -182,6 +182,8 @@ class NoiseSection(BaseModel):
     psd: list[Curve] = []
     temperature: list[TemperatureCurve] = []
     ord: list[OrdCurve] = []
+    # channel → S_inventory / S_certified: the noise analyses' units turned into the certified ones
+    scaled_by: dict[str, float] = {}
     convention: str = ("IEEE Std 952 coefficients from a weighted least-squares fit of σ²(τ) = 3Q²/τ² + N²/τ + "
                        "(0.664·B)² + K²τ/3 + R²τ²/2 to the octave-spaced overlapping Allan variance, weights "
                        "from the EDF of each τ; value ± U (k = 2) and its 95 % interval; '<' an upper bound "

@@ -196,7 +196,9 @@ method, where a run used them, are named so.
   #text(size: 8pt)[Dominant noise at the shortest τ: #data.noise.values.filter(v => v.at("short_tau_noise", default: none) != none).map(v => [#v.channel #v.short_tau_noise (τ #sig(v.short_tau_range.at(0))–#sig(v.short_tau_range.at(1)) s)]).join("; ").]
   #text(size: 8pt)[Recording: #data.noise.values.first().segments.]
   #text(size: 8pt)[Convention: #data.noise.convention. U is the expanded uncertainty (k = 2); "<" is a
-  95 % upper bound, with the τ that constrain it; a dash: the result holds no such term.]
+  95 % upper bound, with the τ that constrain it; a dash: the result holds no such term.
+  #if data.noise.at("scaled_by", default: (:)).len() > 0 [In the certified scale factors of this certificate
+  (the analyses used the inventory's: #data.noise.scaled_by.pairs().map(((ch, r)) => [#ch ×#sig(r, n: 5)]).join(", ")).]]
 ]
 #figure(image("allan.svg", width: 100%), caption: [Allan (solid, 68 % confidence band) and modified Allan (dashed) deviation.])
 #figure(image("psd.svg", width: 100%), caption: [Self-noise √PSD (Welch, Hann, 70 % overlap).])
