@@ -166,7 +166,7 @@ def temperature_of_pieces(pieces_of: Sequence[Sequence[Piece]], recordings: Sequ
 
 
 def analyze_ord(sources: Sources, channel: str, segments: Sequence[Segment] | None = None, *,
-                scale: float | None = None, full_scale_peak: float | None = None,
+                scale: float | None = None, full_scale_peak: float | None = None, clip_source: str = "given",
                 segment_seconds: float = PAPER_SEGMENT_SECONDS, overlap: float = PAPER_OVERLAP,
                 lowpass_hz: float | None = PAPER_LOWPASS_HZ) -> OperatingRange:
     """Operating range diagram: half-octave noise RMS against the clip level of a full-scale sine.
@@ -180,5 +180,5 @@ def analyze_ord(sources: Sources, channel: str, segments: Sequence[Segment] | No
         peak = (2**31 - 1) / (scale or 1.0)
         source = "int32 recorder full scale (2^31-1 counts); the sensor's own range was not given"
     else:
-        peak, source = full_scale_peak, "given"
+        peak, source = full_scale_peak, clip_source
     return operating_range(psd, peak, quantity=channel_quantity(channel), clip_source=source)

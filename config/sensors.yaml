@@ -22,6 +22,11 @@ datasheet:
   accelerometer_misalignment: 2.5 mrad
   gyro_tempco: 20 ppm/K             # of the scale factor (Table 7 shows no trend over 14-56 C)
   accelerometer_tempco: 100 ppm/K
+  # measuring ranges (peak): where the operating range diagram clips; assumed, as the limits above,
+  # typical of a FOG/MEMS IMU for structural monitoring (the paper asks for rotations of the order of
+  # rad/s); replace them with the data sheet's
+  gyro_range: 500 deg/s
+  accelerometer_range: 49 m/s^2             # 5 g
 # The model's response as every certificate's StationXML states it. No IMU50 data sheet was at hand,
 # so the lab assumes a response flat from DC to Nyquist: a sensor stage of the certified sensitivity
 # without poles or zeros, then the digitiser at the rig file's imu sample_rate (the simulator has no

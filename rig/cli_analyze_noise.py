@@ -257,11 +257,7 @@ def _run_temperature(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------- ord
 def _ord_one(args: argparse.Namespace, name: str, pieces: list[Piece]) -> tuple[str, dict[str, Any], list[str]]:
     psd = _psd_of(args, pieces, args.segment_seconds)
-    if args.full_scale is not None:
-        peak, source = args.full_scale, "--full-scale"
-    else:
-        peak = INT32_FULL_SCALE / (args.scale or 1.0)
-        source = "int32 recorder full scale (2^31-1 counts); give --full-scale for the sensor's range"
+    peak, source = _clip(args)
     res = operating_range(psd, peak, quantity=channel_quantity(args.channel), clip_source=source)
     lines = [f"Operating range of {args.channel} ({res.convention}); clip {res.clip_peak:.4g} {res.unit} peak, "
              f"{res.clip_rms:.4g} {res.unit} RMS ({res.clip_source})",
@@ -273,9 +269,24 @@ def _ord_one(args: argparse.Namespace, name: str, pieces: list[Piece]) -> tuple[
     return name, res.model_dump(), lines
 
 
+def _clip(args: argparse.Namespace) -> tuple[float, str]:
+    """The clip level (peak): --full-scale; in SI (--scale) the model's measuring range from the
+    inventory's data sheet (the run's own, else config/sensors.yaml); else the recorder's int32 full scale."""
+    if args.full_scale is not None:
+        return args.full_scale, "--full-scale"
+    if args.scale is not None:
+        from rig.config import DEFAULT_SENSORS, load_sensors
+
+        own = next((Path(f) / "sensors.yaml" for f in args.files if (Path(f) / "sensors.yaml").is_file()), None)
+        r = load_sensors(own or DEFAULT_SENSORS).datasheet.measuring_range(args.channel)
+        if r is not None:
+            return r, "the model's measuring range (sensor inventory data sheet)"
+    return (INT32_FULL_SCALE / (args.scale or 1.0),
+            "int32 recorder full scale (2^31-1 counts); give --full-scale for the sensor's range")
+
+
 def _run_ord(args: argparse.Namespace) -> int:
-    if args.full_scale is None:
-        note("clip level: int32 recorder full scale (2^31-1 counts); give --full-scale for the sensor's range")
+    note(f"clip level: {_clip(args)[1]}")
     return _emit(args, [_ord_one(args, name, pieces) for name, pieces in _by_recording(args, "ord")])
 
 

@@ -418,6 +418,12 @@ class DataSheet(Strict):
     accelerometer_misalignment: NonNegativeAngle | None = None
     gyro_tempco: NonNegativeTempco | None = None  # of the scale factor
     accelerometer_tempco: NonNegativeTempco | None = None
+    gyro_range: NonNegativeAngularRate | None = None  # measuring range (peak): where the ORD clips
+    accelerometer_range: NonNegativeAcceleration | None = None
+
+    def measuring_range(self, channel: str) -> float | None:
+        """The peak input (rad/s, m/s²) the model measures on ``channel``; None: not stated."""
+        return self.gyro_range if channel in GYRO_CHANNELS else self.accelerometer_range
 
     def limits(self) -> dict[str, float]:
         """The limits it states, by name (SI units)."""

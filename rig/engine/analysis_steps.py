@@ -118,8 +118,8 @@ def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callabl
         ] if kind == "temperature" else []
 
         groups = split_recordings(segments, pattern, kind, pool=bool(action.args.pool))
-        jobs = [(kind, run_dir, c, segs, inventory.scale_factor(sensor, c), recordings)
-                for _, segs in groups for c in channels]
+        jobs = [(kind, run_dir, c, segs, inventory.scale_factor(sensor, c), recordings,
+                 inventory.datasheet.measuring_range(c)) for _, segs in groups for c in channels]
         done = iter(map_channels(noise_of_channel, jobs))
         per_group = {label: {c: next(done) for c in channels} for label, _ in groups}
         if len(groups) == 1:

@@ -19,7 +19,8 @@ from rig.engine import channel_pool
 
 
 def noise_of_channel(kind: str, run_dir: Path, channel: str, segments: Sequence[Segment] | None,
-                     scale: float, recordings: Sequence[TemperatureSegment]) -> BaseModel:
+                     scale: float, recordings: Sequence[TemperatureSegment],
+                     measuring_range: float | None = None) -> BaseModel:
     """Allan deviation, PSD, ORD or temperature dependence of one channel of a run.
 
     In a worker process the channel's reads are forgotten afterwards: the worker's next job is as
@@ -31,7 +32,8 @@ def noise_of_channel(kind: str, run_dir: Path, channel: str, segments: Sequence[
         if kind == "psd":
             return analyze_psd([run_dir], channel, segments, scale=scale)
         if kind == "ord":
-            return analyze_ord([run_dir], channel, segments, scale=scale)
+            return analyze_ord([run_dir], channel, segments, scale=scale, full_scale_peak=measuring_range,
+                               clip_source="the model's measuring range (sensor inventory data sheet)")
         return analyze_temperature([run_dir], channel, recordings, scale=scale)
     finally:
         if channel_pool.in_worker:
