@@ -12,7 +12,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +26,7 @@ from rig.engine.journal import Journal
 from rig.engine.operator import Operator
 from rig.engine.recorder import Recorder, station_code
 from rig.engine.resume import Resume
+from rig.engine.run_progress import Progress
 from rig.engine.storage import Storage, StorageFailure
 from rig.engine.teardown import Teardown
 from rig.engine.watchers import Watchers
@@ -34,28 +34,6 @@ from rig.kinds.registry import KINDS
 from rig.procedure.plan import Action, AnalyzeArgs, Plan, PromptArgs, RecordArgs, SegmentArgs, WaitArgs
 
 __all__ = ["AnalysisRunner", "Engine", "EngineError", "Progress", "RunAborted"]
-
-
-@dataclass
-class Progress:
-    """Where the run is, for progress displays."""
-
-    index: int
-    total: int
-    action: Action
-    elapsed: float  # clock seconds since the run (or resume) started
-    eta: float  # expected clock seconds of machine time left (operator time is not counted)
-    status: str  # running, paused
-    note: str = ""
-    planned: float = 0.0  # expected machine seconds of the whole plan (steps done before a resume included)
-    operator: float = 0.0  # clock seconds spent waiting for the operator (prompts, pauses) in this process
-
-    @property
-    def fraction(self) -> float:
-        """Fraction of the plan's machine time done: operator waits move it not at all, a resume continues it."""
-        if self.planned > 0:
-            return min(1.0, max(0.0, (self.planned - self.eta) / self.planned))
-        return self.index / self.total if self.total else 1.0
 
 
 AnalysisRunner = Callable[[Action, Path], dict[str, Any]]

@@ -26,7 +26,7 @@ from rig.run_input import MAX_JOURNAL_LINE, MAX_JSON_DEPTH, too_deep
 from rig.text_file import open_regular
 
 if TYPE_CHECKING:
-    from rig.engine.engine import Progress
+    from rig.engine.run_progress import Progress
 
 
 log = logging.getLogger(__name__)

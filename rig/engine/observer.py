@@ -22,7 +22,7 @@ from drivers.clock import Clock
 from rig.engine.events import JournalEvent, make_event
 
 if TYPE_CHECKING:
-    from rig.engine.engine import Progress
+    from rig.engine.run_progress import Progress
 
 log = logging.getLogger(__name__)
 

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from rich.progress import Progress as RichProgress
     from rich.progress import TaskID
 
-    from rig.engine.engine import Progress
+    from rig.engine.run_progress import Progress
 
 
 class ProgressDisplay:
