@@ -102,6 +102,8 @@ def sim_kwargs(rig: RigConfig) -> dict[str, Any]:
         ports[role] = _port(inst.url)
         if kind.sim_settings is not None:
             kind.sim_settings(inst, rig, kw)
-    kw.setdefault("thermal", ThermalParams(ambient_c=rig.site.ambient))
+    # a kind names plain settings (the real-rig path imports no simulator); the world's models are made here
+    thermal = {"chamber_tau_s": kw.pop("chamber_tau_s")} if "chamber_tau_s" in kw else {}
+    kw["thermal"] = ThermalParams(ambient_c=rig.site.ambient, **thermal)
     kw["ports"] = ports
     return kw

@@ -1,18 +1,7 @@
-"""How a run ends early: an abort (operator, interlock, Ctrl-C) or a step that could not be carried out.
-
-Their own module so that the instrument kinds (rig/kinds/) can raise them without importing the engine.
-"""
+"""How a run ends early: the engine's errors, defined beside the instrument kinds that raise them."""
 
 from __future__ import annotations
 
+from rig.kinds.errors import EngineError, RunAborted, RunFailed
 
-class RunAborted(Exception):
-    """The run was aborted (operator, interlock, Ctrl-C)."""
-
-
-class EngineError(Exception):
-    """A step could not be carried out."""
-
-
-class RunFailed(EngineError):
-    """The run cannot go on (its disk refused the data): it ends 'failed' with this message."""
+__all__ = ["EngineError", "RunAborted", "RunFailed"]

@@ -10,19 +10,14 @@ from __future__ import annotations
 
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
 from drivers.clock import Clock
 from drivers.transport import SerialSettings
 from rig.config import InstrumentConfig, RigConfig
-
-if TYPE_CHECKING:
-    from rig.engine.interlocks import Conditions
-    from rig.engine.journal import Journal
-    from rig.engine.recorder import Recorder
-    from rig.procedure.plan import Action
+from rig.kinds.ports import Action, RunContext
 
 
 class ActionArgs(BaseModel):
@@ -78,30 +73,8 @@ class PlanStep(Protocol):
         """Report a problem at the step's arguments (``at``: a key below them, e.g. ``'setpoint'``)."""
 
 
-class RunContext(Protocol):
-    """What an executor may use of the engine."""
-
-    rig: RigConfig
-    clock: Clock
-    journal: Journal
-    recorder: Recorder | None
-    conditions: Conditions
-
-    async def call(self, instrument: str, method: str, *args: Any) -> Any:
-        """Call a driver method, journalled."""
-
-    async def sleep(self, seconds: float) -> None:
-        """Wait clock seconds; a pause or an abort takes effect at once."""
-
-    async def read_temperatures(self) -> None:
-        """Read every temperature-reading instrument once (journalled, interlock conditions updated)."""
-
-    def temperatures_for(self, instrument: str) -> list[float]:
-        """The latest readings that judge ``instrument``'s temperature: its own and the thermometers'."""
-
-
 Planner = Callable[[PlanStep, Any], Planned | None]
-Executor = Callable[[RunContext, "Action", Any], Awaitable[None]]
+Executor = Callable[[RunContext, Action, Any], Awaitable[None]]
 
 
 @dataclass(frozen=True)
@@ -148,6 +121,10 @@ class Kind:
     # a temperature it reads all through the run: ('controller' | 'thermometer', driver -> reading)
     temperature: tuple[str, Callable[[Any], Awaitable[Any]]] | None = None
     on_over_temperature: Callable[[Any], Awaitable[None]] | None = None  # what it does when that interlock trips
+
+
+__all__ = ["Action", "ActionArgs", "ActionDef", "Executor", "InstrumentState", "Kind", "NoArgs", "NoPlannedArgs",
+           "PlanStep", "Planned", "PlannedArgs", "Planner", "RunContext", "SafeState", "fmt_s", "serial_settings"]
 
 
 def serial_settings(cfg: InstrumentConfig) -> SerialSettings:

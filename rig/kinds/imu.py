@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 from drivers.clock import Clock
 from drivers.imu50 import IMU50
 from rig.config import InstrumentConfig, PositiveFrequency, RigConfig
-from rig.engine.errors import EngineError
 from rig.kinds.base import (
+    Action,
     ActionDef,
     Kind,
     NoArgs,
@@ -18,9 +18,7 @@ from rig.kinds.base import (
     RunContext,
     serial_settings,
 )
-
-if TYPE_CHECKING:
-    from rig.procedure.plan import Action
+from rig.kinds.errors import EngineError
 
 CHECK_SECONDS = 2.0
 DEFAULT_SAMPLE_RATE = 100.0  # Hz: the IMU50's output rate when the rig file states none

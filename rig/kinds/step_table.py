@@ -4,15 +4,15 @@ simulator, expected position, and its safe state (stopped, read back idle)."""
 from __future__ import annotations
 
 import asyncio
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 from pydantic import Field
 
 from drivers.clock import Clock
 from drivers.zaber_table import ZaberTable
 from rig.config import InstrumentConfig, Length, PositiveLength, PositiveSpeed, RigConfig, StepDuration
-from rig.engine.safe_state import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
 from rig.kinds.base import (
+    Action,
     ActionArgs,
     ActionDef,
     InstrumentState,
@@ -26,9 +26,7 @@ from rig.kinds.base import (
     SafeState,
     serial_settings,
 )
-
-if TYPE_CHECKING:
-    from rig.procedure.plan import Action
+from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
 
 TABLE_UNKNOWN = "table state unknown — check the rig"
 DEFAULT_SPEED = 1e-3  # m/s, when the rig file gives none

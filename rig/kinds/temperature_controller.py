@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import asyncio
 import math
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 from pydantic import Field
 
 from drivers.base import InstrumentLinkLost
 from drivers.clock import Clock
 from drivers.modbus_controller import ModbusTemperatureController
-from drivers.sim.world import ThermalParams
 from rig.config import (
     InstrumentConfig,
     PlausibleTemperature,
@@ -22,9 +21,8 @@ from rig.config import (
     StepDuration,
     Strict,
 )
-from rig.engine.errors import EngineError
-from rig.engine.safe_state import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
 from rig.kinds.base import (
+    Action,
     ActionArgs,
     ActionDef,
     InstrumentState,
@@ -39,9 +37,8 @@ from rig.kinds.base import (
     fmt_s,
     serial_settings,
 )
-
-if TYPE_CHECKING:
-    from rig.procedure.plan import Action
+from rig.kinds.errors import EngineError
+from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
 
 HEATER_UNKNOWN = "heater state unknown — check the rig"
 ZERO_OUTPUT_PCT = 0.05  # below one count of a x10-scaled output register
@@ -268,7 +265,7 @@ def sim_settings(cfg: ControllerConfig, rig: RigConfig, kw: dict[str, Any]) -> N
     if cfg.modbus is not None:
         kw["controller_device_id"] = cfg.modbus.device_id
     if cfg.time_constant:
-        kw["thermal"] = ThermalParams(ambient_c=rig.site.ambient, chamber_tau_s=cfg.time_constant)
+        kw["chamber_tau_s"] = cfg.time_constant  # the simulated world's chamber (rig/sim_rig.py)
 
 
 KIND = Kind(

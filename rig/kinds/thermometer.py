@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 from drivers.clock import Clock
 from drivers.metrahit import Metrahit
 from rig.config import InstrumentConfig, RigConfig
 from rig.kinds.base import (
+    Action,
     ActionArgs,
     ActionDef,
     Kind,
@@ -17,9 +18,6 @@ from rig.kinds.base import (
     RunContext,
     serial_settings,
 )
-
-if TYPE_CHECKING:
-    from rig.procedure.plan import Action
 
 READ_SECONDS = 1.0
 

@@ -1,0 +1,64 @@
+"""What an instrument kind sees of the engine and of the plan: Protocols the engine implements.
+
+The kinds sit below the engine and the procedure layer, so they name no class of either: an
+executor is handed a :class:`RunContext` (the engine), an :class:`Action` (a plan's action) and
+reaches the run's journal and recorder through the small interfaces below.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+from pydantic import BaseModel
+
+from drivers.clock import Clock
+from rig.config import RigConfig
+
+
+class Journal(Protocol):
+    """The run's journal, as an executor writes to it."""
+
+    def write(self, event: str, **fields: Any) -> Any:
+        """Journal one event (its fields are checked against the event's model)."""
+
+
+class RecorderStats(Protocol):
+    """What the recorder has counted so far."""
+
+    frames: int
+
+
+class Recorder(Protocol):
+    """The IMU recorder of the run, as an executor checks on it."""
+
+    stats: RecorderStats
+
+
+class Action(Protocol):
+    """One action of the plan, as its executor reads it."""
+
+    instrument: str | None
+    duration: float  # expected, clock seconds
+    source: str  # file:line:column of the step in its procedure file
+    args: BaseModel  # the planned arguments (the kind's own model for its actions)
+
+
+class RunContext(Protocol):
+    """What an executor may use of the engine."""
+
+    rig: RigConfig
+    clock: Clock
+    journal: Journal
+    recorder: Recorder | None
+
+    async def call(self, instrument: str, method: str, *args: Any) -> Any:
+        """Call a driver method, journalled."""
+
+    async def sleep(self, seconds: float) -> None:
+        """Wait clock seconds; a pause or an abort takes effect at once."""
+
+    async def read_temperatures(self) -> None:
+        """Read every temperature-reading instrument once (journalled, interlock conditions updated)."""
+
+    def temperatures_for(self, instrument: str) -> list[float]:
+        """The latest readings that judge ``instrument``'s temperature: its own and the thermometers'."""
