@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict
 
 from analysis.geometry import TiltGeometry
 from rig.config import DEFAULT_RIG, RigConfig, load_rig
+from rig.kinds import registry as _kinds  # noqa: F401 - registers the instrument kinds a rig file may name
 from rig.run_input import inside
 
 #: latitude tolerance of surveyed site coordinates, degrees (rectangular)

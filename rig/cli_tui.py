@@ -22,6 +22,8 @@ def _procedures_dir() -> Path:
 
 def cmd_tui(args: argparse.Namespace) -> int:
     """Open the TUI; exit 2 (no traceback) on a bad rig file or option."""
+    from rig.kinds import registry as _kinds  # noqa: F401 - registers the instrument kinds a rig file may name
+
     rig_path = args.rig or (DEFAULT_SIM_RIG if args.sim else DEFAULT_RIG)
     try:
         rig = load_rig(rig_path)

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from datetime import date
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Protocol
 
 from pydantic import (
     BaseModel,
@@ -121,28 +122,52 @@ class InstrumentConfig(Strict):
     @field_validator("kind")
     @classmethod
     def _known_kind(cls, v: str) -> str:
-        from rig.kinds.registry import KINDS
-
-        if v not in KINDS:
-            raise ValueError(f"unknown instrument kind '{v}' (kinds: {', '.join(KINDS)})")
+        kinds = instrument_kinds()
+        if v not in kinds:
+            raise ValueError(f"unknown instrument kind '{v}' (kinds: {', '.join(kinds)})")
         return v
 
     @model_validator(mode="after")
     def _kind_fields(self) -> InstrumentConfig:
-        from rig.kinds.registry import KINDS
-
-        expected = KINDS[self.kind].driver
+        expected = instrument_kinds()[self.kind].driver
         if self.driver != expected:
             raise ValueError(f"a {self.kind} uses driver '{expected}', not '{self.driver}'")
         return self
 
 
+class InstrumentKind(Protocol):
+    """What a rig file's entry needs of its instrument kind: the driver it names and its config model."""
+
+    @property
+    def driver(self) -> str: ...
+
+    @property
+    def config(self) -> type[InstrumentConfig]: ...
+
+
+# the kinds are plug-ins above this data model: their registry hands itself in (use_instrument_kinds)
+_instrument_kinds: Mapping[str, InstrumentKind] | None = None
+
+
+def use_instrument_kinds(kinds: Mapping[str, InstrumentKind]) -> None:
+    """Validate rig files' instrument entries against ``kinds`` (rig/kinds/registry.py calls it)."""
+    global _instrument_kinds
+    _instrument_kinds = kinds
+
+
+def instrument_kinds() -> Mapping[str, InstrumentKind]:
+    """The instrument kinds a rig file may name, by name."""
+    if _instrument_kinds is None:
+        # a programming error, not a bad rig file: RuntimeError passes through pydantic's validation
+        raise RuntimeError("no instrument kinds are registered: import rig.kinds.registry before reading a rig file")
+    return _instrument_kinds
+
+
 def _by_kind(value: Any, handler: Any) -> Any:
     """Validate a rig file's instrument entry with the config model of the kind it names."""
-    from rig.kinds.registry import KINDS
-
-    if isinstance(value, dict) and isinstance(value.get("kind"), str) and value["kind"] in KINDS:
-        return KINDS[value["kind"]].config.model_validate(value)
+    kinds = instrument_kinds()
+    if isinstance(value, dict) and isinstance(value.get("kind"), str) and value["kind"] in kinds:
+        return kinds[value["kind"]].config.model_validate(value)
     return handler(value)
 
 

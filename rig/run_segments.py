@@ -14,6 +14,7 @@ from rig.config import DEFAULT_RIG, load_rig
 from rig.engine.events import Reading, Resume, RunStart
 from rig.engine.journal import JournalTail
 from rig.engine.segment_windows import SegmentWindows
+from rig.kinds import registry as _kinds  # noqa: F401 - registers the instrument kinds a rig file may name
 from rig.run_input import inside
 
 

@@ -9,6 +9,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from importlib import import_module
 
+from rig.config import use_instrument_kinds
 from rig.kinds.base import Kind
 
 #: the modules of rig/kinds/ that define a kind, one per line (adding a kind: its module and a line here)
@@ -45,6 +46,7 @@ def kind_of(name: str) -> Kind:
     return KINDS[name]
 
 
+use_instrument_kinds(KINDS)  # rig files are validated against the kinds registered here
 for _module in KIND_MODULES:
     register(import_module(f"rig.kinds.{_module}").KIND)
 
