@@ -15,66 +15,15 @@ import json
 import sys
 import time
 from collections import defaultdict
-from datetime import UTC, datetime
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from analysis.io import AnalysisInputError
+from rig.certificate.issue import DEFAULT_TEMPLATE, issue_certificate
 from rig.engine.run_state import run_state
-from rig.engine.runstore import INDEX_WAIT_S
 from rig.history import History, drift_table, run_results
-from rig.run_input import inside, load_meta
+from rig.run_input import load_meta
 from rig.run_segments import is_run_dir
 from rig.yaml_source import DiagnosticError
-
-if TYPE_CHECKING:
-    from rig.certificate.model import Certificate
-
-# the certificate machinery (matplotlib, Typst, ObsPy) is imported when a certificate is made, not
-# whenever the `rig` command line starts
-DEFAULT_TEMPLATE = Path(__file__).resolve().parent / "certificate" / "templates" / "certificate.typ"
-
-
-def index_path(run_dirs: list[Path]) -> Path:
-    """The run index the runs belong to: ``index.sqlite`` beside the (first) run directory."""
-    return run_dirs[0].resolve().parent / "index.sqlite"
-
-
-def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_dir: Path | None = None,
-                      limits_path: Path | None = None, template: Path = DEFAULT_TEMPLATE,
-                      index: Path | None = None, provisional: bool = False, own_run: Path | None = None,
-                      index_wait: float = INDEX_WAIT_S, lab_path: Path | None = None,
-                      ) -> tuple[Certificate, dict[str, Path]]:
-    """Compose, number, write and record one certificate; returns it and its files.
-
-    A run still running or interrupted is refused unless ``provisional``; such a certificate is
-    marked PROVISIONAL and enters no calibration history. ``own_run``: the run whose own last step
-    asks for this certificate (the engine's ``analyze: {method: certificate}``).
-    """
-    from rig.certificate.compose import Issue, compose, history_entries, issue_date
-    from rig.certificate.limits import default_limits_path, load_limits
-    from rig.certificate.render import write_certificate
-
-    history = History(index or index_path(run_dirs), timeout=index_wait)
-    if limits_path is None:
-        from rig.certificate.compose import load_run
-        from rig.config import load_sensors
-
-        model = load_sensors(inside(load_run(run_dirs[0]).path, "sensors.yaml")).model
-        limits_path = default_limits_path(model)
-    limits = load_limits(limits_path)
-    # compose before drawing a number, so bad input does not use one up
-    draft = compose(run_dirs, limits=limits, limits_path=limits_path, history=history,
-                    issue=Issue(number="DRAFT", issued=""), serial=serial, own_run=own_run, provisional=provisional,
-                    lab_path=lab_path)
-    now = datetime.now(UTC)
-    number = history.next_number(draft.item.serial, now)
-    cert = draft.model_copy(update={"number": number,
-                                    "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
-    paths = write_certificate(cert, out_dir or run_dirs[-1], template)
-    if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
-        history.record(history_entries(cert))
-    return cert, paths
 
 
 def _runs_by_sensor(runs_dir: Path) -> dict[str, list[Path]]:
