@@ -6,10 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, SensorSpec, load_rig_doc, load_sensors
-from rig.diagnostics import option_mark
-from rig.procedure import Plan, load_plan, parse_overrides
-from rig.yaml_source import Diagnostic, DiagnosticError
+from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, SensorSpec
+from rig.procedure import Plan
+from rig.procedure.from_files import resolve_files
+from rig.yaml_source import DiagnosticError
 
 
 def add_plan_arguments(p: argparse.ArgumentParser, *, rig_default: Path | None = DEFAULT_RIG,
@@ -24,35 +24,9 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, rig_default: Path | None =
 
 
 def resolve_plan(args: argparse.Namespace, rig_path: Path) -> tuple[Plan, SensorSpec | None]:
-    """Load rig, sensor and procedure; raises DiagnosticError with every problem found."""
-    diagnostics: list[Diagnostic] = []
-    rig = rig_doc = None
-    try:
-        rig, rig_doc = load_rig_doc(rig_path)
-    except DiagnosticError as exc:
-        diagnostics.extend(exc.diagnostics)
-    sensor = None
-    if args.sensor:
-        try:
-            sensor = load_sensors(args.sensors).get(args.sensor)
-        except DiagnosticError as exc:
-            diagnostics.extend(exc.diagnostics)
-        except KeyError as exc:
-            diagnostics.append(Diagnostic(option_mark("--sensor"), str(exc.args[0])))
-    try:
-        overrides = parse_overrides(args.overrides)
-    except DiagnosticError as exc:
-        diagnostics.extend(exc.diagnostics)
-        overrides = {}
-    if rig is None:
-        raise DiagnosticError(diagnostics)
-    try:
-        plan = load_plan(args.procedure, rig, rig_doc=rig_doc, sensor=sensor, overrides=overrides)
-    except DiagnosticError as exc:
-        raise DiagnosticError([*diagnostics, *exc.diagnostics]) from exc
-    if diagnostics:
-        raise DiagnosticError(diagnostics)
-    return plan, sensor
+    """Load rig, sensor and procedure of the command line; raises DiagnosticError with every problem found."""
+    return resolve_files(args.procedure, rig_path, sensors=args.sensors, sensor=args.sensor,
+                         overrides=args.overrides)
 
 
 def print_diagnostics(exc: DiagnosticError) -> None:

@@ -721,7 +721,7 @@ class SixcalApp(App[int]):
 
     @work(thread=True, exclusive=True, group="certificate")
     def _make_certificate(self, run_dir: Path) -> None:
-        from rig.cli_certificate import issue_certificate
+        from rig.certificate.issue import issue_certificate
 
         try:
             cert, paths = issue_certificate([run_dir])

@@ -1,18 +1,17 @@
 """What the TUI's procedure screen shows: the procedures, their parameters, and the plan or its errors.
 
-Validation goes through :func:`rig.cli_validate.resolve_plan`, the resolver ``rig validate`` uses, so
+Validation goes through :func:`rig.procedure.from_files.resolve_files`, the resolver ``rig validate`` uses, so
 the messages (``file:line:column: ...``, ``--set:N:1: ...`` for a form value) are the same words.
 """
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rig.cli_validate import resolve_plan
 from rig.config import SensorInventory, load_sensors
 from rig.procedure import Plan
+from rig.procedure.from_files import resolve_files
 from rig.units import format_duration
 from rig.yaml_source import Diagnostic, DiagnosticError, load_yaml
 
@@ -149,10 +148,9 @@ class Catalog:
 
     def validate(self, path: Path, sensor: str | None, values: dict[str, str]) -> tuple[Plan | None, list[Diagnostic]]:
         """The plan for ``values`` (parameter name -> text, as ``--set`` takes it), or every error."""
-        args = argparse.Namespace(procedure=path, sensors=self.sensors_path, sensor=sensor,
-                                  overrides=[f"{k}={v}" for k, v in values.items()])
         try:
-            plan, _ = resolve_plan(args, self.rig_path)
+            plan, _ = resolve_files(path, self.rig_path, sensors=self.sensors_path, sensor=sensor,
+                                    overrides=[f"{k}={v}" for k, v in values.items()])
         except DiagnosticError as exc:
             return None, list(exc.diagnostics)
         return plan, []
