@@ -54,9 +54,9 @@ sys.path.insert(0, str(REPO))
 from drivers.virtual_time import run_virtual  # noqa: E402
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors  # noqa: E402
 from rig.engine.operator import ScriptedOperator  # noqa: E402
-from rig.engine.session import start_run  # noqa: E402
 from rig.procedure import load_plan  # noqa: E402
 from rig.procedure.parameters import parse_overrides  # noqa: E402
+from rig.sessions import start_run  # noqa: E402
 
 EARTH_RATE = 7.292115e-5
 START = 1_790_000_000.0  # a fixed simulated start: the runs repeat to the bit

@@ -23,10 +23,11 @@ from rig.engine.operator import Operator, ScriptedOperator, TerminalOperator
 from rig.engine.progress import ProgressPrinter
 from rig.engine.runlock import RunLock, RunLocked
 from rig.engine.runstore import IndexBusy, RunIndex
-from rig.engine.session import RunOutcome, last_completed, resume_run, space_problem, start_run
+from rig.engine.session import RunOutcome, last_completed, space_problem
 from rig.procedure.plan import Plan, PromptArgs
 from rig.run_files import check_resumable
 from rig.run_summary import print_summary
+from rig.sessions import resume_run, start_run
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark
 
 # the exit status of a run by how it ended (README "Exit codes"); 2 is "invalid": refused before anything ran

@@ -1,6 +1,7 @@
 """The simulated rig of a rig configuration: which simulator stands in for each instrument, the
 simulated unit's truth from the sensor inventory, and the :class:`SimulatedRig` settings from the rig
-file. Shared by ``rig sim`` (rig/cli_sim.py) and the engine's rig connection (rig/engine/instruments.py).
+file. Shared by ``rig sim`` (rig/cli_sim.py) and the runs on a simulated rig, whose session
+(rig/sessions.py) hands :func:`simulate_rig` to the engine.
 """
 
 from __future__ import annotations
@@ -11,9 +12,11 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from drivers.base import CHANNELS
+from drivers.clock import Clock
 from drivers.sim.imperfections import RigTolerances, Tolerance
-from drivers.sim.rig_sim import INSTRUMENTS
+from drivers.sim.rig_sim import INSTRUMENTS, SimulatedRig
 from drivers.sim.world import SensorTruth, ThermalParams
+from drivers.virtual_time import is_virtual
 from rig.config import DEFAULT_SENSORS, RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
 from rig.kinds.registry import KINDS
 
@@ -107,3 +110,11 @@ def sim_kwargs(rig: RigConfig) -> dict[str, Any]:
     kw["thermal"] = ThermalParams(ambient_c=rig.site.ambient, **thermal)
     kw["ports"] = ports
     return kw
+
+
+def simulate_rig(rig: RigConfig, clock: Clock, *, inventory: SensorInventory, sensor: SensorSpec, seed: int,
+                 constants_seed: int | None) -> SimulatedRig:
+    """The simulated rig of a rig configuration for one unit of the inventory (not started yet)."""
+    # on virtual time the simulators live in this process, reached over socketpairs
+    return SimulatedRig(clock, truth_of(inventory, sensor), seed=seed, constants_seed=constants_seed,
+                        in_process=is_virtual(), **sim_kwargs(rig))

@@ -50,9 +50,9 @@ def run_sim_campaign():
     from drivers.virtual_time import run_virtual
     from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
     from rig.engine.operator import ScriptedOperator
-    from rig.engine.session import start_run
     from rig.procedure import load_plan
     from rig.procedure.resolver import parse_overrides
+    from rig.sessions import start_run
 
     def run(procedure: Path, runs_dir: Path, overrides: list[str], sensor: str = "0083", **kw) -> Path:
         rig, doc = load_rig_doc(DEFAULT_SIM_RIG)

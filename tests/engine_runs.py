@@ -8,8 +8,8 @@ import textwrap
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
+from rig.sessions import start_run
 
 
 def plan_for(tmp_path, text, rig=DEFAULT_SIM_RIG, sensor="0083"):

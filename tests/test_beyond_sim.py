@@ -20,10 +20,10 @@ from drivers.sim.sensor_model import SensorModel
 from drivers.sim.world import World
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
-from rig.engine.instruments import truth_of
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
+from rig.sessions import start_run
+from rig.sim_rig import truth_of
 
 SERIAL = "0083"
 SEED = 16

@@ -12,10 +12,10 @@ from drivers.virtual_time import run_virtual
 from rig.cli import main
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.procedure.resolver import parse_overrides
 from rig.run_summary import summary_lines
+from rig.sessions import start_run
 
 PROCEDURES = sorted(p.name for p in (REPO_ROOT / "procedures").glob("*.yaml"))
 

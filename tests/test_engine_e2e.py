@@ -13,8 +13,8 @@ from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG
 from rig.engine.journal import read_journal
 from rig.engine.operator import ScriptedOperator
 from rig.engine.runstore import RunIndex
-from rig.engine.session import start_run
 from rig.run_segments import load_segments
+from rig.sessions import start_run
 from tests.engine_runs import plan_for, run
 
 

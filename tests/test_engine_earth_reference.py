@@ -10,9 +10,9 @@ import pytest
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.procedure.resolver import parse_overrides
+from rig.sessions import start_run
 
 
 def test_earth_rotation_and_gravity_scale_factors_match_the_truth(tmp_path):

@@ -9,9 +9,9 @@ from drivers.sim.sensor_model import NoiseParams
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.procedure.resolver import parse_overrides
+from rig.sessions import start_run
 
 
 def test_temperature_sweep_finds_the_papers_trends(tmp_path):

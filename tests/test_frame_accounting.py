@@ -12,9 +12,9 @@ from drivers.base import CHANNELS
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.run_summary import summary_lines
+from rig.sessions import start_run
 from tests.engine_runs import journal_dicts
 
 

@@ -15,10 +15,10 @@ from rig import sim_rig
 from rig.certificate.compose import method_results
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.procedure.parameters import parse_overrides
 from rig.run_summary import summary_lines
+from rig.sessions import start_run
 
 START = 1_790_000_000.0
 DEG_H = math.pi / 180.0 / 3600.0

@@ -32,10 +32,11 @@ from rig.engine.journal import Journal, read_journal
 from rig.engine.observer import Callbacks
 from rig.engine.operator import ScriptedOperator
 from rig.engine.progress import ProgressPrinter
-from rig.engine.session import last_completed, start_run
+from rig.engine.session import last_completed
 from rig.procedure import load_plan
 from rig.run_segments import journal_readings, load_segments
 from rig.run_summary import summary_lines
+from rig.sessions import start_run
 from rig.tui.bridge import RunBridge
 
 REPO = Path(__file__).resolve().parent.parent

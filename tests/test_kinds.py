@@ -25,7 +25,6 @@ from rig.engine.engine import Engine
 from rig.engine.instruments import RigConnection
 from rig.engine.journal import Journal
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.kinds.base import (
     ActionArgs,
     ActionDef,
@@ -39,6 +38,7 @@ from rig.kinds.base import (
 )
 from rig.kinds.registry import KINDS, registered
 from rig.procedure import load_plan
+from rig.sessions import start_run
 from rig.yaml_source import DiagnosticError
 from tests.engine_runs import journal_dicts
 

@@ -13,11 +13,11 @@ from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
 from rig.engine.resume import expected_states
-from rig.engine.session import resume_run, start_run
 from rig.kinds.step_table import PlannedStep, TableState
 from rig.kinds.temperature_controller import ControllerState, PlannedWaitStable
 from rig.procedure import load_plan
 from rig.procedure.plan import Plan, PromptArgs, RecordArgs
+from rig.sessions import resume_run, start_run
 from tests.engine_runs import journal_dicts
 
 PROC = """

@@ -12,8 +12,8 @@ from rig.engine.engine import Progress
 from rig.engine.observer import Callbacks
 from rig.engine.operator import ScriptedOperator
 from rig.engine.progress import FractionProgress, ProgressPrinter
-from rig.engine.session import resume_run
 from rig.procedure.plan import Action
+from rig.sessions import resume_run
 from tests.engine_runs import go, plan_for
 
 

@@ -18,8 +18,8 @@ from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
 from rig.engine.runlock import LOCK_NAME, RunLock, RunLocked
-from rig.engine.session import start_run
 from rig.procedure import load_plan
+from rig.sessions import start_run
 
 HOLDER = textwrap.dedent("""
     import sys

@@ -306,8 +306,8 @@ def interrupted_run(tmp_path: Path) -> Path:
     from drivers.virtual_time import run_virtual
     from rig.config import load_rig_doc, load_sensors
     from rig.engine.runstore import RunIndex
-    from rig.engine.session import start_run
     from rig.procedure import load_plan
+    from rig.sessions import start_run
 
     path = tmp_path / "crash_check.yaml"
     path.write_text(textwrap.dedent(CRASHING).lstrip(), encoding="utf-8")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rig.engine.runstore import INDEX_WAIT_S
 from rig.history import History
@@ -62,3 +62,12 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
         history.record(history_entries(cert))
     return cert, paths
+
+
+def certify_own_run(run_dir: Path, index_wait: float) -> dict[str, Any]:
+    """The certificate of a run's sensor from the run's own results, written into its directory, as
+    its own last step asks (the engine's certifier); returns what the journal records of it."""
+    cert, paths = issue_certificate([run_dir], own_run=run_dir, index_wait=index_wait)
+    return {"name": "certificate", "number": cert.number, "sensor": cert.item.serial,
+            "files": {k: str(p.relative_to(run_dir)) for k, p in paths.items()},
+            "verdicts": {v: sum(1 for c in cert.conformity if c.verdict == v) for v in ("pass", "marginal", "fail")}}

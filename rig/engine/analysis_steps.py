@@ -23,7 +23,9 @@ from rig.config import CHANNELS, GYRO_CHANNELS, RigConfig, SensorInventory, Sens
 from rig.engine.analysis_beyond import METHODS as BEYOND_METHODS
 from rig.engine.analysis_beyond import make_method as make_beyond_method
 from rig.engine.channel_pool import map_channels
+from rig.engine.errors import EngineError
 from rig.engine.index_sync import CATCH_UP, IndexSync, result_row
+from rig.engine.services import Certifier
 from rig.names import inside
 from rig.procedure.plan import Action, AnalyzeArgs
 from rig.run_segments import load_segments, no_segments, power_on_before, segment_temperature
@@ -149,9 +151,11 @@ METHODS: dict[str, Callable[[Action, Path, CalibrationContext, list, SensorInven
 
 
 def make_runner(
-    *, rig: RigConfig, inventory: SensorInventory, sensor: SensorSpec, sync: IndexSync, run_id: str
+    *, rig: RigConfig, inventory: SensorInventory, sensor: SensorSpec, sync: IndexSync, run_id: str,
+    certify: Certifier | None = None,
 ) -> Callable[[Action, Path], dict[str, Any]]:
-    """A function the engine calls (in a worker thread) for each ``analyze`` action."""
+    """A function the engine calls (in a worker thread) for each ``analyze`` action; ``certify``
+    issues the certificate of a ``certificate`` step."""
 
     def run(action: Action, run_dir: Path) -> dict[str, Any]:
         assert isinstance(action.args, AnalyzeArgs)
@@ -160,7 +164,11 @@ def make_runner(
         out_dir = run_dir / "results"
         out_dir.mkdir(exist_ok=True)
         if method == "certificate":
-            return _certificate(run_dir, index_wait=sync.index.timeout)
+            if certify is None:
+                raise EngineError("this run was given no certificate service (rig.sessions starts runs with it)")
+            # this process holds the run's lock and run_end comes after this step: the certificate
+            # names this run as its own, which the composer accepts at the run's last step
+            return certify(run_dir, sync.index.timeout)
         # checked when the plan was made; this is for a plan that was not (an older run's, a hand
         # edit), before the analysis takes its time
         out_file = inside(out_dir, name, "analysis result name", ".json")
@@ -189,18 +197,4 @@ def make_runner(
         return summary
 
     return run
-
-
-def _certificate(run_dir: Path, *, index_wait: float) -> dict[str, Any]:
-    """The certificate of this run's sensor from this run's results, written into the run directory.
-
-    The run is still running (this process holds its lock, run_end comes after this step): it is
-    named as the certificate's own run, which the composer accepts at the run's last step.
-    """
-    from rig.cli_certificate import issue_certificate
-
-    cert, paths = issue_certificate([run_dir], own_run=run_dir, index_wait=index_wait)
-    return {"name": "certificate", "number": cert.number, "sensor": cert.item.serial,
-            "files": {k: str(p.relative_to(run_dir)) for k, p in paths.items()},
-            "verdicts": {v: sum(1 for c in cert.conformity if c.verdict == v) for v in ("pass", "marginal", "fail")}}
 

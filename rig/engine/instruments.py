@@ -14,10 +14,9 @@ from typing import Any
 from drivers.base import InertialSensor, StepTable, TemperatureController, Thermometer
 from drivers.clock import Clock
 from drivers.link import LinkListener, LinkStatus
-from drivers.virtual_time import is_virtual
 from rig.config import InstrumentConfig, RigConfig, SensorInventory, SensorSpec
+from rig.engine.services import Simulators
 from rig.kinds.registry import KINDS
-from rig.sim_rig import sim_kwargs, truth_of
 
 
 def make_driver(name: str, cfg: InstrumentConfig, url: str, clock: Clock) -> Any:
@@ -113,18 +112,18 @@ async def open_rig(
     sensor: SensorSpec | None = None,
     seed: int = 0,
     constants_seed: int | None = None,
+    simulators: Simulators | None = None,
 ) -> RigConnection:
-    """Start the simulators (for a simulated rig) and connect the ``needed`` instruments."""
+    """Start the simulators (for a simulated rig: ``simulators`` builds them) and connect the
+    ``needed`` instruments."""
     sim = None
     urls = {name: cfg.url for name, cfg in rig.instruments.items()}
     if rig.simulated:
-        from drivers.sim.rig_sim import SimulatedRig
-
         if inventory is None or sensor is None:
             raise ValueError("a simulated rig needs the sensor being simulated (--sensor)")
-        # on virtual time the simulators live in this process, reached over socketpairs
-        sim = SimulatedRig(clock, truth_of(inventory, sensor), seed=seed, constants_seed=constants_seed,
-                           in_process=is_virtual(), **sim_kwargs(rig))
+        if simulators is None:
+            raise ValueError("a simulated rig needs its simulators (rig.sessions starts runs with them)")
+        sim = simulators(rig, clock, inventory=inventory, sensor=sensor, seed=seed, constants_seed=constants_seed)
         await sim.start()
         for name, cfg in rig.instruments.items():
             role = KINDS[cfg.kind].sim_role

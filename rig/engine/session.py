@@ -35,7 +35,8 @@ from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
 from rig.engine.runstore import INDEX_WAIT_S, RunIndex, new_run_id
 from rig.engine.segment_windows import SegmentWindows
-from rig.engine.storage import Storage, format_bytes, free_bytes, restore_spilled, spill_dir
+from rig.engine.services import NO_SERVICES, RunServices
+from rig.engine.storage import NotEnoughSpace, Storage, restore_spilled, space_problem, spill_dir
 from rig.names import inside
 from rig.procedure.plan import AnalyzeArgs, Plan
 
@@ -65,25 +66,6 @@ def _load_yaml(path: Path) -> Any:
 
     with open(path, encoding="utf-8") as fh:
         return YAML(typ="safe").load(fh)
-
-
-class NotEnoughSpace(RuntimeError):
-    """The runs directory's file system has less free space than the rig file's ``safety.min_free_disk``."""
-
-
-def space_problem(runs_dir: Path, rig: RigConfig) -> str | None:
-    """Why a run may not start for lack of disk space, or None."""
-    need = rig.safety.min_free_disk
-    if need <= 0:
-        return None
-    try:
-        free = free_bytes(runs_dir)
-    except OSError as exc:
-        return f"cannot tell the free space of {runs_dir}: {exc.strerror or exc}"
-    if free < need:
-        return (f"only {format_bytes(free)} free on the file system of {runs_dir}, below the "
-                f"{format_bytes(need)} the rig file asks a run to keep (safety.min_free_disk)")
-    return None
 
 
 def make_clock(rig: RigConfig, start: float | None = None) -> Clock:
@@ -118,6 +100,7 @@ async def _execute(
     constants_seed: int | None = None,
     reopen: Sequence[str] = (),
     lead_in: float = 0.0,
+    services: RunServices = NO_SERVICES,
 ) -> RunOutcome:
     from rig.engine.analysis_steps import NOISE_METHODS, make_runner
 
@@ -134,7 +117,7 @@ async def _execute(
     try:
         try:
             conn = await open_rig(rig, clock, needed, inventory=inventory, sensor=sensor, seed=seed,
-                                  constants_seed=constants_seed)
+                                  constants_seed=constants_seed, simulators=services.simulators)
         except asyncio.CancelledError as exc:
             # SIGTERM or Ctrl-C while connecting: the run is over, and says so like any other end
             if (task := asyncio.current_task()) is not None:
@@ -156,7 +139,7 @@ async def _execute(
             engine = Engine(plan=plan, rig=rig, conn=conn, clock=clock, run_dir=run_dir, journal=journal,
                             operator=operator, sensor=sensor,
                             analysis=make_runner(rig=rig, inventory=inventory, sensor=sensor, sync=sync,
-                                                 run_id=run_id),
+                                                 run_id=run_id, certify=services.certify),
                             start_after=start_after, unattended=unattended, storage=storage,
                             reopen=reopen, lead_in=lead_in)
             if on_engine is not None:
@@ -257,6 +240,7 @@ async def start_run(
     seed: int = 0,
     start_time: float | None = None,
     index_wait: float = INDEX_WAIT_S,
+    services: RunServices = NO_SERVICES,
 ) -> RunOutcome:
     """Create the run directory and execute ``plan``.
 
@@ -264,7 +248,8 @@ async def start_run(
     every journal event and progress report of the run. ``speed`` is recorded in ``run.json`` (the cap a simulated run ran at; the caller's loop
     applies it). ``start_time`` (UNIX seconds) sets a simulated run's clock, for runs that must
     repeat to the bit; default the wall time. ``index_wait``: how long an index write waits for
-    another process's lock before the run goes on without it (seconds).
+    another process's lock before the run goes on without it (seconds). ``services``: what a simulated
+    rig or a certificate step needs from above the engine (:mod:`rig.sessions` hands them in).
     """
     rig = load_rig(rig_path)
     inventory = load_sensors(sensors_path)
@@ -287,7 +272,7 @@ async def start_run(
                                    sensors_path=sensors_path, inventory=inventory, sensor=sensor, clock=clock,
                                    runs_dir=runs_dir, operator=operator, speed=speed, observers=observers,
                                    on_started=on_started, on_engine=on_engine, unattended=unattended, seed=seed,
-                                   started=started, index_wait=index_wait)
+                                   started=started, index_wait=index_wait, services=services)
 
 
 async def _start_locked(
@@ -311,6 +296,7 @@ async def _start_locked(
     seed: int,
     started: datetime,
     index_wait: float,
+    services: RunServices,
 ) -> RunOutcome:
     (run_dir / "data").mkdir()
     (run_dir / "results").mkdir()
@@ -334,7 +320,8 @@ async def _start_locked(
     with run_log(run_dir / "run.log"):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
                               run_dir=run_dir, sync=sync, operator=operator, observers=observers,
-                              start_after=0, unattended=unattended, on_engine=on_engine, seed=seed)
+                              start_after=0, unattended=unattended, on_engine=on_engine, seed=seed,
+                              services=services)
 
 
 def last_completed(run_dir: Path) -> tuple[int, float, list[str]]:
@@ -365,6 +352,7 @@ async def resume_run(
     on_engine: Callable[[Engine], None] | None = None,
     unattended: bool = False,
     index_wait: float = INDEX_WAIT_S,
+    services: RunServices = NO_SERVICES,
 ) -> RunOutcome:
     """Continue a run whose process died, on the rig it recorded: from its first step whose data did
     not all reach the disk (:mod:`rig.engine.resume_point`), after its last completed step at the latest.
@@ -373,7 +361,8 @@ async def resume_run(
     """
     with RunLock(run_dir, "resume"):
         return await _resume_locked(run_dir, operator=operator, speed=speed, observers=observers,
-                                    on_engine=on_engine, unattended=unattended, index_wait=index_wait)
+                                    on_engine=on_engine, unattended=unattended, index_wait=index_wait,
+                                    services=services)
 
 
 async def _resume_locked(
@@ -385,6 +374,7 @@ async def _resume_locked(
     on_engine: Callable[[Engine], None] | None,
     unattended: bool,
     index_wait: float,
+    services: RunServices,
 ) -> RunOutcome:
     meta = json.loads((run_dir / "run.json").read_text())
     run_id = meta["run_id"]
@@ -433,7 +423,7 @@ async def _resume_locked(
                               # new noise, the same rig and unit (a crash does not change them)
                               seed=int(meta.get("seed", 0)) + 1, constants_seed=int(meta.get("seed", 0)),
                               # opened again once the rig is restored: its movements lie outside them
-                              reopen=point.reopen, lead_in=point.lead_in)
+                              reopen=point.reopen, lead_in=point.lead_in, services=services)
 
 
 def _journal_resume(journal: Journal, point: ResumePoint, speed: float | None) -> None:

@@ -22,6 +22,10 @@ import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rig.config import RigConfig
 
 log = logging.getLogger(__name__)
 
@@ -169,3 +173,22 @@ def restore_spilled(run_dir: Path, run_id: str | None = None) -> dict[str, int] 
             files += 1
     shutil.rmtree(src)
     return {"journal_lines": lines, "data_files": files}
+
+
+class NotEnoughSpace(RuntimeError):
+    """The runs directory's file system has less free space than the rig file's ``safety.min_free_disk``."""
+
+
+def space_problem(runs_dir: Path, rig: RigConfig) -> str | None:
+    """Why a run may not start for lack of disk space, or None."""
+    need = rig.safety.min_free_disk
+    if need <= 0:
+        return None
+    try:
+        free = free_bytes(runs_dir)
+    except OSError as exc:
+        return f"cannot tell the free space of {runs_dir}: {exc.strerror or exc}"
+    if free < need:
+        return (f"only {format_bytes(free)} free on the file system of {runs_dir}, below the "
+                f"{format_bytes(need)} the rig file asks a run to keep (safety.min_free_disk)")
+    return None

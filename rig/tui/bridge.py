@@ -23,8 +23,9 @@ from typing import Any
 from drivers.virtual_time import VirtualTimeLoop, run_virtual
 from rig.engine.engine import Engine, Progress, RunAborted
 from rig.engine.events import Command, JournalEvent, Reading, SafeState
-from rig.engine.session import RunOutcome, resume_run, start_run
+from rig.engine.session import RunOutcome
 from rig.procedure import Plan
+from rig.sessions import resume_run, start_run
 
 CHANNELS = ("HJX", "HJY", "HJZ", "HNX", "HNY", "HNZ")
 TRACE_POINTS = 60  # samples kept per channel trace
