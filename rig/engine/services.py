@@ -29,7 +29,7 @@ class SimulatedInstruments(Protocol):
         """Stop every simulator."""
 
     def declare_setup(self, *, setup: str, axis: str, position: int, heading_deg: float | None,
-                      roll_deg: float) -> None:
+                      roll_deg: float, pitch_deg: float) -> None:
         """Mount the simulated sensor as the operator declared it."""
 
 
