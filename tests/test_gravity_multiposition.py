@@ -19,9 +19,9 @@ from drivers.sim.world import Mount, World
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.procedure.parameters import parse_overrides
+from rig.sessions import start_run
 
 
 @pytest.mark.parametrize("face", sorted(FACES))
