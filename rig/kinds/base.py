@@ -123,10 +123,6 @@ class Kind:
     on_over_temperature: Callable[[Any], Awaitable[None]] | None = None  # what it does when that interlock trips
 
 
-__all__ = ["Action", "ActionArgs", "ActionDef", "Executor", "InstrumentState", "Kind", "NoArgs", "NoPlannedArgs",
-           "PlanStep", "Planned", "PlannedArgs", "Planner", "RunContext", "SafeState", "fmt_s", "serial_settings"]
-
-
 def serial_settings(cfg: InstrumentConfig) -> SerialSettings:
     """pyserial line settings of an instrument."""
     s = cfg.serial
@@ -141,3 +137,7 @@ def fmt_s(seconds: float) -> str:
     if seconds >= 60 and seconds % 60 == 0:
         return f"{seconds / 60:g} min"
     return f"{seconds:g} s"
+
+
+__all__ = ["Action", "ActionArgs", "ActionDef", "Executor", "InstrumentState", "Kind", "NoArgs", "NoPlannedArgs",
+           "PlanStep", "Planned", "PlannedArgs", "Planner", "RunContext", "SafeState", "fmt_s", "serial_settings"]
