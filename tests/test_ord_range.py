@@ -13,9 +13,9 @@ from drivers.virtual_time import run_virtual
 from rig.cli import main
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.procedure.parameters import parse_overrides
+from rig.sessions import start_run
 
 
 def test_the_engine_and_rig_analyze_ord_clip_at_the_measuring_range(tmp_path, capsys):

@@ -11,9 +11,9 @@ from analysis.scale_tempco import TempcoPoint, scale_tempco
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
-from rig.engine.session import start_run
 from rig.procedure import load_plan
 from rig.procedure.parameters import parse_overrides
+from rig.sessions import start_run
 
 
 def _points(slope: float, u: float, seed: int, temps=(15.0, 20, 25, 30, 35, 40, 45, 50)) -> list[TempcoPoint]:
