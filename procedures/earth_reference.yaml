@@ -26,3 +26,5 @@ steps:
         - record: {duration: "{duration}", label: "earth/{stream}"}
         - analyze: {method: earth-rotation, segments: "earth/{stream}", name: "earth-rotation-{stream}"}
         - analyze: {method: gravity, channel: HNZ, segments: "earth/{stream}", name: "gravity-HNZ-{stream}"}
+        # the longest quiet record of a campaign: the certificate's bias instability comes from it
+        - analyze: {method: allan, segments: "earth/{stream}", name: "allan-earth-{stream}"}

@@ -360,3 +360,16 @@ def test_noise_figures_are_in_the_certified_scale_factors(issued, campaign):
     n = raw["noise"]["fit"]["coefficients"]["N"]["value"] * 180 / math.pi * 60
     assert hjz.arw.value == pytest.approx(n * cert.noise.scaled_by["HJZ"], rel=1e-9)
     assert cert.noise.scaled_by["HJZ"] != 1.0
+
+
+def test_bias_instability_comes_from_the_longest_quiet_recording(issued):
+    """A self-noise recording ends at τ where the Allan deviation still falls as τ^-1/2; the earth
+    streams are the longest quiet records of a campaign (here 12 min against 10 min of self-noise)."""
+    cert, _ = issued
+    for v in cert.noise.values:
+        assert v.bias_instability_source is not None and v.bias_instability_source.endswith("allan-earth-stream1.json")
+        assert v.bias_instability_samples > v.n_samples and "noise_baseline" in v.segments
+        assert v.bias_instability is not None
+    b = [c for c in cert.conformity if c.quantity.startswith("bias instability")]
+    assert b and all(c.value == next(v.bias_instability.value for v in cert.noise.values if v.channel == c.channel)
+                     for c in b)

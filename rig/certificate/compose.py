@@ -128,6 +128,8 @@ class _Collected:
     earth: list[tuple[str, EarthRotationResult]] = field(default_factory=list)
     gravity: dict[str, list[tuple[str, GravityResult]]] = field(default_factory=lambda: defaultdict(list))
     noise: dict[str, tuple[str, dict[str, Any]]] = field(default_factory=dict)  # kind -> (source, results)
+    # every Allan analysis: (its recording's label, source, channel → result); B from the longest
+    allans: list[tuple[str, str, dict[str, Any]]] = field(default_factory=list)
     # channel -> the latest multi-position scale factor (several orientations: the bias separated)
     multi: dict[str, MethodResult] = field(default_factory=dict)
 
@@ -215,17 +217,26 @@ def _collect(runs: list[_Run]) -> _Collected:
             elif method in _MULTIPOSITION:
                 c.multi.update(_multiposition(method, data, path, src))
             else:  # the latest run's analysis of each kind, each channel as its model wrote it
-                label, channels = _one_recording(validated(_ChannelResults, data, path))
+                parsed = validated(_ChannelResults, data, path)
+                label, channels = _one_recording(parsed)
                 model = _NOISE_MODELS[method]
                 where = f"recordings.{label}." if label else "results."
-                c.noise[method] = (src, {ch: validated(model, v, path, f"{where}{ch}.").model_dump(mode="json")
-                                         for ch, v in channels.items()})
+                part = (src, {ch: validated(model, v, path, f"{where}{ch}.").model_dump(mode="json")
+                              for ch, v in channels.items()})
+                if method == "allan":
+                    c.allans.append((parsed.selection or "", *part))
+                    # the self-noise recording's, where there is one: a quiet earth stream is for B only
+                    if not (parsed.selection or "").startswith("noise/") and any(
+                            sel.startswith("noise/") for sel, _, _ in c.allans[:-1]):
+                        continue
+                c.noise[method] = part
     return c
 
 
 class _ChannelResults(BaseModel):
     results: dict[str, dict[str, Any]]
     recordings: dict[str, dict[str, dict[str, Any]]] | None = None  # label → channel → result, analysed apart
+    selection: str | None = None  # the recording's label
 
 
 #: the methods whose results a certificate is made of (besides the noise analyses)
@@ -520,7 +531,21 @@ def _noise(c: _Collected) -> NoiseSection:
             except (ValueError, IndexError) as exc:  # arrays of the model's types that do not fit together
                 raise CertificateInputError(f"{src}: the {kind} result cannot be used: "
                                             f"{str(exc).splitlines()[0]}") from None
+    out.values = [_longest_b(v, c.allans) for v in out.values]
     return out
+
+
+def _longest_b(v: NoiseValue, allans: list[tuple[str, str, dict[str, Any]]]) -> NoiseValue:
+    """The bias instability from the longest quiet recording of the channel (the earth streams: a
+    self-noise hour ends at τ where the Allan deviation still falls as τ^-1/2)."""
+    best = max(((src, res[v.channel]) for _, src, res in allans if v.channel in res),
+               key=lambda p: int(p[1]["allan"]["n_samples"]), default=None)
+    if best is None or int(best[1]["allan"]["n_samples"]) <= v.n_samples:
+        return v
+    src, res = best
+    b = _display(v.channel, res["noise"])
+    return v.model_copy(update={"bias_instability": b.bias_instability, "bias_instability_source": src,
+                                "bias_instability_samples": int(res["allan"]["n_samples"])})
 
 
 # ------------------------------------------------------------------------------------------- the rest

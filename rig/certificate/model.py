@@ -139,6 +139,9 @@ class NoiseValue(BaseModel):
     read_off_arw: float | None = None
     read_off_bias_instability: float | None = None
     bias_instability_tau: float | None = None
+    # where B comes from a longer quiet recording than the other figures (an earth stream): its result
+    bias_instability_source: str | None = None
+    bias_instability_samples: int | None = None
     n_samples: int
     segments: str
     # noise type of the first Allan section (shortest τ), e.g. "white noise (angle random walk)"

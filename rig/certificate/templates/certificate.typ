@@ -194,7 +194,9 @@ method, where a run used them, are named so.
   #text(size: 8pt)[Read at a slope, as the paper does (for comparison): #data.noise.values.map(v => [#v.channel
     N #withunit(v.at("read_off_arw", default: none), v.arw_unit), B #withunit(v.at("read_off_bias_instability", default: none), v.bias_unit)#if v.at("bias_instability_tau", default: none) != none [ at τ#sub[min] #sig(v.bias_instability_tau) s]]).join("; ").]
   #text(size: 8pt)[Dominant noise at the shortest τ: #data.noise.values.filter(v => v.at("short_tau_noise", default: none) != none).map(v => [#v.channel #v.short_tau_noise (τ #sig(v.short_tau_range.at(0))–#sig(v.short_tau_range.at(1)) s)]).join("; ").]
-  #text(size: 8pt)[Recording: #data.noise.values.first().segments.]
+  #text(size: 8pt)[Recording: #data.noise.values.first().segments.
+    #let longer = data.noise.values.filter(v => v.at("bias_instability_source", default: none) != none)
+    #if longer.len() > 0 [Bias instability from the longest quiet recording: #longer.map(v => [#v.channel #v.bias_instability_source (#v.bias_instability_samples samples)]).join("; ").]]
   #text(size: 8pt)[Convention: #data.noise.convention. U is the expanded uncertainty (k = 2); "<" is a
   95 % upper bound, with the τ that constrain it; a dash: the result holds no such term.
   #if data.noise.at("scaled_by", default: (:)).len() > 0 [In the certified scale factors of this certificate
