@@ -373,3 +373,14 @@ def test_bias_instability_comes_from_the_longest_quiet_recording(issued):
     b = [c for c in cert.conformity if c.quantity.startswith("bias instability")]
     assert b and all(c.value == next(v.bias_instability.value for v in cert.noise.values if v.channel == c.channel)
                      for c in b)
+
+
+def test_each_result_states_its_conditions(issued):
+    """ISO/IEC 17025 7.8.4.1 a: the temperature and the excitation of each result, not one temperature
+    range for all."""
+    cert, paths = issued
+    hjz = next(a for a in cert.results if a.channel == "HJZ")
+    assert "°C at the sensor" in hjz.primary.conditions and "rad per step, peak rate" in hjz.primary.conditions
+    assert hjz.secondary is not None and "quiet, the earth's rotation" in hjz.secondary.conditions
+    text = "".join(page.extract_text() for page in PdfReader(paths["pdf"]).pages)
+    assert "Conditions of each result" in text

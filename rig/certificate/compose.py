@@ -46,6 +46,7 @@ from analysis.uncertainty import type_a_component as _type_a_line
 from rig.calibration_context import CalibrationContext
 from rig.certificate.beyond import collect_beyond
 from rig.certificate.channels import channel_metadata, imu_sample_rate
+from rig.certificate.conditions import describe, result_temperature, step_excitation
 from rig.certificate.limits import Limits, verdict
 from rig.certificate.model import (
     AxisResult,
@@ -128,6 +129,9 @@ class _Collected:
     earth: list[tuple[str, EarthRotationResult]] = field(default_factory=list)
     gravity: dict[str, list[tuple[str, GravityResult]]] = field(default_factory=lambda: defaultdict(list))
     noise: dict[str, tuple[str, dict[str, Any]]] = field(default_factory=dict)  # kind -> (source, results)
+    # source → the temperature at the sensor while its data were recorded (mean, std)
+    temps: dict[str, tuple[float, float]] = field(default_factory=dict)
+    excitation: dict[str, str] = field(default_factory=dict)  # source → the step methods' excitation
     # every Allan analysis: (its recording's label, source, channel → result); B from the longest
     allans: list[tuple[str, str, dict[str, Any]]] = field(default_factory=list)
     # channel -> the latest multi-position scale factor (several orientations: the bias separated)
@@ -206,9 +210,12 @@ def _collect(runs: list[_Run]) -> _Collected:
                 continue
             data = load_run_json(run.path, path.relative_to(run.path), folder="results")
             src = _rel(run, path)
+            if method in CALIBRATION_METHODS and (temp := result_temperature(run, path)) is not None:
+                c.temps[src] = temp
             if method in ("tilt", "step"):
                 r = validated(StepCalibrationResult, data, path)
                 c.steps[f"{r.method}:{r.channel}"].append((src, r))
+                c.excitation[src] = step_excitation(r)
             elif method == "earth-rotation":
                 c.earth.append((src, validated(EarthRotationResult, data, path)))
             elif method == "gravity":
@@ -412,6 +419,17 @@ def _results(c: _Collected) -> tuple[list[AxisResult], list[MethodResult]]:
                                                     [(s, _gravity_as_sections(g)) for s, g in parts], ACC_UNIT))
     for channel, m in c.multi.items():
         by_channel[channel].append(m)
+    quiet = {"earth rotation": "quiet, the earth's rotation", "gravity": "quiet, local gravity",
+             "multi-position": "quiet, several orientations on the pier"}
+
+    def conditioned(m: MethodResult) -> MethodResult:
+        excitation = next((c.excitation[s] for s in m.sources if s in c.excitation),
+                          next((v for k, v in quiet.items() if m.method.startswith(k)), None))
+        return m.model_copy(update={"conditions": describe([c.temps[s] for s in m.sources if s in c.temps],
+                                                           excitation)})
+
+    by_channel = {ch: [conditioned(m) for m in ms] for ch, ms in by_channel.items()}
+    other = [conditioned(m) for m in other]
     axes = []
     for channel in CHANNELS:
         methods = by_channel.get(channel)

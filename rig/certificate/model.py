@@ -103,6 +103,7 @@ class MethodResult(BaseModel):
     indicative: str | None = None  # why no uncertainty is stated (a bias neither separated nor bounded)
     notes: list[str] = []
     sources: list[str]  # run_id/results/name.json
+    conditions: str = ""  # temperature at the sensor, excitation (ISO/IEC 17025 7.8.4.1 a)
 
 
 class AxisResult(BaseModel):

@@ -128,6 +128,8 @@ method, where a run used them, are named so.
 #text(size: 8pt)[Δ: primary − second method in the same unit; in brackets Δ divided by √(U₁² + U₂²)
 (|Δ/U#sub[c]| ≤ 1: the methods agree). #data.uncertainty_statement]
 
+#text(size: 8pt)[*Conditions of each result:* #data.results.map(a => (a.primary, a.secondary).filter(m => m != none and m.at("conditions", default: "") != "").map(m => [#a.channel #m.method: #m.conditions]).join("; ")).filter(x => x != none).join("; ").]
+
 #if data.not_calibrated.len() > 0 [ Connected but not calibrated in these runs: #data.not_calibrated.join(", ").]
 #for a in data.results {
   for m in (a.primary, a.secondary) {
