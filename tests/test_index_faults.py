@@ -41,7 +41,9 @@ TILT = """
                         - record: 20 s
       - analyze: {method: tilt, channel: HJY, segments: tilt/HJY/pos1}
       - record: 1 min
-      - analyze: {method: tilt, channel: HJY, segments: tilt/HJY/pos1, name: tilt-again}
+      # another result of the same steps, written after the lock has gone (HNX from the tilt: not a
+      # second scale factor of HJY, which the certificate would refuse to pool with the first)
+      - analyze: {method: accelerometer-tilt, channel: HNX, segments: tilt/HJY/pos1, name: tilt-again}
     """
 FIRST = "tilt-HJY-tilt_HJY_pos1"
 GARBAGE = b"this is no sqlite file\n" * 40
@@ -189,8 +191,9 @@ def test_repair_rebuilds_the_index_from_the_run_directories_and_keeps_certificat
     assert main(["show", str(run_dir), "--json"]) == 0
     shown = json.loads(capsys.readouterr().out)
     payload = json.loads((run_dir / "results" / f"{FIRST}.json").read_text())
+    again = json.loads((run_dir / "results" / "tilt-again.json").read_text())
     assert {(r["name"], r["value"]) for r in shown["results"]} == {
-        (FIRST, payload["scale_factor"]), ("tilt-again", payload["scale_factor"])}
+        (FIRST, payload["scale_factor"]), ("tilt-again", again["scale_factor"])}
 
     # a certificate, then the index is lost again: its number and certified values come back
     assert main(["certificate", str(run_dir)]) == 0
