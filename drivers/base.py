@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-import numpy as np
+if TYPE_CHECKING:  # the arrays are only annotated here: the channel list and the errors stay numpy-free
+    import numpy as np
 
 CHANNELS: tuple[str, ...] = ("HJX", "HJY", "HJZ", "HNX", "HNY", "HNZ")
 GYRO_CHANNELS: tuple[str, ...] = CHANNELS[:3]

@@ -11,10 +11,13 @@ after the procedure ended, or sooner if confirmed).
 from __future__ import annotations
 
 from collections.abc import Awaitable, Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from drivers.clock import Clock
-from rig.engine.journal import Journal
+if TYPE_CHECKING:
+    from drivers.clock import (
+        Clock,  # the kinds import the settle constants; the journal (and its events) only when a run writes
+    )
+    from rig.engine.journal import Journal
 
 COMMAND_TIMEOUT_S = 10.0  # loop seconds for one safe command (asyncio.timeout, not wait_for: 3.11 cancels)
 SETTLE_S = 5.0  # clock seconds a controller or table may take to show the state it was told

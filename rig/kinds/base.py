@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
-from drivers.clock import Clock
-from drivers.transport import SerialSettings
 from rig.config import InstrumentConfig, RigConfig
 
 if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.transport import SerialSettings
     from rig.engine.interlocks import Conditions
     from rig.engine.journal import Journal
     from rig.engine.recorder import Recorder
@@ -152,6 +152,8 @@ class Kind:
 
 def serial_settings(cfg: InstrumentConfig) -> SerialSettings:
     """pyserial line settings of an instrument."""
+    from drivers.transport import SerialSettings  # pyserial: when a driver is made, not for a plan
+
     s = cfg.serial
     return SerialSettings(baudrate=s.baudrate, bytesize=s.bytesize, parity=s.parity, stopbits=s.stopbits,
                           dtr=s.dtr, rts=s.rts)

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, Literal
 
-from drivers.clock import Clock
-from drivers.imu50 import IMU50
 from rig.config import InstrumentConfig, PositiveFrequency, RigConfig
 from rig.engine.errors import EngineError
 from rig.kinds.base import (
@@ -20,6 +18,8 @@ from rig.kinds.base import (
 )
 
 if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.imu50 import IMU50
     from rig.procedure.plan import Action
 
 CHECK_SECONDS = 2.0
@@ -53,6 +53,8 @@ async def run_check(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
 
 
 def make_driver(name: str, cfg: ImuConfig, url: str, clock: Clock) -> IMU50:
+    from drivers.imu50 import IMU50  # numpy: imported when a rig is opened, not when a plan is made
+
     return IMU50(name, url, serial_settings(cfg), clock, sample_rate=cfg.output_rate,
                  read_timeout=cfg.timeout)
 

@@ -3,13 +3,10 @@ simulator, expected position, and its safe state (stopped, read back idle)."""
 
 from __future__ import annotations
 
-import asyncio
 from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import Field
 
-from drivers.clock import Clock
-from drivers.zaber_table import ZaberTable
 from rig.config import InstrumentConfig, Length, PositiveLength, PositiveSpeed, RigConfig, StepDuration
 from rig.engine.safe_state import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
 from rig.kinds.base import (
@@ -28,6 +25,8 @@ from rig.kinds.base import (
 )
 
 if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.zaber_table import ZaberTable
     from rig.procedure.plan import Action
 
 TABLE_UNKNOWN = "table state unknown — check the rig"
@@ -200,6 +199,8 @@ def legacy_state(before: TableState | None, action: str, args: PlannedArgs) -> T
 # ----------------------------------------------------------------------------- safe state
 async def safe_state(table: Any, clock: Clock) -> str | None:
     """Stop the table and read it back idle; None when confirmed, else what stands in the way."""
+    import asyncio
+
     try:
         async with asyncio.timeout(COMMAND_TIMEOUT_S):
             await table.stop()
@@ -218,6 +219,8 @@ async def safe_state(table: Any, clock: Clock) -> str | None:
 
 # ----------------------------------------------------------------------------- wiring
 def make_driver(name: str, cfg: TableConfig, url: str, clock: Clock) -> ZaberTable:
+    from drivers.zaber_table import ZaberTable
+
     return ZaberTable(name, url, serial_settings(cfg), clock, device=cfg.device, axis=cfg.axis, timeout=cfg.timeout)
 
 

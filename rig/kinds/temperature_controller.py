@@ -3,16 +3,12 @@ driver, simulator, expected setpoint and chamber temperature, and its safe state
 
 from __future__ import annotations
 
-import asyncio
 import math
 from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import Field
 
 from drivers.base import InstrumentLinkLost
-from drivers.clock import Clock
-from drivers.modbus_controller import ModbusTemperatureController
-from drivers.sim.world import ThermalParams
 from rig.config import (
     InstrumentConfig,
     PlausibleTemperature,
@@ -41,6 +37,8 @@ from rig.kinds.base import (
 )
 
 if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.modbus_controller import ModbusTemperatureController
     from rig.procedure.plan import Action
 
 HEATER_UNKNOWN = "heater state unknown — check the rig"
@@ -216,6 +214,8 @@ def legacy_state(before: ControllerState | None, action: str, args: PlannedArgs)
 # ----------------------------------------------------------------------------- safe state
 async def safe_state(ctl: Any, clock: Clock) -> str | None:
     """Switch the heater off and read it back (run register stopped, output 0 %)."""
+    import asyncio
+
     try:
         async with asyncio.timeout(COMMAND_TIMEOUT_S):
             await ctl.heater_off()
@@ -255,6 +255,9 @@ async def _read(ctl: Any) -> Any:
 
 # ----------------------------------------------------------------------------- wiring
 def make_driver(name: str, cfg: ControllerConfig, url: str, clock: Clock) -> ModbusTemperatureController:
+    # pymodbus is imported when a rig is opened, not when a plan is made
+    from drivers.modbus_controller import ModbusTemperatureController
+
     m = cfg.modbus
     return ModbusTemperatureController(
         name, url, serial_settings(cfg), clock, profile=cfg.profile or "eurotherm3200",
@@ -263,6 +266,8 @@ def make_driver(name: str, cfg: ControllerConfig, url: str, clock: Clock) -> Mod
 
 
 def sim_settings(cfg: ControllerConfig, rig: RigConfig, kw: dict[str, Any]) -> None:
+    from drivers.sim.world import ThermalParams
+
     if cfg.profile:
         kw["controller_profile"] = cfg.profile
     if cfg.modbus is not None:

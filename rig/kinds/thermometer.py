@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, Literal
 
-from drivers.clock import Clock
-from drivers.metrahit import Metrahit
 from rig.config import InstrumentConfig, RigConfig
 from rig.kinds.base import (
     ActionArgs,
@@ -19,6 +17,8 @@ from rig.kinds.base import (
 )
 
 if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.metrahit import Metrahit
     from rig.procedure.plan import Action
 
 READ_SECONDS = 1.0
@@ -45,6 +45,8 @@ async def run_read(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
 
 
 def make_driver(name: str, cfg: ThermometerConfig, url: str, clock: Clock) -> Metrahit:
+    from drivers.metrahit import Metrahit
+
     return Metrahit(name, url, serial_settings(cfg), clock, codec=cfg.codec or "send_mode", timeout=cfg.timeout)
 
 
