@@ -19,11 +19,10 @@ import numpy as np
 from pydantic import BaseModel
 from scipy import signal
 
+from analysis.paper_settings import PAPER_LOWPASS_HZ, PAPER_OVERLAP, PAPER_SEGMENT_SECONDS
+
 Progress = Callable[[float], None]
 
-PAPER_SEGMENT_SECONDS = 163.84  # 2^14 samples at 100 Hz
-PAPER_OVERLAP = 0.7
-PAPER_LOWPASS_HZ = 49.0
 BATCH_SAMPLES = 1 << 21  # samples per batch of segments (16 MiB of float64)
 
 

@@ -12,10 +12,13 @@ from __future__ import annotations
 
 import fnmatch
 from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    from analysis.io import Piece, Segment
 
-from analysis.io import AnalysisInputError, Piece, Segment, require_live
+# the patterns and the segment choice are imported by the command line to build its parser; the data
+# side (numpy, and ObsPy through analysis.io) is imported by the functions that cut samples
 
 
 def select_segments(segments: Iterable[Segment], pattern: str) -> list[Segment]:
@@ -117,6 +120,10 @@ def span(segments: Sequence[Segment] | None, pattern: str | None = None) -> tupl
 
 def cut(pieces: Sequence[Piece], start: float, end: float) -> list[Piece]:
     """The parts of ``pieces`` inside ``[start, end)``."""
+    import numpy as np
+
+    from analysis.io import Piece
+
     out: list[Piece] = []
     # UNIX times near 1.7e9 s carry ~2.4e-7 s of float64 rounding (2.4e-5 samples at 100 Hz), so a
     # boundary meant to fall on a sample needs a tolerance well above that, here 1e-3 samples
@@ -143,6 +150,8 @@ def select_pieces(pieces: Sequence[Piece], segments: Sequence[Segment] | None, p
     Raises :class:`AnalysisInputError` when segments are given but none matches, or when no sample lies
     inside the matching windows.
     """
+    from analysis.io import AnalysisInputError
+
     if segments is None or pattern is None:
         return list(pieces)
     chosen = select_segments(segments, pattern)
@@ -159,6 +168,10 @@ def select_pieces(pieces: Sequence[Piece], segments: Sequence[Segment] | None, p
 
 def require_live_pieces(pieces: Sequence[Piece], channel: str) -> None:
     """Refuse an empty or constant ('nc') channel, looking at all its pieces together."""
+    import numpy as np
+
+    from analysis.io import AnalysisInputError, require_live
+
     if not pieces:
         raise AnalysisInputError(f"channel {channel}: no samples")
     require_live(np.concatenate([p.data for p in pieces]), channel)

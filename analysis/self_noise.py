@@ -18,6 +18,7 @@ from analysis.allan import AllanResult, DataType, Progress, TauSpec, allan_devia
 from analysis.io import AnalysisInputError, Piece, Segment, read_channel, require_live
 from analysis.noise_types import NoiseTypes, Quantity, identify_noise
 from analysis.ord import OperatingRange, operating_range
+from analysis.paper_settings import TEMPERATURE_SEGMENT_SECONDS
 from analysis.psd import (
     PAPER_LOWPASS_HZ,
     PAPER_OVERLAP,
@@ -35,7 +36,6 @@ from analysis.temperature_dependence import (
     TemperatureRecording,
     temperature_dependence,
 )
-from analysis.temperature_dependence import PAPER_SEGMENT_SECONDS as TEMPERATURE_SEGMENT_SECONDS
 
 Sources = Sequence[str | Path]
 

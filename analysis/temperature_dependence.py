@@ -16,10 +16,8 @@ import numpy as np
 from pydantic import BaseModel
 
 from analysis.bands import band_centres, band_edges, bin_statistics, nearest_centre
+from analysis.paper_settings import PAPER_CENTRES
 from analysis.psd import PsdResult
-
-PAPER_CENTRES = (0.125, 1.0, 8.0, 45.255)
-PAPER_SEGMENT_SECONDS = 40.96  # §2.4: 55-min recordings, 40.95 s segments (4096 samples at 100 Hz)
 
 
 class TemperatureRecording(BaseModel):
