@@ -17,7 +17,6 @@ from rig import (
     cli_validate,
 )
 from rig.cli_sim import register as register_sim
-from rig.engine.runstore import IndexUnavailable
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,12 +45,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except IndexUnavailable as exc:  # any command: a damaged or locked index in one line, never a traceback
-        print(f"rig {args.command}: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        # imported here, as the commands that use the index import it: the parser needs no pydantic
+        from rig.engine.runstore import IndexUnavailable
+
+        if not isinstance(exc, IndexUnavailable):
+            raise
+        # any command: a damaged or locked index in one line, never a traceback
+        print(f"rig {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -15,23 +15,23 @@ import math
 from collections.abc import Callable
 from fnmatch import fnmatchcase
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from pydantic import BaseModel
-
-from analysis.calibration_earth import BiasLimits, analyze_earth_rotation, analyze_gravity
-from analysis.calibration_step import StepTableOptions, analyze_step
-from analysis.calibration_tilt import analyze_tilt
-from analysis.io import AnalysisInputError
-from analysis.motion import DetectionOptions
-from analysis.results import SectionScaleFactor, StepCalibrationResult
-from analysis.selection import default_patterns
-from analysis.uncertainty import UncertaintyBudget
-from rig.calibration_context import CalibrationContext
-from rig.cli_analyze_common import add_inputs, note, print_json, select_run_segments
+from rig.cli_analyze_common import add_inputs, note, print_json
 from rig.cli_guard import guarded
 from rig.cli_types import accelerometer_channel, gyro_channel
-from rig.config import DEFAULT_SENSORS, DataSheet, load_sensors
-from rig.run_segments import is_run_dir, load_segments, power_on_before
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel
+
+    from analysis.calibration_earth import BiasLimits
+    from analysis.results import SectionScaleFactor, StepCalibrationResult
+    from analysis.uncertainty import UncertaintyBudget
+    from rig.calibration_context import CalibrationContext
+    from rig.config import DataSheet
+
+# the analyses (numpy, scipy, ObsPy) are imported by the handlers that run them, so that building the
+# parser, and every other command, starts without them
 
 DEG_H = math.pi / 180.0 / 3600.0  # 1 deg/h in rad/s
 
@@ -79,6 +79,8 @@ def _given(value: float | None, default: float) -> float:
 def _context(args: argparse.Namespace) -> CalibrationContext:
     """The calibration context of record: ``--rig FILE``, else the first run directory's own rig file,
     else the lab's default rig file. Options given on the command line override it."""
+    from rig.calibration_context import CalibrationContext
+
     if args.rig is not None:
         return CalibrationContext.from_file(args.rig)
     ctx = CalibrationContext.for_sources(list(args.files))
@@ -88,6 +90,12 @@ def _context(args: argparse.Namespace) -> CalibrationContext:
 
 # ------------------------------------------------------------------------------------------------ tilt
 def _run_tilt(args: argparse.Namespace) -> int:
+    from analysis.calibration_tilt import analyze_tilt
+    from analysis.io import AnalysisInputError
+    from analysis.motion import DetectionOptions
+    from analysis.selection import default_patterns
+    from rig.cli_analyze_common import select_run_segments
+
     geo_given = any(v is not None for v in (args.lever, args.height_mm, args.length_mm))
     if args.angle is not None and geo_given:
         raise AnalysisInputError("give either --angle or --lever/--height-mm/--length-mm, not both")
@@ -113,6 +121,10 @@ def _run_tilt(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------------ step
 def _run_step(args: argparse.Namespace) -> int:
+    from analysis.calibration_step import StepTableOptions, analyze_step
+    from analysis.selection import default_patterns
+    from rig.cli_analyze_common import select_run_segments
+
     sel = select_run_segments(args.files, args.segment, default_patterns("step", args.channel))
     ctx = _context(args)
     height_mm = _given(args.height_mm, ctx.accelerometer_step * 1e3)
@@ -129,6 +141,8 @@ def _run_step(args: argparse.Namespace) -> int:
 def _datasheet(args: argparse.Namespace) -> DataSheet:
     """The data sheet of the sensor model: ``--sensors FILE``, else the first run directory's own
     inventory, else the lab's (config/sensors.yaml)."""
+    from rig.config import DEFAULT_SENSORS, load_sensors
+
     if args.sensors is None:
         own = next((Path(f) / "sensors.yaml" for f in args.files if (Path(f) / "sensors.yaml").is_file()), None)
         args.sensors = own or DEFAULT_SENSORS
@@ -138,6 +152,8 @@ def _datasheet(args: argparse.Namespace) -> DataSheet:
 def _bias(args: argparse.Namespace, triad: str, override: float | None) -> BiasLimits | None:
     """The bias limits of a one-orientation result: the data sheet's, the command line's where it gives
     one (0: none known, so the result is indicative)."""
+    from analysis.calibration_earth import BiasLimits
+
     limits = _datasheet(args).bias_limits(triad)  # type: ignore[arg-type]
     if override is None:
         return limits
@@ -148,6 +164,8 @@ def _bias(args: argparse.Namespace, triad: str, override: float | None) -> BiasL
 
 def _since(args: argparse.Namespace, pattern: str) -> float | None:
     """When the run last (re)started before the selected data: the power-on the drift line counts from."""
+    from rig.run_segments import is_run_dir, load_segments, power_on_before
+
     for f in args.files:
         if is_run_dir(f):
             segs = [s for s in load_segments(f) if fnmatchcase(s.label, pattern)]
@@ -164,6 +182,11 @@ def _section_line(name: str, v: SectionScaleFactor, unit: str) -> str:
 
 
 def _run_earth(args: argparse.Namespace) -> int:
+    from analysis.calibration_earth import analyze_earth_rotation
+    from analysis.io import AnalysisInputError
+    from analysis.selection import default_patterns
+    from rig.cli_analyze_common import select_run_segments
+
     chans = tuple(c.strip() for c in args.channels.split(","))
     if len(chans) != 3 or not all(chans):
         raise AnalysisInputError(f"--channels needs three names (horizontal, horizontal, vertical), got {args.channels!r}")
@@ -194,6 +217,10 @@ def _run_earth(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------------ gravity
 def _run_gravity(args: argparse.Namespace) -> int:
+    from analysis.calibration_earth import analyze_gravity
+    from analysis.selection import default_patterns
+    from rig.cli_analyze_common import select_run_segments
+
     sel = select_run_segments(args.files, args.segment, default_patterns("gravity", args.channel))
     ctx = _context(args)
     ds = _datasheet(args)

@@ -17,12 +17,14 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
-from analysis.io import AnalysisInputError, Segment
 from analysis.selection import select_segments
-from rig.config import load_sensors
-from rig.run_segments import describe_labels, is_run_dir, load_segments, no_segments
+
+if TYPE_CHECKING:
+    from analysis.io import Segment
+
+# analysis.io brings ObsPy and numpy: imported where a command reads data, not when the parser is built
 
 
 def note(msg: str) -> None:
@@ -59,6 +61,9 @@ def select_run_segments(files: Sequence[str | Path], explicit: str | None, defau
     """The segments of the run directories among ``files`` and the pattern to apply: ``explicit``, else
     the first of ``defaults`` that matches. Refused when ``--segment`` is given without a run directory
     or when no pattern matches."""
+    from analysis.io import AnalysisInputError
+    from rig.run_segments import describe_labels, is_run_dir, load_segments, no_segments
+
     runs = [str(f) for f in files if is_run_dir(f)]
     if not runs:
         if explicit:
@@ -80,6 +85,9 @@ def run_scale(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Na
     the engine's analysis step uses it), so results are in SI and agree with the run's."""
 
     def handler(args: argparse.Namespace) -> int:
+        from rig.config import load_sensors
+        from rig.run_segments import is_run_dir
+
         if getattr(args, "scale", None) is None and getattr(args, "channel", None):
             runs = [f for f in args.files if is_run_dir(f) and (Path(f) / "run.json").is_file()]
             if runs:
@@ -95,6 +103,8 @@ def run_scale(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Na
 # ----------------------------------------------------------------------------------------- options
 def parse_taus(text: str) -> str | list[float]:
     """``octave``, ``log`` or a list of τ in seconds."""
+    from analysis.io import AnalysisInputError
+
     if text in ("octave", "log"):
         return text
     try:
@@ -108,6 +118,8 @@ def parse_taus(text: str) -> str | list[float]:
 
 def parse_floats(text: str, what: str) -> list[float]:
     """Numbers separated by commas (``what`` names the option in the refusal)."""
+    from analysis.io import AnalysisInputError
+
     try:
         return [float(t) for t in text.split(",") if t.strip()]
     except ValueError as exc:
@@ -124,6 +136,8 @@ def parse_time(text: str | None) -> float | None:
     if text is None:
         return None
     import obspy
+
+    from analysis.io import AnalysisInputError
 
     try:
         return float(obspy.UTCDateTime(text).timestamp)

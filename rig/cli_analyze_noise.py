@@ -17,31 +17,16 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from analysis.allan import AllanResult, allan_deviation
-from analysis.io import AnalysisInputError, Piece, Segment, read_channel, require_live
-from analysis.noise_types import NoiseTypes, identify_noise
-from analysis.ord import operating_range
-from analysis.psd import (
+from analysis.paper_settings import (
+    PAPER_CENTRES,
     PAPER_LOWPASS_HZ,
     PAPER_OVERLAP,
     PAPER_SEGMENT_SECONDS,
-    PsdResult,
-    peaks_and_comb,
-    welch_psd,
+    TEMPERATURE_SEGMENT_SECONDS,
 )
-from analysis.reference_compare import compare_with_self_noise, reference_psd
 from analysis.selection import default_patterns, pieces_in, split_recordings
-from analysis.self_noise import (
-    TemperatureSegment,
-    channel_quantity,
-    channel_unit,
-    load_pieces,
-    temperature_of_pieces,
-)
-from analysis.temperature_dependence import PAPER_CENTRES
-from analysis.temperature_dependence import PAPER_SEGMENT_SECONDS as TEMPERATURE_SEGMENT_SECONDS
 from rig.cli_analyze_common import (
     add_inputs,
     note,
@@ -55,8 +40,15 @@ from rig.cli_analyze_common import (
 )
 from rig.cli_guard import guarded
 from rig.cli_types import positive_number
-from rig.engine.progress import FractionProgress
-from rig.run_segments import describe_labels, is_run_dir, load_segments, segment_temperature
+
+if TYPE_CHECKING:
+    from analysis.allan import AllanResult
+    from analysis.io import Piece, Segment
+    from analysis.noise_types import NoiseTypes
+    from analysis.psd import PsdResult
+
+# the analyses (numpy, scipy, ObsPy) are imported by the functions that run them, so that building the
+# parser, and every other command, starts without them
 
 ONE_RECORDING_DEFAULTS = default_patterns("allan")  # as the engine: the ambient recording first
 DEFAULT_PATTERN = default_patterns("temperature")[0]  # noise/*: every temperature
@@ -66,6 +58,9 @@ INT32_FULL_SCALE = 2**31 - 1  # the recorder's clip level in counts
 def _by_recording(args: argparse.Namespace, method: str) -> list[tuple[str, list[Piece]]]:
     """The recordings to analyse, each with the pieces of ``args.channel`` inside its segments: one per
     label (and run) of the selection, or all of them pooled with ``--pool``; plain files are one."""
+    from analysis.self_noise import load_pieces
+    from rig.run_segments import describe_labels, is_run_dir, load_segments
+
     sel = select_run_segments(args.files, args.segment, ONE_RECORDING_DEFAULTS)
     if sel.pattern is None:
         return [("", load_pieces(args.files, args.channel, None))]
@@ -86,6 +81,8 @@ def _by_recording(args: argparse.Namespace, method: str) -> list[tuple[str, list
 
 def _load(args: argparse.Namespace, method: str) -> list[Piece]:
     """The pieces of one recording: refused where the selection holds several and --pool is not given."""
+    from analysis.io import AnalysisInputError
+
     recs = _by_recording(args, method)
     if len(recs) > 1:
         raise AnalysisInputError(f"{len(recs)} recordings match ({', '.join(n for n, _ in recs)}): name one "
@@ -128,6 +125,11 @@ def allan_json(res: AllanResult, nt: NoiseTypes) -> dict[str, Any]:
 
 
 def _allan_of(args: argparse.Namespace, name: str, pieces: list[Piece]) -> tuple[str, dict[str, Any], list[str]]:
+    from analysis.allan import allan_deviation
+    from analysis.noise_types import identify_noise
+    from analysis.self_noise import channel_quantity, channel_unit
+    from rig.engine.progress import FractionProgress
+
     unit = channel_unit(args.channel, args.scale)
     prog = FractionProgress(f"allan {args.channel}" + (f" {name}" if name else ""))
     res = allan_deviation([p.data for p in pieces], pieces[0].sampling_rate, taus=parse_taus(args.taus),
@@ -154,6 +156,10 @@ def _run_allan(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------- psd
 def _psd_of(args: argparse.Namespace, pieces: list[Piece], segment_seconds: float) -> PsdResult:
+    from analysis.psd import welch_psd
+    from analysis.self_noise import channel_unit
+    from rig.engine.progress import FractionProgress
+
     prog = FractionProgress(f"psd {args.channel}")
     res = welch_psd([p.data for p in pieces], pieces[0].sampling_rate, segment_seconds=segment_seconds,
                     overlap=args.overlap, lowpass_hz=parse_lowpass(args.lowpass), scale=args.scale or 1.0,
@@ -168,6 +174,8 @@ def _squared(unit: str, power: str = "²") -> str:
 
 
 def _psd_one(args: argparse.Namespace, name: str, pieces: list[Piece]) -> tuple[str, dict[str, Any], list[str]]:
+    from analysis.psd import peaks_and_comb
+
     res = _psd_of(args, pieces, args.segment_seconds)
     peaks, comb = peaks_and_comb(res, min_prominence_db=args.min_prominence)
     obj = {
@@ -199,6 +207,9 @@ def _run_psd(args: argparse.Namespace) -> int:
 
 # ----------------------------------------------------------------------------------- temperature
 def _recordings(args: argparse.Namespace) -> list[tuple[str, float, float | None, list[Piece]]]:
+    from analysis.io import AnalysisInputError, read_channel
+    from rig.run_segments import is_run_dir, segment_temperature
+
     explicit = parse_floats(args.temperatures, "--temperatures") if args.temperatures else None
     plain: list[tuple[str, float | None]] = []
     out: list[tuple[str, float, float | None, list[Piece]]] = []
@@ -228,6 +239,9 @@ def _recordings(args: argparse.Namespace) -> list[tuple[str, float, float | None
 
 
 def _run_temperature(args: argparse.Namespace) -> int:
+    from analysis.io import AnalysisInputError, Segment, require_live
+    from analysis.self_noise import TemperatureSegment, temperature_of_pieces
+
     recs = _recordings(args)
     if len(recs) < 2:
         raise AnalysisInputError("temperature dependence needs recordings at two or more temperatures")
@@ -256,6 +270,9 @@ def _run_temperature(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------- ord
 def _ord_one(args: argparse.Namespace, name: str, pieces: list[Piece]) -> tuple[str, dict[str, Any], list[str]]:
+    from analysis.ord import operating_range
+    from analysis.self_noise import channel_quantity
+
     psd = _psd_of(args, pieces, args.segment_seconds)
     if args.full_scale is not None:
         peak, source = args.full_scale, "--full-scale"
@@ -281,6 +298,9 @@ def _run_ord(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------------------- compare
 def _run_compare(args: argparse.Namespace) -> int:
+    from analysis.io import AnalysisInputError
+    from analysis.reference_compare import compare_with_self_noise, reference_psd
+
     pieces = _load(args, "psd")
     sensor = _psd_of(args, pieces, args.segment_seconds)
     for f in [*args.reference, args.inventory]:

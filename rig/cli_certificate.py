@@ -19,19 +19,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from analysis.io import AnalysisInputError
-from rig.engine.run_state import run_state
-from rig.engine.runstore import INDEX_WAIT_S
-from rig.history import History, drift_table, run_results
-from rig.run_input import inside, load_meta
-from rig.run_segments import is_run_dir
-from rig.yaml_source import DiagnosticError
+from rig.diagnostics import DiagnosticError
 
 if TYPE_CHECKING:
     from rig.certificate.model import Certificate
 
-# the certificate machinery (matplotlib, Typst, ObsPy) is imported when a certificate is made, not
-# whenever the `rig` command line starts
+# the certificate machinery (matplotlib, Typst, ObsPy) and the models the index and the run files are
+# read with (pydantic) are imported when a command needs them, not whenever the `rig` command line starts
 DEFAULT_TEMPLATE = Path(__file__).resolve().parent / "certificate" / "templates" / "certificate.typ"
 
 
@@ -43,18 +37,22 @@ def index_path(run_dirs: list[Path]) -> Path:
 def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_dir: Path | None = None,
                       limits_path: Path | None = None, template: Path = DEFAULT_TEMPLATE,
                       index: Path | None = None, provisional: bool = False, own_run: Path | None = None,
-                      index_wait: float = INDEX_WAIT_S) -> tuple[Certificate, dict[str, Path]]:
+                      index_wait: float | None = None) -> tuple[Certificate, dict[str, Path]]:
     """Compose, number, write and record one certificate; returns it and its files.
 
     A run still running or interrupted is refused unless ``provisional``; such a certificate is
     marked PROVISIONAL and enters no calibration history. ``own_run``: the run whose own last step
-    asks for this certificate (the engine's ``analyze: {method: certificate}``).
+    asks for this certificate (the engine's ``analyze: {method: certificate}``). ``index_wait``: how
+    long the index's lock is waited for (default the index's own, ``INDEX_WAIT_S``).
     """
     from rig.certificate.compose import Issue, compose, history_entries, issue_date
     from rig.certificate.limits import default_limits_path, load_limits
     from rig.certificate.render import write_certificate
+    from rig.history import History
+    from rig.run_input import inside
 
-    history = History(index or index_path(run_dirs), timeout=index_wait)
+    wait = {} if index_wait is None else {"timeout": index_wait}
+    history = History(index or index_path(run_dirs), **wait)
     if limits_path is None:
         from rig.certificate.compose import load_run
         from rig.config import load_sensors
@@ -76,6 +74,9 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
 
 
 def _runs_by_sensor(runs_dir: Path) -> dict[str, list[Path]]:
+    from rig.run_input import load_meta
+    from rig.run_segments import is_run_dir
+
     out: dict[str, list[Path]] = defaultdict(list)
     for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
         if is_run_dir(d) and (d / "run.json").is_file():
@@ -88,6 +89,8 @@ def _runs_by_sensor(runs_dir: Path) -> dict[str, list[Path]]:
 
 def _complete(run: Path) -> bool:
     """``--all`` leaves out a run that is still running or was interrupted, and says so."""
+    from rig.engine.run_state import run_state
+
     why = run_state(run).why_not_complete()
     if why is not None:
         print(f"rig certificate: {run} left out: {why} (--provisional takes it in)", file=sys.stderr)
@@ -105,6 +108,8 @@ def _has_calibration(run: Path) -> bool:
 
 
 def cmd_certificate(args: argparse.Namespace) -> int:
+    from analysis.io import AnalysisInputError
+
     try:
         if args.all is not None:
             if args.runs:
@@ -144,6 +149,8 @@ def cmd_certificate(args: argparse.Namespace) -> int:
 
 
 def cmd_history(args: argparse.Namespace) -> int:
+    from rig.history import History, drift_table, run_results
+
     index = args.runs_dir / "index.sqlite"
     if not index.is_file():
         print(f"rig history: error: {index}: no run index", file=sys.stderr)

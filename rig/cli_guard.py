@@ -7,10 +7,6 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from pydantic import ValidationError
-
-from analysis.io import AnalysisInputError
-
 
 def guarded(name: str, run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
     """Wrap an analysis handler: missing files and bad input name the file (or channel) and exit 2.
@@ -19,6 +15,10 @@ def guarded(name: str, run: Callable[[argparse.Namespace], int]) -> Callable[[ar
     """
 
     def handler(args: argparse.Namespace) -> int:
+        from pydantic import ValidationError
+
+        from analysis.io import AnalysisInputError
+
         files = [str(f) for f in getattr(args, "files", [])]
         for f in files:
             path = f.rsplit("@", 1)[0] if "@" in f and not Path(f).exists() else f

@@ -11,14 +11,16 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rig.config import DEFAULT_SENSORS, REPO_ROOT, load_sensors
-from rig.engine.runstore import RunIndex
-from rig.procedure.schema import ProcedureFile
-from rig.run_files import check_resumable
+from rig.diagnostics import DiagnosticError
+from rig.paths import DEFAULT_SENSORS, REPO_ROOT
 from rig.units import format_duration
-from rig.yaml_source import DiagnosticError, load_yaml, validate_model
+
+if TYPE_CHECKING:
+    from rig.engine.runstore import RunIndex
+
+# the models (pydantic) are imported by the commands that read files, so that the parser starts without them
 
 STATUSES = ("running", "completed", "aborted", "failed", "unsafe")
 DEFAULT_PROCEDURES = REPO_ROOT / "procedures"
@@ -41,6 +43,8 @@ def _table(rows: list[list[str]], header: list[str]) -> list[str]:
 # ---------------------------------------------------------------- sensors
 def sensors_data(path: Path) -> list[dict[str, Any]]:
     """Every unit of the inventory: serial, connected channels and scale factors."""
+    from rig.config import load_sensors
+
     inv = load_sensors(path)
     out = []
     for s in inv.sensors:
@@ -71,6 +75,9 @@ def cmd_sensors(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------- procedures
 def procedures_data(folder: Path) -> list[dict[str, Any]]:
     """Every procedure file of ``folder``: name, title, parameters (type, default, help), instruments."""
+    from rig.procedure.schema import ProcedureFile
+    from rig.yaml_source import load_yaml, validate_model
+
     out = []
     for path in sorted(folder.glob("*.yaml")):
         entry: dict[str, Any] = {"file": str(path)}
@@ -106,6 +113,8 @@ def cmd_procedures(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------- runs
 def _index(runs_dir: Path) -> RunIndex | None:
     path = runs_dir / "index.sqlite"
+    from rig.engine.runstore import RunIndex
+
     return RunIndex(path) if path.is_file() else None
 
 
@@ -151,6 +160,8 @@ def _find(run: str, runs_dir: Path) -> Path | None:
 
 def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
     """One run: its plan, how it ended and why, and its results."""
+    from rig.run_files import check_resumable
+
     files = check_resumable(run_dir)  # every file the run needs, read as untrusted input
     meta, plan = files.meta, files.plan
     index = _index(run_dir.parent) or _index(runs_dir)

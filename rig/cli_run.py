@@ -3,31 +3,27 @@
 from __future__ import annotations
 
 import argparse
-import asyncio
 import contextlib
 import os
 import signal
 import sys
 from collections.abc import Coroutine
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from drivers.virtual_time import run_virtual
-from rig.batch_file import load_batch
 from rig.cli_types import seed_number, speed_factor
 from rig.cli_validate import add_plan_arguments, print_diagnostics, resolve_plan
-from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig, load_sensors
-from rig.diagnostics import option_mark
-from rig.engine.engine import Engine
-from rig.engine.operator import Operator, ScriptedOperator, TerminalOperator
-from rig.engine.progress import ProgressPrinter
-from rig.engine.runlock import RunLock, RunLocked
-from rig.engine.runstore import IndexBusy, RunIndex
-from rig.engine.session import RunOutcome, last_completed, resume_run, space_problem, start_run
-from rig.procedure.plan import Plan, PromptArgs
-from rig.run_files import check_resumable
-from rig.run_summary import print_summary
-from rig.yaml_source import Diagnostic, DiagnosticError, Mark
+from rig.diagnostics import Diagnostic, DiagnosticError, Mark, option_mark
+from rig.paths import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG
+
+if TYPE_CHECKING:
+    from rig.engine.engine import Engine
+    from rig.engine.operator import Operator
+    from rig.engine.session import RunOutcome
+    from rig.procedure.plan import Plan
+
+# the models (pydantic) and the engine (numpy, ObsPy, the drivers) are imported by the commands that
+# run something, so that the parser, and every other command, starts without them
 
 # the exit status of a run by how it ended (README "Exit codes"); 2 is "invalid": refused before anything ran
 EXIT = {"completed": 0, "failed": 1, "invalid": 2, "interlock": 3, "unsafe": 4, "aborted": 130}
@@ -48,6 +44,8 @@ def end_reason(outcome: RunOutcome) -> str:
 
 
 def _prompts(plan: Plan, after: int = 0) -> list[tuple[str, list[str]]]:
+    from rig.procedure.plan import PromptArgs
+
     return [(a.args.message, list(a.args.choices)) for a in plan.actions
             if isinstance(a.args, PromptArgs) and a.index > after]
 
@@ -55,6 +53,8 @@ def _prompts(plan: Plan, after: int = 0) -> list[tuple[str, list[str]]]:
 def _operator(args: argparse.Namespace, prompts: list[tuple[str, list[str]]] | None = None, *,
               answers: Path | None = None, strict: bool = True) -> Operator:
     """Who answers the prompts; an answers file is checked against ``prompts`` here, before anything runs."""
+    from rig.engine.operator import ScriptedOperator, TerminalOperator
+
     prompts = prompts or []
     answers = answers or getattr(args, "answers", None)
     if answers:
@@ -71,6 +71,8 @@ def _operator(args: argparse.Namespace, prompts: list[tuple[str, list[str]]] | N
 
 
 def _sensor_error(sensor: str | None, sensors: Path) -> Diagnostic | None:
+    from rig.config import load_sensors
+
     if sensor:
         return None  # an unknown serial is reported by resolve_plan
     try:
@@ -81,6 +83,10 @@ def _sensor_error(sensor: str | None, sensors: Path) -> Diagnostic | None:
 
 
 def _runs_dir_error(runs_dir: Path, rig_path: Path) -> Diagnostic | None:
+    from rig.config import load_rig
+    from rig.engine.runstore import IndexBusy, RunIndex
+    from rig.engine.session import space_problem
+
     try:
         runs_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -98,6 +104,8 @@ def _runs_dir_error(runs_dir: Path, rig_path: Path) -> Diagnostic | None:
 
 def _install_signals(engine: Engine) -> None:
     # SIGUSR1 pauses and SIGUSR2 continues a running procedure (Ctrl-C aborts it safely).
+    import asyncio
+
     loop = asyncio.get_running_loop()
     try:
         loop.add_signal_handler(signal.SIGUSR1, engine.request_pause, "SIGUSR1")
@@ -108,6 +116,8 @@ def _install_signals(engine: Engine) -> None:
 
 
 def _report(outcome: RunOutcome) -> int:
+    from rig.run_summary import print_summary
+
     if outcome.status != "completed" or outcome.message:
         print(f"run {outcome.run_id} {end_reason(outcome)}", file=sys.stderr)
     print_summary(outcome.run_dir)  # results with U and verdicts, time, trips, deviations; then the paths
@@ -117,6 +127,10 @@ def _report(outcome: RunOutcome) -> int:
 def _run_on_loop(main: Coroutine[Any, Any, RunOutcome], *, simulated: bool, speed: float | None) -> RunOutcome:
     """A simulated rig runs on virtual time (capped at ``speed`` x real time if given), a real one
     on a plain asyncio loop."""
+    import asyncio
+
+    from drivers.virtual_time import run_virtual
+
     if simulated:
         return run_virtual(_terminable(main), speed=speed)
     return asyncio.run(_terminable(main))
@@ -126,6 +140,8 @@ async def _terminable(main: Coroutine[Any, Any, RunOutcome]) -> RunOutcome:
     """``main``, which a SIGTERM cancels until the engine takes the signal over (``_install_signals``):
     Python's default would end the process at once, the run's index row left 'running'. The session
     ends a run cancelled while it connects the rig as 'aborted', with its run_end."""
+    import asyncio
+
     task = asyncio.current_task()
     if task is not None:
         with contextlib.suppress(NotImplementedError, RuntimeError):  # not on this platform
@@ -147,6 +163,10 @@ def _rig_path(args: argparse.Namespace) -> Path:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Validate, then execute a procedure; prints the run directory."""
+    from rig.engine.operator import ScriptedOperator
+    from rig.engine.progress import ProgressPrinter
+    from rig.engine.session import start_run
+
     rig_path = _rig_path(args)
     try:
         plan, simulated, operator = _prepare(args, rig_path)
@@ -179,6 +199,8 @@ def _prepare(args: argparse.Namespace, rig_path: Path, answers: Path | None = No
              strict: bool = True) -> tuple[Plan, bool, Operator]:
     """Everything checked before a run starts: plan, sensor, rig, --speed, prompts and answers
     (``strict``: every answer must be taken by a prompt of this plan)."""
+    from rig.config import load_rig
+
     errors = [e for e in [_sensor_error(args.sensor, args.sensors)] if e is not None]
     try:
         plan, _ = resolve_plan(args, rig_path)
@@ -209,6 +231,13 @@ def _find_run(run: str, runs_dir: Path) -> Path:
 
 def cmd_resume(args: argparse.Namespace) -> int:
     """Continue a run whose process died, from its first step whose data did not reach the disk."""
+    from rig.config import load_rig
+    from rig.engine.operator import ScriptedOperator
+    from rig.engine.progress import ProgressPrinter
+    from rig.engine.runlock import RunLock, RunLocked
+    from rig.engine.session import last_completed, resume_run
+    from rig.run_files import check_resumable
+
     try:
         run_dir = _find_run(args.run, args.runs_dir)
         with RunLock(run_dir, "resume"):  # a run another process owns is refused as that, first
@@ -255,6 +284,11 @@ def cmd_resume(args: argparse.Namespace) -> int:
 
 def cmd_batch(args: argparse.Namespace) -> int:
     """Check every entry, then run them one after another; summary table; non-zero if any did not complete."""
+    from rig.batch_file import load_batch
+    from rig.engine.operator import ScriptedOperator
+    from rig.engine.progress import ProgressPrinter
+    from rig.engine.session import start_run
+
     try:
         entries = load_batch(args.file)
     except DiagnosticError as exc:

@@ -9,16 +9,16 @@ a fixed port is kept. SIGINT/SIGTERM stop every simulator cleanly.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import signal
 import sys
 from pathlib import Path
 
-from drivers.clock import ScaledClock
-from drivers.sim.rig_sim import SimulatedRig
 from rig.cli_types import speed_factor
-from rig.sim_rig import DEFAULT_SENSOR, rig_kwargs, sensor_truth
+
+# the simulators (numpy) are imported when the rig is served; the parser states the default unit in
+# words, tests/test_startup_imports.py checks it against rig.sim_rig.DEFAULT_SENSOR
+DEFAULT_SENSOR_HELP = "0083"
 
 
 def format_urls(urls: dict[str, str], as_json: bool) -> str:
@@ -30,6 +30,12 @@ def format_urls(urls: dict[str, str], as_json: bool) -> str:
 
 async def serve(args: argparse.Namespace) -> int:
     """Start the rig, print its URLs, serve until SIGINT/SIGTERM."""
+    import asyncio
+
+    from drivers.clock import ScaledClock
+    from drivers.sim.rig_sim import SimulatedRig
+    from rig.sim_rig import rig_kwargs, sensor_truth
+
     clock = ScaledClock(speed=args.speed)
     rig = SimulatedRig(clock, sensor_truth(args.sensor, args.sensors), **rig_kwargs(args.rig))
     stop = asyncio.Event()
@@ -54,6 +60,12 @@ async def serve(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Entry point of ``rig sim``."""
+    import asyncio
+
+    from rig.sim_rig import DEFAULT_SENSOR
+
+    if args.sensor is None:
+        args.sensor = DEFAULT_SENSOR
     if not args.speed > 0:
         print("rig sim: --speed must be > 0", file=sys.stderr)
         return 2
@@ -77,7 +89,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--rig", default=None, help="simulated rig file (default: config/rig.sim.yaml if present)")
     p.add_argument(
-        "--sensor", default=DEFAULT_SENSOR, help="serial of the simulated IMU50 (default: %(default)s)"
+        "--sensor", default=None, help=f"serial of the simulated IMU50 (default: {DEFAULT_SENSOR_HELP})"
     )
     p.add_argument(
         "--sensors", default=None, help="sensor inventory (default: config/sensors.yaml if present)"
@@ -91,7 +103,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _run_with_default_rig(args: argparse.Namespace) -> int:
     if args.rig is None:
         try:
-            from rig.config import DEFAULT_SIM_RIG
+            from rig.paths import DEFAULT_SIM_RIG
         except ImportError:
             DEFAULT_SIM_RIG = None  # type: ignore[assignment]  # noqa: N806
         if DEFAULT_SIM_RIG is not None and Path(DEFAULT_SIM_RIG).exists():

@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 from rig.cli_types import speed_factor
-from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig
-from rig.yaml_source import DiagnosticError
+from rig.diagnostics import DiagnosticError
+from rig.paths import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT
 
 #: a simulated run in the TUI is capped at this many times real time: fast, but a person can follow it
 DEFAULT_SIM_SPEED = 20.0
@@ -22,6 +22,8 @@ def _procedures_dir() -> Path:
 
 def cmd_tui(args: argparse.Namespace) -> int:
     """Open the TUI; exit 2 (no traceback) on a bad rig file or option."""
+    from rig.config import load_rig
+
     rig_path = args.rig or (DEFAULT_SIM_RIG if args.sim else DEFAULT_RIG)
     try:
         rig = load_rig(rig_path)

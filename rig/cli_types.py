@@ -10,8 +10,6 @@ import argparse
 import math
 from collections.abc import Callable
 
-from drivers.virtual_time import MIN_SPEED
-
 
 def positive_number(text: str) -> float:
     """A finite number above zero (``--speed``, ``--scale``)."""
@@ -27,6 +25,8 @@ def positive_number(text: str) -> float:
 def speed_factor(text: str) -> float:
     """``--speed``: simulated seconds per real second, at least ``MIN_SPEED`` (slower would be a run
     nobody sees end: ``--speed 1e-300`` was accepted and never finished)."""
+    from drivers.virtual_time import MIN_SPEED  # asyncio's modules: only when --speed is given
+
     value = positive_number(text)
     if value < MIN_SPEED:
         raise argparse.ArgumentTypeError(

@@ -5,11 +5,17 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, SensorSpec, load_rig_doc, load_sensors
-from rig.diagnostics import option_mark
-from rig.procedure import Plan, load_plan, parse_overrides
-from rig.yaml_source import Diagnostic, DiagnosticError
+from rig.diagnostics import Diagnostic, DiagnosticError, option_mark
+from rig.paths import DEFAULT_RIG, DEFAULT_SENSORS
+
+if TYPE_CHECKING:
+    from rig.config import SensorSpec
+    from rig.procedure import Plan
+
+# the models (pydantic) and the procedure resolver are imported when a plan is resolved, so that the
+# parser, and ``--help``, start without them
 
 
 def add_plan_arguments(p: argparse.ArgumentParser, *, rig_default: Path | None = DEFAULT_RIG,
@@ -25,6 +31,9 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, rig_default: Path | None =
 
 def resolve_plan(args: argparse.Namespace, rig_path: Path) -> tuple[Plan, SensorSpec | None]:
     """Load rig, sensor and procedure; raises DiagnosticError with every problem found."""
+    from rig.config import load_rig_doc, load_sensors
+    from rig.procedure import load_plan, parse_overrides
+
     diagnostics: list[Diagnostic] = []
     rig = rig_doc = None
     try:

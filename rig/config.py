@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     from analysis.calibration_earth import BiasLimits
 from rig.limits import Limits
 from rig.names import name_problem
+from rig.paths import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT
 from rig.units import CANONICAL, parse_quantity
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark, SourceDoc, load_yaml, validate_model
 
@@ -486,12 +487,6 @@ class SensorInventory(Strict):
         return self.nominal_gyro_scale_factor if channel in GYRO_CHANNELS else self.nominal_accelerometer_scale_factor
 
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_RIG = REPO_ROOT / "config" / "rig.yaml"
-DEFAULT_SIM_RIG = REPO_ROOT / "config" / "rig.sim.yaml"
-DEFAULT_SENSORS = REPO_ROOT / "config" / "sensors.yaml"
-
-
 def load_rig_doc(path: str | Path) -> tuple[RigConfig, SourceDoc]:
     """Load and validate a rig file, keeping its source marks."""
     doc = load_yaml(path)
@@ -537,6 +532,7 @@ __all__ = [
     "DEFAULT_SENSORS",
     "DEFAULT_SIM_RIG",
     "InstrumentConfig",
+    "REPO_ROOT",
     "RigConfig",
     "SensorInventory",
     "SensorSpec",
