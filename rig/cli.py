@@ -54,7 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         if not isinstance(exc, IndexUnavailable):
             raise
-        # any command: a damaged or locked index in one line, never a traceback
+        # any command: a damaged, locked or too new index in one line, never a traceback
         print(f"rig {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -3,6 +3,10 @@
 The index is a cache of the run directories (journal.jsonl, run.json, results/*.json are the record):
 a write waits for another process's lock at most ``timeout`` seconds, and whatever the index refuses
 is one of the :class:`IndexUnavailable` errors below, never a bare ``sqlite3`` one.
+
+The file carries the version of its layout (``PRAGMA user_version``, :data:`INDEX_VERSION`), checked
+when a store first opens it: an older file is migrated in place, in one transaction; a newer one,
+written by a later Sixcal, is refused (:class:`IndexTooNew`) rather than read or written wrongly.
 """
 
 from __future__ import annotations
@@ -63,6 +67,18 @@ def new_run_id(runs_dir: Path, procedure: str, sensor: str | None, when: datetim
     return run_id
 
 
+#: the layout of the index file (``PRAGMA user_version``) this code reads and writes. Version 1 is the
+#: layout written before the file had a version (the run store's tables below and the history's), so a
+#: file without one (``user_version`` 0) is of version 1 once it says so
+INDEX_VERSION = 1
+
+#: ``MIGRATIONS[n]``: the statements that take an index from version ``n`` to ``n + 1``, each run inside
+#: the one transaction of the migration. A new version adds its step here and raises INDEX_VERSION; a
+#: file with no table yet skips them (its stores create their tables as the latest version has them)
+MIGRATIONS: tuple[tuple[str, ...], ...] = (
+    (),  # 0 -> 1: the unversioned layout is version 1; the file only gets its number
+)
+
 #: how long an index access waits for another process's lock before it gives up (seconds)
 INDEX_WAIT_S = 30.0
 
@@ -81,6 +97,40 @@ class IndexDamaged(IndexUnavailable):
     """The index file is not a (whole) SQLite database."""
 
 
+class IndexTooNew(IndexUnavailable):
+    """The index file's layout is of a later version than this code knows."""
+
+
+def index_version(db: sqlite3.Connection) -> int:
+    """The layout version the open index file states (0: none, a file from before versions)."""
+    return int(db.execute("PRAGMA user_version").fetchone()[0])
+
+
+def _too_new(path: Path, version: int) -> IndexTooNew:
+    return IndexTooNew(f"{path} has index version {version}, newer than this Sixcal's {INDEX_VERSION}: it was "
+                       "written by a later Sixcal; use that one (this one neither reads nor changes it)")
+
+
+def migrate(db: sqlite3.Connection, path: Path) -> None:
+    """Bring the index open on ``db`` to :data:`INDEX_VERSION`: every step from its version on, and the
+    new version number, in one transaction that holds the write lock from the start (a process that
+    migrated it meanwhile leaves nothing to do); refuses a file newer than this code."""
+    db.execute("BEGIN IMMEDIATE")
+    try:
+        version = index_version(db)
+        if version > INDEX_VERSION:
+            raise _too_new(path, version)
+        if db.execute("SELECT count(*) FROM sqlite_master WHERE type = 'table'").fetchone()[0]:
+            for step in MIGRATIONS[version:INDEX_VERSION]:
+                for statement in step:
+                    db.execute(statement)
+        db.execute(f"PRAGMA user_version = {INDEX_VERSION:d}")
+    except BaseException:
+        db.rollback()
+        raise
+    db.commit()
+
+
 def index_error(path: Path, exc: sqlite3.Error, waited: float) -> IndexUnavailable:
     """The :class:`IndexUnavailable` of a ``sqlite3`` error on the index at ``path``."""
     code = getattr(exc, "sqlite_errorcode", None)
@@ -95,8 +145,9 @@ class SqliteStore:
     """A part of ``runs/index.sqlite`` with its own tables (``SCHEMA``); one short transaction per
     call, so several processes can share the file.
 
-    Nothing is opened until the first call, so making a store never fails; its tables are created
-    then. ``timeout``: the bounded wait for another process's lock, in seconds.
+    Nothing is opened until the first call, so making a store never fails; the file's version is
+    checked (an older file migrated) and the store's tables are created then. ``timeout``: the
+    bounded wait for another process's lock, in seconds.
     """
 
     SCHEMA = ""
@@ -116,6 +167,11 @@ class SqliteStore:
             db = sqlite3.connect(self.path, timeout=self.timeout)
             db.row_factory = sqlite3.Row
             if not self._ready:
+                version = index_version(db)
+                if version > INDEX_VERSION:
+                    raise _too_new(self.path, version)
+                if version < INDEX_VERSION:
+                    migrate(db, self.path)
                 db.executescript(self.SCHEMA)
                 self._ready = True
             with db:
