@@ -35,6 +35,11 @@ steps:
       steps:
         - include: {file: fog_tilt_table.yaml, with: {axis: "{axis}", steps: "{tilt_steps}"}}
   - include: {file: accel_step_table.yaml, with: {steps: "{accel_steps}"}}
+  # beyond the paper, from the same tilt and step runs: HNX and HNY from the tilt steps of the
+  # perpendicular gyro, and both triads' sensitivity matrices
+  - analyze: {method: accelerometer-tilt, channel: HNX, segments: "tilt/HJY/*", name: accelerometer-tilt-HNX}
+  - analyze: {method: accelerometer-tilt, channel: HNY, segments: "tilt/HJX/*", name: accelerometer-tilt-HNY}
+  - analyze: {method: cross-axis, segments: "tilt/*", name: cross-axis}
   - include: {file: earth_reference.yaml, with: {duration: "{earth}"}}
   - include: {file: multiposition.yaml, with: {duration: "{faces}"}}
   - include: {file: temperature_sweep.yaml, with: {temperatures: "{temperatures}", soak: "{soak}", noise: "{sweep_noise}"}}

@@ -95,6 +95,9 @@ def test_campaign_ends_in_a_certificate_and_a_summary(tmp_path, capsys):
     assert {b["channel"] for b in beyond["biases"]} == {"HJX", "HJY", "HJZ"}
     assert {b["channel"] for b in beyond["accelerometer_biases"]} == {"HNX", "HNY", "HNZ"}
     assert any(m["method"].startswith("gravity, multi-position") for m in beyond["matrices"])
+    # and from the tilt and step runs: both triads' matrices, HNX and HNY from the tilt steps
+    assert {m["triad"] for m in beyond["matrices"]} == {"gyro", "accelerometer"} and len(beyond["matrices"]) == 3
+    assert {a["channel"] for a in beyond["horizontal_accelerometers"]} == {"HNX", "HNY"}
     # the sweep's HJY tilt steps (bridge on the table, hot) are not pooled into the basement calibration
     assert channels["HJY"]["primary"]["n"] == 6 and channels["HNX"]["primary"]["n"] == 6
     assert all(v["short_tau_noise"] for v in data["noise"]["values"])
