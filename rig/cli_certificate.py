@@ -17,16 +17,17 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from analysis.io import AnalysisInputError
 from rig.certificate.issue import DEFAULT_TEMPLATE, issue_certificate
-from rig.engine.run_state import run_state
-from rig.history import History, drift_table, run_results
-from rig.run_input import load_meta
-from rig.run_segments import is_run_dir
-from rig.yaml_source import DiagnosticError
+from rig.diagnostics import DiagnosticError
+
+# the certificate machinery and the models the index and the run files are read with are imported
+# when a command needs them, not whenever the `rig` command line starts
 
 
 def _runs_by_sensor(runs_dir: Path) -> dict[str, list[Path]]:
+    from rig.run_input import load_meta
+    from rig.run_segments import is_run_dir
+
     out: dict[str, list[Path]] = defaultdict(list)
     for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
         if is_run_dir(d) and (d / "run.json").is_file():
@@ -39,6 +40,8 @@ def _runs_by_sensor(runs_dir: Path) -> dict[str, list[Path]]:
 
 def _complete(run: Path) -> bool:
     """``--all`` leaves out a run that is still running or was interrupted, and says so."""
+    from rig.engine.run_state import run_state
+
     why = run_state(run).why_not_complete()
     if why is not None:
         print(f"rig certificate: {run} left out: {why} (--provisional takes it in)", file=sys.stderr)
@@ -56,6 +59,8 @@ def _has_calibration(run: Path) -> bool:
 
 
 def cmd_certificate(args: argparse.Namespace) -> int:
+    from analysis.io import AnalysisInputError
+
     try:
         if args.all is not None:
             if args.runs:
@@ -96,6 +101,8 @@ def cmd_certificate(args: argparse.Namespace) -> int:
 
 
 def cmd_history(args: argparse.Namespace) -> int:
+    from rig.history import History, drift_table, run_results
+
     index = args.runs_dir / "index.sqlite"
     if not index.is_file():
         print(f"rig history: error: {index}: no run index", file=sys.stderr)

@@ -5,11 +5,17 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from rig.config import DEFAULT_RIG, DEFAULT_SENSORS, SensorSpec
-from rig.procedure import Plan
-from rig.procedure.from_files import resolve_files
-from rig.yaml_source import DiagnosticError
+from rig.diagnostics import DiagnosticError
+from rig.paths import DEFAULT_RIG, DEFAULT_SENSORS
+
+if TYPE_CHECKING:
+    from rig.config import SensorSpec
+    from rig.procedure import Plan
+
+# the models (pydantic) and the procedure resolver are imported when a plan is resolved, so that the
+# parser, and ``--help``, start without them
 
 
 def add_plan_arguments(p: argparse.ArgumentParser, *, rig_default: Path | None = DEFAULT_RIG,
@@ -25,6 +31,8 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, rig_default: Path | None =
 
 def resolve_plan(args: argparse.Namespace, rig_path: Path) -> tuple[Plan, SensorSpec | None]:
     """Load rig, sensor and procedure of the command line; raises DiagnosticError with every problem found."""
+    from rig.procedure.from_files import resolve_files
+
     return resolve_files(args.procedure, rig_path, sensors=args.sensors, sensor=args.sensor,
                          overrides=args.overrides)
 

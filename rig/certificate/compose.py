@@ -46,6 +46,7 @@ from analysis.uncertainty import type_a_component as _type_a_line
 from rig.calibration_context import CalibrationContext
 from rig.certificate.beyond import collect_beyond
 from rig.certificate.channels import channel_metadata, imu_sample_rate
+from rig.certificate.conditions import describe, result_temperature, step_excitation
 from rig.certificate.limits import Limits, verdict
 from rig.certificate.model import (
     AxisResult,
@@ -128,6 +129,11 @@ class _Collected:
     earth: list[tuple[str, EarthRotationResult]] = field(default_factory=list)
     gravity: dict[str, list[tuple[str, GravityResult]]] = field(default_factory=lambda: defaultdict(list))
     noise: dict[str, tuple[str, dict[str, Any]]] = field(default_factory=dict)  # kind -> (source, results)
+    # source → the temperature at the sensor while its data were recorded (mean, std)
+    temps: dict[str, tuple[float, float]] = field(default_factory=dict)
+    excitation: dict[str, str] = field(default_factory=dict)  # source → the step methods' excitation
+    # every Allan analysis: (its recording's label, source, channel → result); B from the longest
+    allans: list[tuple[str, str, dict[str, Any]]] = field(default_factory=list)
     # channel -> the latest multi-position scale factor (several orientations: the bias separated)
     multi: dict[str, MethodResult] = field(default_factory=dict)
 
@@ -204,9 +210,12 @@ def _collect(runs: list[_Run]) -> _Collected:
                 continue
             data = load_run_json(run.path, path.relative_to(run.path), folder="results")
             src = _rel(run, path)
+            if method in CALIBRATION_METHODS and (temp := result_temperature(run, path)) is not None:
+                c.temps[src] = temp
             if method in ("tilt", "step"):
                 r = validated(StepCalibrationResult, data, path)
                 c.steps[f"{r.method}:{r.channel}"].append((src, r))
+                c.excitation[src] = step_excitation(r)
             elif method == "earth-rotation":
                 c.earth.append((src, validated(EarthRotationResult, data, path)))
             elif method == "gravity":
@@ -215,17 +224,26 @@ def _collect(runs: list[_Run]) -> _Collected:
             elif method in _MULTIPOSITION:
                 c.multi.update(_multiposition(method, data, path, src))
             else:  # the latest run's analysis of each kind, each channel as its model wrote it
-                label, channels = _one_recording(validated(_ChannelResults, data, path))
+                parsed = validated(_ChannelResults, data, path)
+                label, channels = _one_recording(parsed)
                 model = _NOISE_MODELS[method]
                 where = f"recordings.{label}." if label else "results."
-                c.noise[method] = (src, {ch: validated(model, v, path, f"{where}{ch}.").model_dump(mode="json")
-                                         for ch, v in channels.items()})
+                part = (src, {ch: validated(model, v, path, f"{where}{ch}.").model_dump(mode="json")
+                              for ch, v in channels.items()})
+                if method == "allan":
+                    c.allans.append((parsed.selection or "", *part))
+                    # the self-noise recording's, where there is one: a quiet earth stream is for B only
+                    if not (parsed.selection or "").startswith("noise/") and any(
+                            sel.startswith("noise/") for sel, _, _ in c.allans[:-1]):
+                        continue
+                c.noise[method] = part
     return c
 
 
 class _ChannelResults(BaseModel):
     results: dict[str, dict[str, Any]]
     recordings: dict[str, dict[str, dict[str, Any]]] | None = None  # label → channel → result, analysed apart
+    selection: str | None = None  # the recording's label
 
 
 #: the methods whose results a certificate is made of (besides the noise analyses)
@@ -401,6 +419,17 @@ def _results(c: _Collected) -> tuple[list[AxisResult], list[MethodResult]]:
                                                     [(s, _gravity_as_sections(g)) for s, g in parts], ACC_UNIT))
     for channel, m in c.multi.items():
         by_channel[channel].append(m)
+    quiet = {"earth rotation": "quiet, the earth's rotation", "gravity": "quiet, local gravity",
+             "multi-position": "quiet, several orientations on the pier"}
+
+    def conditioned(m: MethodResult) -> MethodResult:
+        excitation = next((c.excitation[s] for s in m.sources if s in c.excitation),
+                          next((v for k, v in quiet.items() if m.method.startswith(k)), None))
+        return m.model_copy(update={"conditions": describe([c.temps[s] for s in m.sources if s in c.temps],
+                                                           excitation)})
+
+    by_channel = {ch: [conditioned(m) for m in ms] for ch, ms in by_channel.items()}
+    other = [conditioned(m) for m in other]
     axes = []
     for channel in CHANNELS:
         methods = by_channel.get(channel)
@@ -520,7 +549,21 @@ def _noise(c: _Collected) -> NoiseSection:
             except (ValueError, IndexError) as exc:  # arrays of the model's types that do not fit together
                 raise CertificateInputError(f"{src}: the {kind} result cannot be used: "
                                             f"{str(exc).splitlines()[0]}") from None
+    out.values = [_longest_b(v, c.allans) for v in out.values]
     return out
+
+
+def _longest_b(v: NoiseValue, allans: list[tuple[str, str, dict[str, Any]]]) -> NoiseValue:
+    """The bias instability from the longest quiet recording of the channel (the earth streams: a
+    self-noise hour ends at τ where the Allan deviation still falls as τ^-1/2)."""
+    best = max(((src, res[v.channel]) for _, src, res in allans if v.channel in res),
+               key=lambda p: int(p[1]["allan"]["n_samples"]), default=None)
+    if best is None or int(best[1]["allan"]["n_samples"]) <= v.n_samples:
+        return v
+    src, res = best
+    b = _display(v.channel, res["noise"])
+    return v.model_copy(update={"bias_instability": b.bias_instability, "bias_instability_source": src,
+                                "bias_instability_samples": int(res["allan"]["n_samples"])})
 
 
 # ------------------------------------------------------------------------------------------- the rest

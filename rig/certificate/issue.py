@@ -10,10 +10,6 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rig.engine.runstore import INDEX_WAIT_S
-from rig.history import History
-from rig.run_input import inside
-
 if TYPE_CHECKING:
     from rig.certificate.model import Certificate
 
@@ -28,21 +24,25 @@ def index_path(run_dirs: list[Path]) -> Path:
 def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_dir: Path | None = None,
                       limits_path: Path | None = None, template: Path = DEFAULT_TEMPLATE,
                       index: Path | None = None, provisional: bool = False, own_run: Path | None = None,
-                      index_wait: float = INDEX_WAIT_S, lab_path: Path | None = None,
+                      index_wait: float | None = None, lab_path: Path | None = None,
                       ) -> tuple[Certificate, dict[str, Path]]:
     """Compose, number, write and record one certificate; returns it and its files.
 
     A run still running or interrupted is refused unless ``provisional``; such a certificate is
     marked PROVISIONAL and enters no calibration history. ``own_run``: the run whose own last step
-    asks for this certificate (the engine's ``analyze: {method: certificate}``).
+    asks for this certificate (the engine's ``analyze: {method: certificate}``). ``index_wait``: how
+    long the index's lock is waited for (default the index's own, ``INDEX_WAIT_S``).
     """
-    # the certificate machinery (matplotlib, Typst, ObsPy) is imported when a certificate is made, not
-    # whenever the `rig` command line starts
+    # the certificate machinery (matplotlib, Typst, ObsPy) and the models (pydantic) are imported when a
+    # certificate is made, not whenever the `rig` command line starts
     from rig.certificate.compose import Issue, compose, history_entries, issue_date
     from rig.certificate.limits import default_limits_path, load_limits
     from rig.certificate.render import write_certificate
+    from rig.history import History
+    from rig.run_input import inside
 
-    history = History(index or index_path(run_dirs), timeout=index_wait)
+    wait = {} if index_wait is None else {"timeout": index_wait}
+    history = History(index or index_path(run_dirs), **wait)
     if limits_path is None:
         from rig.certificate.compose import load_run
         from rig.config import load_sensors

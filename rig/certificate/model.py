@@ -103,6 +103,7 @@ class MethodResult(BaseModel):
     indicative: str | None = None  # why no uncertainty is stated (a bias neither separated nor bounded)
     notes: list[str] = []
     sources: list[str]  # run_id/results/name.json
+    conditions: str = ""  # temperature at the sensor, excitation (ISO/IEC 17025 7.8.4.1 a)
 
 
 class AxisResult(BaseModel):
@@ -139,6 +140,9 @@ class NoiseValue(BaseModel):
     read_off_arw: float | None = None
     read_off_bias_instability: float | None = None
     bias_instability_tau: float | None = None
+    # where B comes from a longer quiet recording than the other figures (an earth stream): its result
+    bias_instability_source: str | None = None
+    bias_instability_samples: int | None = None
     n_samples: int
     segments: str
     # noise type of the first Allan section (shortest τ), e.g. "white noise (angle random walk)"

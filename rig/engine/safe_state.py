@@ -10,11 +10,13 @@ ended, or sooner if confirmed).
 from __future__ import annotations
 
 from collections.abc import Awaitable, Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from drivers.clock import Clock
-from rig.engine.journal import Journal
 from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, POLL_S, SETTLE_S, settled
+
+if TYPE_CHECKING:  # the journal (and its events) only when a run writes
+    from drivers.clock import Clock
+    from rig.engine.journal import Journal
 
 RETRY_PAUSES_S = (1.0, 2.0, 5.0, 10.0, 30.0)  # clock seconds between heater-off retries, then every 30 s
 UNSAFE_GRACE_S = 60.0  # clock seconds of retries a run gives an unconfirmed heater before closing its links

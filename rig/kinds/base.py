@@ -10,14 +10,16 @@ from __future__ import annotations
 
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
-from drivers.clock import Clock
-from drivers.transport import SerialSettings
 from rig.config import InstrumentConfig, RigConfig
 from rig.kinds.ports import Action, RunContext
+
+if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.transport import SerialSettings
 
 
 class ActionArgs(BaseModel):
@@ -125,6 +127,8 @@ class Kind:
 
 def serial_settings(cfg: InstrumentConfig) -> SerialSettings:
     """pyserial line settings of an instrument."""
+    from drivers.transport import SerialSettings  # pyserial: when a driver is made, not for a plan
+
     s = cfg.serial
     return SerialSettings(baudrate=s.baudrate, bytesize=s.bytesize, parity=s.parity, stopbits=s.stopbits,
                           dtr=s.dtr, rts=s.rts)

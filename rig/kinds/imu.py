@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from drivers.clock import Clock
-from drivers.imu50 import IMU50
 from rig.config import InstrumentConfig, PositiveFrequency, RigConfig
 from rig.kinds.base import (
     Action,
@@ -19,6 +17,10 @@ from rig.kinds.base import (
     serial_settings,
 )
 from rig.kinds.errors import EngineError
+
+if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.imu50 import IMU50
 
 CHECK_SECONDS = 2.0
 DEFAULT_SAMPLE_RATE = 100.0  # Hz: the IMU50's output rate when the rig file states none
@@ -51,6 +53,8 @@ async def run_check(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
 
 
 def make_driver(name: str, cfg: ImuConfig, url: str, clock: Clock) -> IMU50:
+    from drivers.imu50 import IMU50  # numpy: imported when a rig is opened, not when a plan is made
+
     return IMU50(name, url, serial_settings(cfg), clock, sample_rate=cfg.output_rate,
                  read_timeout=cfg.timeout)
 

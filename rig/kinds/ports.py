@@ -7,12 +7,14 @@ reaches the run's journal and recorder through the small interfaces below.
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from pydantic import BaseModel
 
-from drivers.clock import Clock
 from rig.config import RigConfig
+
+if TYPE_CHECKING:
+    from drivers.clock import Clock
 
 
 class Journal(Protocol):

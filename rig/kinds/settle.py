@@ -8,9 +8,11 @@ state back with :func:`settled`; the engine's retry of an unconfirmed safe state
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from drivers.clock import Clock
+if TYPE_CHECKING:
+    from drivers.clock import Clock
+
 
 COMMAND_TIMEOUT_S = 10.0  # loop seconds for one safe command (asyncio.timeout, not wait_for: 3.11 cancels)
 SETTLE_S = 5.0  # clock seconds a controller or table may take to show the state it was told

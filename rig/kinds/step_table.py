@@ -3,13 +3,10 @@ simulator, expected position, and its safe state (stopped, read back idle)."""
 
 from __future__ import annotations
 
-import asyncio
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import Field
 
-from drivers.clock import Clock
-from drivers.zaber_table import ZaberTable
 from rig.config import InstrumentConfig, Length, PositiveLength, PositiveSpeed, RigConfig, StepDuration
 from rig.kinds.base import (
     Action,
@@ -27,6 +24,10 @@ from rig.kinds.base import (
     serial_settings,
 )
 from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
+
+if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.zaber_table import ZaberTable
 
 TABLE_UNKNOWN = "table state unknown — check the rig"
 DEFAULT_SPEED = 1e-3  # m/s, when the rig file gives none
@@ -198,6 +199,8 @@ def legacy_state(before: TableState | None, action: str, args: PlannedArgs) -> T
 # ----------------------------------------------------------------------------- safe state
 async def safe_state(table: Any, clock: Clock) -> str | None:
     """Stop the table and read it back idle; None when confirmed, else what stands in the way."""
+    import asyncio
+
     try:
         async with asyncio.timeout(COMMAND_TIMEOUT_S):
             await table.stop()
@@ -216,6 +219,8 @@ async def safe_state(table: Any, clock: Clock) -> str | None:
 
 # ----------------------------------------------------------------------------- wiring
 def make_driver(name: str, cfg: TableConfig, url: str, clock: Clock) -> ZaberTable:
+    from drivers.zaber_table import ZaberTable
+
     return ZaberTable(name, url, serial_settings(cfg), clock, device=cfg.device, axis=cfg.axis, timeout=cfg.timeout)
 
 

@@ -3,15 +3,12 @@ driver, simulator, expected setpoint and chamber temperature, and its safe state
 
 from __future__ import annotations
 
-import asyncio
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import Field
 
 from drivers.base import InstrumentLinkLost
-from drivers.clock import Clock
-from drivers.modbus_controller import ModbusTemperatureController
 from rig.config import (
     InstrumentConfig,
     PlausibleTemperature,
@@ -39,6 +36,10 @@ from rig.kinds.base import (
 )
 from rig.kinds.errors import EngineError
 from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
+
+if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.modbus_controller import ModbusTemperatureController
 
 HEATER_UNKNOWN = "heater state unknown — check the rig"
 ZERO_OUTPUT_PCT = 0.05  # below one count of a x10-scaled output register
@@ -213,6 +214,8 @@ def legacy_state(before: ControllerState | None, action: str, args: PlannedArgs)
 # ----------------------------------------------------------------------------- safe state
 async def safe_state(ctl: Any, clock: Clock) -> str | None:
     """Switch the heater off and read it back (run register stopped, output 0 %)."""
+    import asyncio
+
     try:
         async with asyncio.timeout(COMMAND_TIMEOUT_S):
             await ctl.heater_off()
@@ -252,6 +255,9 @@ async def _read(ctl: Any) -> Any:
 
 # ----------------------------------------------------------------------------- wiring
 def make_driver(name: str, cfg: ControllerConfig, url: str, clock: Clock) -> ModbusTemperatureController:
+    # pymodbus is imported when a rig is opened, not when a plan is made
+    from drivers.modbus_controller import ModbusTemperatureController
+
     m = cfg.modbus
     return ModbusTemperatureController(
         name, url, serial_settings(cfg), clock, profile=cfg.profile or "eurotherm3200",

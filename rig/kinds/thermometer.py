@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from drivers.clock import Clock
-from drivers.metrahit import Metrahit
 from rig.config import InstrumentConfig, RigConfig
 from rig.kinds.base import (
     Action,
@@ -18,6 +16,10 @@ from rig.kinds.base import (
     RunContext,
     serial_settings,
 )
+
+if TYPE_CHECKING:
+    from drivers.clock import Clock
+    from drivers.metrahit import Metrahit
 
 READ_SECONDS = 1.0
 
@@ -43,6 +45,8 @@ async def run_read(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
 
 
 def make_driver(name: str, cfg: ThermometerConfig, url: str, clock: Clock) -> Metrahit:
+    from drivers.metrahit import Metrahit
+
     return Metrahit(name, url, serial_settings(cfg), clock, codec=cfg.codec or "send_mode", timeout=cfg.timeout)
 
 
