@@ -23,6 +23,7 @@ from analysis.io import AnalysisInputError
 from rig.engine.run_state import run_state
 from rig.engine.runstore import INDEX_WAIT_S
 from rig.history import History, drift_table, run_results
+from rig.result_text import value_text
 from rig.run_input import inside, load_meta
 from rig.run_segments import is_run_dir
 from rig.yaml_source import DiagnosticError
@@ -160,22 +161,20 @@ def cmd_history(args: argparse.Namespace) -> int:
     if per_run:
         print(f"\nanalysis results of the runs of sensor {args.serial} (U, k = 2):")
         for r in per_run:
-            u = "" if r["uncertainty"] is None else f" ± {r['uncertainty']:.1f}"
-            print(f"  {r['started'][:19]}  {r['run_id']:<48} {r['channel'] or '':<4} {r['name']:<32} "
-                  f"{r['value']:.1f}{u} {r['unit'] or ''}")
+            print(f"  {r['started'][:19]}  {r['run_id']:<48} {r['name']:<32} {r['text']}")
     return 0
 
 
 def _print_calibrations(serial: str, rows: list[dict]) -> None:
     print(f"sensor {serial}: certified scale factors (U, k = 2), drift from the calibration before")
-    print(f"{'ended':<11} {'certificate':<16} {'axis':<5} {'method':<12} {'scale factor ± U':>22} "
+    print(f"{'ended':<11} {'certificate':<16} {'axis':<5} {'method':<26} {'scale factor ± U':>22} "
           f"{'drift':>10} {'per year':>10} {'drift/Uc':>9}")
     for r in rows:
         drift = "" if r.get("drift") is None else f"{r['drift']:+10.1f}"
         per_year = "" if r.get("drift_per_year") is None else f"{r['drift_per_year']:+10.1f}"
         en = "" if r.get("drift_en") is None else f"{r['drift_en']:+9.2f}"
-        value = f"{r['scale_factor']:.1f} ± {r['expanded_uncertainty']:.1f}"
-        print(f"{r['calibration_end'][:10]:<11} {r['certificate']:<16} {r['channel']:<5} {r['method']:<12} "
+        value = value_text(r["scale_factor"], r["expanded_uncertainty"])
+        print(f"{r['calibration_end'][:10]:<11} {r['certificate']:<16} {r['channel']:<5} {r['method']:<26} "
               f"{value:>22} {drift:>10} {per_year:>10} {en:>9}")
 
 

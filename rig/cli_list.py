@@ -15,7 +15,9 @@ from typing import Any
 
 from rig.config import DEFAULT_SENSORS, REPO_ROOT, load_sensors
 from rig.engine.runstore import RunIndex
+from rig.noise_text import noise_texts, run_limits
 from rig.procedure.schema import ProcedureFile
+from rig.result_text import row_payload, shown_of_row
 from rig.run_files import check_resumable
 from rig.units import format_duration
 from rig.yaml_source import DiagnosticError, load_yaml, validate_model
@@ -163,10 +165,26 @@ def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
         "started": row["started"] if row else None, "ended": row["ended"] if row else None,
         "plan": {"procedure": plan.procedure, "title": plan.title, "parameters": plan.parameters,
                  "steps": plan.last_index, "duration_s": plan.total_duration},
-        "results": [{"name": r["name"], "channel": r["channel"], "value": r["value"],
-                     "uncertainty": r["uncertainty"], "unit": r["unit"]} for r in results],
+        "results": _results(run_dir, results),
         "result_files": sorted(p.name for p in (run_dir / "results").glob("*.json")),
     }
+
+
+def _results(run_dir: Path, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each scale factor of the run's results with its U, and each channel's noise figures."""
+    out: list[dict[str, Any]] = []
+    limits = None
+    for r in rows:
+        shown = shown_of_row(r)
+        out += [{"name": r["name"], "channel": s.channel, "value": s.value, "uncertainty": s.expanded,
+                 "unit": s.unit, "text": s.text()} for s in shown]
+        payload = row_payload(r) if not shown else None
+        if payload is not None:
+            limits = limits or run_limits(run_dir)
+            texts = noise_texts(payload, limits) or [f"{r['channel'] or ''}: curves, in results/{r['name']}.json"]
+            out += [{"name": r["name"], "channel": text.split()[0].rstrip(":"), "value": None, "uncertainty": None,
+                     "unit": None, "text": text} for text in texts]
+    return out
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -189,11 +207,9 @@ def cmd_show(args: argparse.Namespace) -> int:
              f"status    {d['status']}" + (f": {d['reason']}" if d["reason"] else ""),
              f"started   {d['started']}   ended {d['ended']}"]
     if d["results"]:
-        lines.append("results")
-        lines += ["  " + line for line in _table(
-            [[r["name"], r["channel"] or "", "" if r["value"] is None else f"{r['value']:.6g}",
-              "" if r["uncertainty"] is None else f"± {r['uncertainty']:.3g}", r["unit"] or ""] for r in d["results"]],
-            ["name", "channel", "value", "U", "unit"])]
+        lines.append("results (± expanded U)")
+        lines += ["  " + line for line in _table([[r["name"], r["text"]] for r in d["results"]],
+                                                 ["name", "result"])]
     else:
         lines.append("results   none")
     return _emit(args, d, lines)

@@ -17,6 +17,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from rig.engine.runstore import RunIndex, SqliteStore
+from rig.result_text import shown_of_row
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS certificate_numbers (
@@ -109,9 +110,16 @@ class History(SqliteStore):
 
 
 def run_results(index: str | Path, serial: str) -> list[dict[str, Any]]:
-    """Every scale-factor result of every run of ``serial`` that the engine stored in the run store's
-    ``results`` table (certified or not), oldest run first."""
-    return RunIndex(index).scale_factors(serial)
+    """Every scale factor of every run of ``serial`` that the engine stored in the run store's
+    ``results`` table (certified or not), oldest run first, as :func:`rig.result_text.shown_of_row`
+    shows it (one row per channel: a multi-position result has three)."""
+    out = []
+    for r in RunIndex(index).scale_factors(serial):
+        for s in shown_of_row(r):
+            out.append({"run_id": r["run_id"], "procedure": r["procedure"], "started": r["started"],
+                        "name": r["name"], "channel": s.channel, "value": s.value, "uncertainty": s.expanded,
+                        "unit": s.unit, "text": s.text()})
+    return out
 
 
 def number_of(certificate: str) -> int:

@@ -39,6 +39,8 @@ from rig.engine.events import (
     utc_text,
 )
 from rig.engine.journal import read_journal
+from rig.noise_text import noise_texts, run_limits
+from rig.result_text import shown_results
 from rig.run_segments import describe_labels
 
 RECORDING_FIELDS = ("frames", "dropped", "corrupted", "gaps")
@@ -129,20 +131,6 @@ def _duration(seconds: float) -> str:
     return (f"{d}d " if d else "") + f"{h}:{m:02d}:{s:02d}"
 
 
-def _limits(run_dir: Path) -> Any:
-    """The limits of the run's sensor model, or None when there are none (no verdict then)."""
-    from rig.certificate.limits import default_limits_path, load_limits
-    from rig.config import load_sensors
-
-    try:
-        inv = run_dir / "sensors.yaml"
-        model = load_sensors(inv).model if inv.is_file() else "IMU50"
-        path = default_limits_path(model)
-        return load_limits(path) if path.is_file() else None
-    except Exception:  # noqa: BLE001 - a summary never fails a run that has ended
-        return None
-
-
 def _verdict(limits: Any, channel: str, value: float, expanded: float | None) -> str:
     from rig.certificate.limits import verdict
 
@@ -154,54 +142,40 @@ def _verdict(limits: Any, channel: str, value: float, expanded: float | None) ->
     return verdict(value, lim.nominal - half, lim.nominal + half, w).upper()
 
 
-def _fmt(value: float, expanded: float | None) -> str:
-    if expanded is None or expanded <= 0:
-        return f"{value:.6g}"
-    digits = max(0, -int(f"{expanded:e}".split("e")[1]) + 1)  # U to two significant digits
-    return f"{value:.{digits}f} ± {expanded:.{digits}f}"
+def _payload(run_dir: Path, res: dict[str, Any]) -> dict[str, Any] | None:
+    """The content of the result file the journal names, None if it cannot be read."""
+    try:
+        data = json.loads((run_dir / str(res.get("file"))).read_text())
+    except (OSError, TypeError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
 
 
-def _result_line(run_dir: Path, ev: Analysis, limits: Any) -> str:
+def _result_lines(run_dir: Path, ev: Analysis, limits: Any) -> list[str]:
     res = ev.result or {}
     name = str(res.get("name") or ev.method)
     if ev.status != "ok":
-        return f"  {name:<34} {ev.status.upper()}: {ev.message or ev.reason or res.get('reason') or ''}"
+        return [f"  {name:<34} {ev.status.upper()}: {ev.message or ev.reason or res.get('reason') or ''}"]
     if ev.method == "certificate":
         v = res.get("verdicts") or {}
-        return (f"  {'certificate':<34} {res.get('number')}: {v.get('pass', 0)} PASS, {v.get('marginal', 0)} "
-                f"MARGINAL, {v.get('fail', 0)} FAIL")
-    value = res.get("scale_factor")
+        return [f"  {'certificate':<34} {res.get('number')}: {v.get('pass', 0)} PASS, {v.get('marginal', 0)} "
+                f"MARGINAL, {v.get('fail', 0)} FAIL"]
+    payload = _payload(run_dir, res)
     channel = str(res.get("channels", ""))
-    expanded = res.get("expanded_uncertainty")
-    unit = res.get("unit", "")
-    if channel == "HJ*":  # earth rotation: the vertical gyro's factor is the one with a U and a limit
-        channel, value, expanded = _earth_vertical(run_dir, res) or (channel, value, expanded)
-    if value is None:
-        what = "IEEE 952 terms, each ± U or a bound" if ev.method == "allan" else "self-noise curves"
-        return f"  {name:<34} {res.get('file', '')} ({res.get('channels', '')}; {what})"
-    if expanded is None:  # one orientation without bias limits: a value, no uncertainty, no verdict
-        return f"  {name:<34} {channel:<4} {float(value):.0f} {unit}  indicative — bias not separated, no verdict"
-    return (f"  {name:<34} {channel:<4} {_fmt(float(value), expanded)} {unit} (k = {_k(run_dir, res)})  "
-            f"{_verdict(limits, channel, float(value), expanded)}")
-
-
-def _k(run_dir: Path, res: dict[str, Any]) -> str:
-    """The coverage factor of a result (2, or the t-factor where its ν_eff is small)."""
-    try:
-        data = json.loads((run_dir / str(res.get("file"))).read_text())
-        budget = data.get("uncertainty") or (data.get("vertical") or {}).get("uncertainty") or {}
-        return f"{float(budget.get('k', 2.0)):.3g}"
-    except (OSError, TypeError, ValueError, AttributeError):
-        return "2"
-
-
-def _earth_vertical(run_dir: Path, res: dict[str, Any]) -> tuple[str, float, float | None] | None:
-    try:
-        data = json.loads((run_dir / str(res.get("file"))).read_text())
-        v = data["vertical"]
-        return str(data["channels"]["z"]), float(v["scale_factor"]), (v.get("uncertainty") or {}).get("expanded")
-    except (OSError, KeyError, TypeError, ValueError, AttributeError):
-        return None
+    shown = shown_results(payload, channel) if payload is not None else shown_results(res, channel)
+    noise = noise_texts(payload, limits) if payload is not None and not shown else []
+    if noise:  # the fitted figures with their verdicts, as the certificate's noise and conformity tables
+        return [f"  {name:<34} {text}" for text in noise]
+    if not shown:
+        return [f"  {name:<34} {res.get('file', '')} ({channel}; self-noise curves)"]
+    out = []
+    for s in shown:
+        if s.expanded is None:  # one orientation without bias limits: a value, no uncertainty, no verdict
+            out.append(f"  {name:<34} {s.text()}  indicative — bias not separated, no verdict")
+        else:
+            k = f"{s.k:.3g}" if s.k is not None else "2"
+            out.append(f"  {name:<34} {s.text()} (k = {k})  {_verdict(limits, s.channel, s.value, s.expanded)}")
+    return out
 
 
 def _recording_line(rec: dict[str, int], resumed: int) -> str:
@@ -252,7 +226,7 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     """The summary of a run (lines for the terminal) and its certificate PDF, if one was made."""
     run_dir = Path(run_dir)
     j = _read(run_dir)
-    limits = _limits(run_dir)
+    limits = run_limits(run_dir)
     took = _duration(j.end - j.start) if j.start is not None and j.end is not None else "unknown (no run_end)"
     clock = "simulated clock" if j.simulated else "rig clock"
     lines = [f"run {run_dir.name}: {j.status}" + (f" ({j.message})" if j.message else ""),
@@ -265,7 +239,7 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
         lines += [text for text, _ in resumed]
     lines.append(f"results ({len(j.analyses)}; U expanded with the coverage factor k shown; verdict by guarded acceptance):"
                  if j.analyses else "results: none")
-    lines += [_result_line(run_dir, ev, limits) for ev in j.analyses]
+    lines += [line for ev in j.analyses for line in _result_lines(run_dir, ev, limits)]
     lines.append(f"interlock trips: {len(j.trips)}")
     lines += [f"  {t}" for t in j.trips]
     lines.append(f"link outages: {len(j.outages)}")

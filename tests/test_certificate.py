@@ -287,8 +287,8 @@ def test_the_noise_section_gives_each_figure_with_its_uncertainty_or_a_bound(iss
 
 
 def test_noise_verdicts_by_guarded_acceptance_and_bounds():
-    from rig.certificate.compose import _noise_item
     from rig.certificate.model import NoiseFigure
+    from rig.certificate.noise_figures import noise_item as _noise_item
 
     limits = load_limits(LIMITS)
     est = NoiseFigure(kind="estimate", value=0.0045, expanded_uncertainty=0.001, lower=0.0036, upper=0.0056)

@@ -39,8 +39,8 @@ def test_summary_lists_results_trips_deviations_and_paths(tmp_path):
     text = "\n".join(lines)
     assert lines[0] == f"{run.name}: completed".join(["run ", ""])
     assert "took 1:00:00 (simulated clock)" in text
-    assert "HJY  201020 ± 388 counts/(rad/s) (k = 2)  PASS" in text
-    assert "150000 ± 388" in next(ln for ln in lines if "tilt-HJY-far" in ln) and text.count("FAIL:") == 0
+    assert "HJY 201020 ± 390 counts/(rad/s) (k = 2)  PASS" in text  # U to two significant digits
+    assert "150000 ± 390" in next(ln for ln in lines if "tilt-HJY-far" in ln) and text.count("FAIL:") == 0
     assert next(ln for ln in lines if "tilt-HJY-far" in ln).endswith("FAIL")
     assert "FAILED: no segment matches 'step/HNZ/*'" in text
     assert "SXC-2026-000009: 3 PASS, 1 MARGINAL, 0 FAIL" in text

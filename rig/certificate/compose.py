@@ -55,9 +55,7 @@ from rig.certificate.model import (
     Item,
     Laboratory,
     MethodResult,
-    NoiseFigure,
     NoiseSection,
-    NoiseValue,
     OrdCurve,
     PositionValue,
     PreviousCalibration,
@@ -65,6 +63,7 @@ from rig.certificate.model import (
     ReferenceItem,
     TemperatureCurve,
 )
+from rig.certificate.noise_figures import noise_conformity, noise_value
 from rig.config import CHANNELS, GYRO_CHANNELS, load_sensors
 from rig.engine.events import ActionStart, Analysis, JournalEvent, Reading, RunStart
 from rig.engine.journal import read_journal
@@ -72,13 +71,13 @@ from rig.engine.recorder import station_code
 from rig.engine.run_state import run_state
 from rig.history import History, HistoryEntry, drift_values
 from rig.procedure.plan import Plan
+from rig.result_text import value_text
 from rig.run_files import load_run_plan
 from rig.run_input import RunMeta, data_files, inside, load_meta, load_run_json, non_finite, validated
 from rig.run_segments import instruments_of_kind, is_run_dir
 from rig.text_file import open_regular
 from rig.yaml_source import DiagnosticError, load_yaml
 
-DEG = 180.0 / math.pi
 GYRO_UNIT = "counts/(rad/s)"
 ACC_UNIT = "counts/(m/s²)"
 
@@ -252,7 +251,8 @@ def _pooled_budget(measurand: str, mean: float, unit: str, type_a_line: Uncertai
 def _method_result(method: str, channel: str, budget: UncertaintyBudget, n: int, std: float | None,
                    positions: list[PositionValue], notes: list[str], sources: list[str]) -> MethodResult:
     return MethodResult(method=method, channel=channel, scale_factor=budget.value,
-                        expanded_uncertainty=budget.expanded, k=budget.k, unit=budget.unit, result=budget.result,
+                        expanded_uncertainty=budget.expanded, k=budget.k, unit=budget.unit,
+                        result=value_text(budget.value, budget.expanded),
                         n=n, std=std, positions=positions, budget=budget, notes=notes, sources=sources)
 
 
@@ -375,35 +375,6 @@ def _log_decimate(x: list[float], y: list[float], n: int = 400) -> tuple[list[fl
     return [float(v) for v in xa[idx]], [float(v) for v in ya[idx]]
 
 
-def _figure(nt: dict[str, Any], term: str, read_off_key: str, factor: float) -> NoiseFigure | None:
-    """One fitted coefficient in its display unit (× ``factor``): an estimate with U = 2u and its 95 %
-    interval, or an upper bound; for a result analysed before the fit, the read-off without U."""
-    c = ((nt.get("fit") or {}).get("coefficients") or {}).get(term)
-    if c is None:
-        v = nt.get(read_off_key)
-        return None if v is None else NoiseFigure(kind="read off", value=float(v) * factor)
-    rng = tuple(c["tau_range"])
-    if c["kind"] == "estimate":
-        return NoiseFigure(kind="estimate", value=c["value"] * factor, expanded_uncertainty=2.0 * c["u"] * factor,
-                           lower=c["lower"] * factor, upper=c["upper"] * factor, tau_range=rng)
-    return NoiseFigure(kind="upper bound", value=c["upper"] * factor, upper=c["upper"] * factor, tau_range=rng)
-
-
-def _display(channel: str, nt: dict[str, Any]) -> NoiseValue:
-    gyro = channel in GYRO_CHANNELS
-
-    def conv(v: float | None, f: float) -> float | None:
-        return None if v is None else float(v) * f
-    # rad/√s → deg/√h, rad/s → deg/h, rad/s/√s → deg/h/√h; m/s/√s → m/s/√h, m/s²/√s → m/s²/√h
-    f_n, f_b, f_k = (DEG * 60.0, DEG * 3600.0, DEG * 3600.0 * 60.0) if gyro else (60.0, 1.0, 60.0)
-    units = ("deg/√h", "deg/h", "deg/h/√h") if gyro else ("m/s/√h", "m/s²", "m/s²/√h")
-    return NoiseValue(channel=channel, arw=_figure(nt, "N", "arw", f_n), arw_unit=units[0],
-                      bias_instability=_figure(nt, "B", "bias_instability", f_b), bias_unit=units[1],
-                      rrw=_figure(nt, "K", "rrw", f_k), rrw_unit=units[2],
-                      read_off_arw=conv(nt.get("arw"), f_n), read_off_bias_instability=conv(nt.get("bias_instability"), f_b),
-                      bias_instability_tau=nt.get("bias_instability_tau"), n_samples=0, segments="")
-
-
 def _short_tau(sections: list[dict[str, Any]]) -> dict[str, Any]:
     """The dominant noise type at the shortest τ (the first Allan section), named as Table 1 of the paper
     does: a slope of −1/2 is white noise of the rate (angle random walk) or acceleration (velocity r. w.)."""
@@ -421,7 +392,7 @@ def _allan(src: str, res: dict[str, Any], out: NoiseSection) -> None:
         if ch not in res:
             continue
         a, nt = res[ch]["allan"], res[ch]["noise"]
-        v = _display(ch, nt).model_copy(update={"n_samples": int(a["n_samples"]), "segments": src,
+        v = noise_value(ch, nt).model_copy(update={"n_samples": int(a["n_samples"]), "segments": src,
                                                  **_short_tau(nt.get("sections") or [])})
         out.values.append(v)
         out.allan.append(Curve(channel=ch, x=a["taus"], y=a["adev"], y2=a["mdev"], lo=a["adev_lo"],
@@ -570,35 +541,8 @@ def _conformity(axes: list[AxisResult], noise: NoiseSection, limits: Limits) -> 
                                   unit=a.primary.unit, lower=lo, upper=hi, guard_band=w,
                                   verdict=verdict(a.primary.scale_factor, lo, hi, w)))
     for v in noise.values:
-        for lim in limits.noise_limits(v.channel):
-            fig: NoiseFigure | None = getattr(v, lim.quantity)
-            if fig is None:
-                continue
-            unit = {"arw": v.arw_unit, "bias_instability": v.bias_unit, "rrw": v.rrw_unit}[lim.quantity]
-            name = {"arw": "angle random walk" if v.channel in GYRO_CHANNELS else "velocity random walk",
-                    "bias_instability": "bias instability", "rrw": "rate random walk"}[lim.quantity]
-            out.append(_noise_item(v.channel, name, fig, unit, lim.max, limits))
+        out += noise_conformity(v, limits)
     return out
-
-
-def _noise_item(channel: str, name: str, fig: NoiseFigure, unit: str, limit: float, limits: Limits) -> ConformityItem:
-    """Guarded acceptance of a noise figure against its upper limit: an estimate as a scale factor is
-    judged (w = guard_band_k × U); an upper bound passes when it is below the limit, and is marginal
-    above it (the term may lie anywhere below the bound: conformity is neither shown nor excluded);
-    a read-off without U (results analysed before the fit) with the limits' noise guard band."""
-    if fig.kind == "estimate" and fig.expanded_uncertainty is not None:
-        w = limits.guard_band_k * fig.expanded_uncertainty
-        return ConformityItem(channel=channel, quantity=name, value=fig.value,
-                              expanded_uncertainty=fig.expanded_uncertainty, unit=unit, lower=None, upper=limit,
-                              guard_band=w, verdict=verdict(fig.value, None, limit, w))
-    if fig.kind == "upper bound":
-        return ConformityItem(channel=channel, quantity=f"{name} (95 % upper bound)", value=fig.value,
-                              expanded_uncertainty=None, unit=unit, lower=None, upper=limit, guard_band=0.0,
-                              verdict="pass" if fig.value <= limit else "marginal")
-    w = limits.noise_guard_band * limit
-    return ConformityItem(channel=channel, quantity=f"{name} (read off, no U)", value=fig.value,
-                          expanded_uncertainty=None, unit=unit, lower=None, upper=limit, guard_band=w,
-                          verdict=verdict(fig.value, None, limit, w))
 
 
 def _software(repo: Path) -> dict[str, str]:

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, computed_field
 
-from analysis.uncertainty import UncertaintyBudget
+from analysis.uncertainty import UncertaintyBudget, round_result
+from rig.result_text import ratio_text, significant, value_text
 
 Verdict = Literal["pass", "marginal", "fail"]
 
@@ -108,6 +109,18 @@ class AxisResult(BaseModel):
     difference: float | None = None  # primary − secondary, in the unit
     difference_en: float | None = None  # difference / √(U₁² + U₂²)
 
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def difference_text(self) -> str | None:
+        """``+120 (+0.31)``: Δ to the decimal place of the primary result, Δ/U_c to two decimals."""
+        if self.difference is None:
+            return None
+        u = self.primary.expanded_uncertainty
+        d = round_result(self.primary.scale_factor, u)[2] if u is not None else 0
+        d = 0 if d >= 15 else d  # no usable U: whole counts
+        text = f"{round(self.difference, d):+.{max(d, 0)}f}"
+        return text + (f" ({ratio_text(self.difference_en)})" if self.difference_en is not None else "")
+
 
 class NoiseFigure(BaseModel):
     """One self-noise figure in its display unit: an estimate with U (k = 2) and its 95 % interval, an
@@ -119,6 +132,16 @@ class NoiseFigure(BaseModel):
     lower: float | None = None  # 95 % interval of an estimate
     upper: float | None = None  # its upper end; for a bound, the bound
     tau_range: tuple[float, float] | None = None  # τ (s) that determine it
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def result(self) -> str:
+        """``0.00206 ± 0.00010`` (the one rounding rule), ``< 0.14`` (a 95 % bound), ``0.00206`` (read off)."""
+        if self.kind == "estimate" and self.expanded_uncertainty is not None:
+            return value_text(self.value, self.expanded_uncertainty)
+        if self.kind == "upper bound":
+            return f"< {significant(self.value, 2)}"
+        return significant(self.value, 3)
 
 
 class NoiseValue(BaseModel):
@@ -194,6 +217,21 @@ class ConformityItem(BaseModel):
     upper: float | None
     guard_band: float
     verdict: Verdict
+    bound: bool = False  # the value is a 95 % upper bound (a noise term the recording cannot resolve)
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def result(self) -> str:
+        """The value as the results and noise tables print it (:func:`rig.result_text.value_text`);
+        a bound to two significant digits, a read-off without U to three."""
+        if self.bound:
+            return f"< {significant(self.value, 2)}"
+        return value_text(self.value, self.expanded_uncertainty, digits=3)
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def guard_band_text(self) -> str:
+        return significant(self.guard_band, 2)
 
 
 class PreviousCalibration(BaseModel):
@@ -206,6 +244,16 @@ class PreviousCalibration(BaseModel):
     drift: float  # this − previous
     drift_per_year: float | None
     drift_en: float | None  # drift / √(U₁² + U₂²)
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def result(self) -> str:
+        return value_text(self.scale_factor, self.expanded_uncertainty)
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def drift_en_text(self) -> str | None:
+        return None if self.drift_en is None else ratio_text(self.drift_en)
 
 
 class DataFile(BaseModel):

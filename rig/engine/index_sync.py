@@ -19,30 +19,24 @@ from rig.engine.journal import JournalTail
 from rig.engine.observer import EventBus
 from rig.engine.run_state import run_state
 from rig.engine.runstore import REPAIR_HINT, IndexUnavailable, ResultRow, RunIndex, RunRow
+from rig.result_text import shown_results
 from rig.run_input import RunFileError, inside, load_meta, load_run_json
 
 #: what the rows are rebuilt from (the other journal lines are not parsed)
 _ROW_EVENTS = ("run_start", "analysis")
 
 
-def headline(payload: dict[str, Any]) -> tuple[float | None, float | None]:
-    """The index's value and uncertainty columns of a result file's content: its scale factor (an
-    earth-rotation result's total) and expanded uncertainty, where it has them."""
-    sf = payload.get("scale_factor")
-    if sf is None and isinstance(payload.get("total"), dict):
-        sf = payload["total"].get("scale_factor")
-    unc = payload.get("uncertainty")
-    expanded = unc.get("expanded") if isinstance(unc, dict) else None
-    return (float(sf) if isinstance(sf, int | float) else None,
-            float(expanded) if isinstance(expanded, int | float) else None)
-
-
 def result_row(name: str, payload: dict[str, Any], *, sensor: str | None, channel: str | None,
                created: str) -> ResultRow:
-    """The index row of one result file."""
-    value, expanded = headline(payload)
-    unit = payload.get("unit")
-    return ResultRow(name=name, sensor=sensor, channel=channel, value=value, uncertainty=expanded,
+    """The index row of one result file: its value and U columns are the one scale factor it shows
+    (:func:`rig.result_text.shown_results`: an earth-rotation result's vertical gyro), none where it
+    shows several or none."""
+    shown = shown_results(payload, channel)
+    one = shown[0] if len(shown) == 1 else None
+    unit = one.unit if one is not None else payload.get("unit")
+    return ResultRow(name=name, sensor=sensor, channel=one.channel if one is not None else channel,
+                     value=one.value if one is not None else None,
+                     uncertainty=one.expanded if one is not None else None,
                      unit=unit if isinstance(unit, str) else None, created=created, payload=payload)
 
 

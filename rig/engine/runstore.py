@@ -220,11 +220,11 @@ class RunIndex(SqliteStore):
         return [dict(r) for r in rows]
 
     def scale_factors(self, sensor: str) -> list[dict[str, Any]]:
-        """Every result with a headline value of every run of ``sensor``, oldest run first."""
+        """Every result of every run of ``sensor`` with its file's content (``json``), oldest run first."""
         with self._db() as db:
             rows = db.execute(
-                "SELECT r.run_id, r.name, r.channel, r.value, r.uncertainty, r.unit, u.started, u.procedure "
-                "FROM results r JOIN runs u ON u.id = r.run_id WHERE r.sensor = ? AND r.value IS NOT NULL "
+                "SELECT r.run_id, r.name, r.channel, r.value, r.uncertainty, r.unit, r.json, u.started, u.procedure "
+                "FROM results r JOIN runs u ON u.id = r.run_id WHERE r.sensor = ? "
                 "ORDER BY u.started, r.name", (sensor,)).fetchall()
         return [dict(r) for r in rows]
 

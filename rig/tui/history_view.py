@@ -13,7 +13,10 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict
 
+from rig.certificate.limits import Limits
 from rig.engine.run_state import run_state
+from rig.noise_text import noise_texts, run_limits
+from rig.result_text import row_payload, shown_of_row
 from rig.run_input import RunFileError, load_run_json, validated
 from rig.run_segments import is_run_dir
 
@@ -67,14 +70,18 @@ def detail_lines(row: dict[str, Any], results: list[dict[str, Any]]) -> list[str
     (``results``: its rows of the run index) and its certificates."""
     lines = [f"{row['procedure']}  sensor {row['sensor']}  {row['shown']}"
              + (f": {row['message']}" if row.get("message") else "")]
+    limits: list[Limits | None] = []  # read once, for the first noise result
     for r in results:
-        value, u = r["value"], r["uncertainty"]
-        if isinstance(value, int | float):
-            shown_u = f" +/- {u:.1f}" if isinstance(u, int | float) else ""
-            lines.append(f"  {r['name']}: {value:.1f}{shown_u} (U, k=2) {r['unit'] or ''}")
+        shown = shown_of_row(r)
+        lines += [f"  {r['name']}: {s.text()}" for s in shown]
+        payload = row_payload(r) if not shown else None
+        if payload is not None:
+            if not limits:
+                limits.append(run_limits(Path(row["directory"])))
+            lines += [f"  {r['name']}: {text}" for text in noise_texts(payload, limits[0])]
     lines += certificate_lines(Path(row["directory"]))
     if len(lines) == 1:
-        lines.append("  no scale-factor results")
+        lines.append("  no results")
     return lines
 
 

@@ -118,7 +118,7 @@ against local gravity; self-noise by Allan deviation and Welch PSD.
     strong(a.channel), a.primary.method, [*#a.primary.result* #text(size: 7pt, a.primary.unit)],
     str(a.primary.n), sig(a.primary.std),
     if a.secondary == none { dash } else [#a.secondary.method: #a.secondary.result],
-    if a.difference_en == none { dash } else [#signed(a.difference, n: 3) (#signed(a.difference_en, n: 2))],
+    if a.at("difference_text", default: none) == none { dash } else [#a.difference_text],
   )).flatten())
 #text(size: 8pt)[Δ: primary − second method in the same unit; in brackets Δ divided by √(U₁² + U₂²)
 (|Δ/U#sub[c]| ≤ 1: the methods agree). #data.uncertainty_statement]
@@ -157,9 +157,8 @@ against local gravity; self-noise by Allan deviation and Welch PSD.
 #section[Noise]
 // a fitted noise figure: value ± U (k = 2), "< bound" where the recording cannot resolve the term, or
 // a value read at a slope (results analysed before the fit), marked so
-#let noisefig(f, unit) = if f == none { dash } else if f.kind == "estimate" [
-  #sig(f.value) ± #sig(f.expanded_uncertainty, n: 2) #unit
-] else if f.kind == "upper bound" [< #sig(f.value) #unit] else [#sig(f.value) #unit #text(size: 7pt)[(read off)]]
+#let noisefig(f, unit) = if f == none { dash } else if f.kind == "read off" [
+  #f.result #unit #text(size: 7pt)[(read off)]] else [#f.result #unit]
 #let taurange(f) = if f == none or f.at("tau_range", default: none) == none { dash } else [
   #sig(f.tau_range.at(0))–#sig(f.tau_range.at(1))]
 #if data.noise.values.len() == 0 [ No self-noise recording in these runs. ] else [
@@ -185,9 +184,9 @@ against local gravity; self-noise by Allan deviation and Welch PSD.
 #grid-table(columns: (auto, 1fr, auto, auto, auto, auto),
   header: ("Axis", "Quantity", "Value", "Limits", "Guard band w", "Verdict"),
   ..data.conformity.map(c => (strong(c.channel), c.quantity,
-    [#sig(c.value, n: 4) #if c.expanded_uncertainty != none [± #sig(c.expanded_uncertainty, n: 2)] #text(size: 7pt, c.unit)],
+    [#c.result #text(size: 7pt, c.unit)],
     [#if c.lower != none [#sig(c.lower, n: 6) … ]#if c.upper != none [#if c.lower == none [≤ ]#sig(c.upper, n: 6)]],
-    sig(c.guard_band, n: 2), verdict(c.verdict))).flatten())
+    c.guard_band_text, verdict(c.verdict))).flatten())
 *Decision rule.* #data.decision_rule \
 #text(size: 8pt)[Limits: #data.limits_file (SHA-256 #data.limits_sha256.slice(0, 16)…).]
 
@@ -196,8 +195,7 @@ against local gravity; self-noise by Allan deviation and Welch PSD.
   #grid-table(columns: (auto, auto, auto, auto, auto, auto),
     header: ("Axis", "Previous certificate", "Ended", "Previous value ± U", "Drift (per year)", [Drift / U#sub[c]]),
     ..data.previous.map(p => (p.channel, p.certificate, p.calibration_end.slice(0, 10),
-      [#sig(p.scale_factor, n: 6) ± #sig(p.expanded_uncertainty, n: 2)],
-      [#signed(p.drift) (#signed(p.drift_per_year))], signed(p.drift_en, n: 2))).flatten())
+      p.result, [#signed(p.drift) (#signed(p.drift_per_year))], opt(p.drift_en_text))).flatten())
 ]
 
 #if data.at("beyond", default: none) != none {
