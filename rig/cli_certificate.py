@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from analysis.io import AnalysisInputError
 from rig.engine.run_state import run_state
-from rig.engine.runstore import INDEX_WAIT_S
+from rig.engine.runstore import INDEX_WAIT_S, RunIndex
 from rig.history import History, drift_table, run_results
 from rig.result_text import value_text
 from rig.run_input import inside, load_meta
@@ -151,6 +151,11 @@ def cmd_history(args: argparse.Namespace) -> int:
         return 2
     rows = drift_table(History(index).entries(args.serial))
     per_run = run_results(index, args.serial)
+    if not rows and not RunIndex(index).runs(args.serial):
+        known = sorted({r["sensor"] for r in RunIndex(index).runs() if r["sensor"]})
+        print(f"rig history: error: no run and no calibration of sensor {args.serial!r} in {index} "
+              f"(sensors there: {', '.join(known) or 'none'})", file=sys.stderr)
+        return 2
     if args.json:
         print(json.dumps({"serial": args.serial, "calibrations": rows, "run_results": per_run}))
         return 0

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from rig.config import DEFAULT_SENSORS, REPO_ROOT, load_sensors
+from rig.engine.run_state import STATUSES, run_status
 from rig.engine.runstore import RunIndex
 from rig.noise_text import noise_texts, run_limits
 from rig.procedure.schema import ProcedureFile
@@ -22,7 +23,6 @@ from rig.run_files import check_resumable
 from rig.units import format_duration
 from rig.yaml_source import DiagnosticError, load_yaml, validate_model
 
-STATUSES = ("running", "completed", "aborted", "failed", "unsafe")
 DEFAULT_PROCEDURES = REPO_ROOT / "procedures"
 
 
@@ -124,6 +124,8 @@ def cmd_runs(args: argparse.Namespace) -> int:
         print("\n".join(report.lines()), file=sys.stderr)
     index = _index(args.runs_dir)
     rows = index.runs(args.sensor) if index is not None else []
+    for r in rows:  # the index is a cache a dead process leaves at 'running': the directory says
+        r["status"], r["message"] = run_status(Path(r["directory"]), r["status"])
     wanted = {s for group in (args.status or []) for s in group}
     if wanted:
         rows = [r for r in rows if r["status"] in wanted]
@@ -158,10 +160,10 @@ def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
     index = _index(run_dir.parent) or _index(runs_dir)
     row = index.run(meta.run_id) if index is not None else None
     results = index.results(meta.run_id) if index is not None else []
+    status, reason = run_status(run_dir)
     return {
         "run_id": meta.run_id, "directory": str(run_dir), "sensor": meta.sensor,
-        "status": row["status"] if row else "unknown (not in the run index)",
-        "reason": (row["message"] or "") if row else "",
+        "status": status, "reason": reason,
         "started": row["started"] if row else None, "ended": row["ended"] if row else None,
         "plan": {"procedure": plan.procedure, "title": plan.title, "parameters": plan.parameters,
                  "steps": plan.last_index, "duration_s": plan.total_duration},
@@ -232,7 +234,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where runs are stored (default runs/)")
     p.add_argument("--sensor", help="only the runs of this serial number")
     p.add_argument("--status", type=_statuses, action="append", metavar="STATUS[,STATUS]",
-                   help=f"only runs that ended so ({', '.join(STATUSES)}; repeatable)")
+                   help=f"only runs with this status ({', '.join(STATUSES)}; repeatable)")
     p.add_argument("--repair", action="store_true",
                    help="rebuild runs/index.sqlite from the run directories first (a damaged file is kept aside)")
     p.add_argument("--json", action="store_true", help=json_help)

@@ -39,6 +39,7 @@ from rig.engine.events import (
     utc_text,
 )
 from rig.engine.journal import read_journal
+from rig.engine.run_state import run_status
 from rig.noise_text import noise_texts, run_limits
 from rig.result_text import shown_results
 from rig.run_segments import describe_labels
@@ -50,8 +51,6 @@ RECORDING_FIELDS = ("frames", "dropped", "corrupted", "gaps")
 class _Journal:
     start: float | None = None
     end: float | None = None
-    status: str = "unknown"
-    message: str = ""
     procedure: str = ""
     sensor: str = ""
     simulated: bool = False
@@ -79,7 +78,7 @@ def _read(run_dir: Path) -> _Journal:
                 j.start = j.start if j.start is not None else ev.ts
                 j.procedure, j.sensor, j.simulated = ev.procedure, ev.sensor, ev.simulated
             case RunEnd():
-                j.end, j.status, j.message = ev.ts, ev.status, ev.message
+                j.end = ev.ts
             case Analysis():
                 j.analyses.append(ev)
             case Interlock():
@@ -229,7 +228,8 @@ def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     limits = run_limits(run_dir)
     took = _duration(j.end - j.start) if j.start is not None and j.end is not None else "unknown (no run_end)"
     clock = "simulated clock" if j.simulated else "rig clock"
-    lines = [f"run {run_dir.name}: {j.status}" + (f" ({j.message})" if j.message else ""),
+    status, reason = run_status(run_dir)
+    lines = [f"run {run_dir.name}: {status}" + (f" ({reason})" if reason else ""),
              f"  procedure {j.procedure}, sensor {j.sensor}, took {took} ({clock})"]
     following: list[Resume | None] = [*j.resumes[1:], None]
     resumed = [_resume_line(run_dir, ev, following[i]) for i, ev in enumerate(j.resumes)]

@@ -18,6 +18,11 @@ from rig.engine.runlock import lock_holder
 from rig.run_input import MAX_JOURNAL_LINE, too_deep
 from rig.text_file import open_regular
 
+#: how a run ended, or that it has not: the one vocabulary of ``rig runs``, ``rig show``, the run
+#: summary and the TUI (``invalid``: its directory cannot say, or it names an end no engine writes)
+ENDED = ("completed", "failed", "aborted", "interrupted", "unsafe", "invalid")
+STATUSES = ("running", *ENDED)
+
 #: the journal lines that open or close a run's process
 _MARKERS = ("run_start", "resume", "run_end")
 _BLOCK = 1 << 16
@@ -53,6 +58,24 @@ def run_state(run_dir: Path) -> RunState:
         return RunState("interrupted")
     return RunState("ended", status=str(last.get("status", "")), message=str(last.get("message") or ""),
                     ended=str(last["utc"]) if "utc" in last else None)
+
+
+def run_status(run_dir: Path, recorded: str | None = None) -> tuple[str, str]:
+    """The run's status in :data:`STATUSES` and its reason, from its directory alone: a process that
+    died leaves the index at 'running' and its journal without run_end, which is 'interrupted'.
+    ``recorded``: the index's status, the word kept for a run whose directory is gone (moved away)."""
+    if not run_dir.exists() and recorded in STATUSES:
+        return str(recorded), f"{run_dir} is gone: the run index's word"
+    if not (run_dir / "journal.jsonl").is_file():
+        return "invalid", f"no journal in {run_dir}" + (f" (the run index says {recorded})" if recorded else "")
+    state = run_state(run_dir)
+    if state.state == "running":
+        return "running", f"held by {state.holder}"
+    if state.state == "interrupted":
+        return "interrupted", "the process stopped without a run_end; rig resume continues it"
+    if state.status not in ENDED:
+        return "invalid", f"its journal ends with status {state.status!r}"
+    return str(state.status), state.message
 
 
 def last_marker(journal: Path) -> dict | None:

@@ -14,26 +14,18 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict
 
 from rig.certificate.limits import Limits
-from rig.engine.run_state import run_state
+from rig.engine.run_state import run_status
 from rig.noise_text import noise_texts, run_limits
 from rig.result_text import row_payload, shown_of_row
 from rig.run_input import RunFileError, load_run_json, validated
-from rig.run_segments import is_run_dir
 
 
 def shown_status(row: dict[str, Any], active_id: str | None) -> str:
-    """The run's status as its directory tells it: 'interrupted' for a run whose process died (the
-    index still says 'running'), the journal's end where the index missed it; else the index status."""
-    status = row["status"]
-    run_dir = Path(row["directory"])
-    if row["id"] == active_id or not is_run_dir(run_dir):
-        return status
-    state = run_state(run_dir)
-    if state.state == "interrupted":
-        return "interrupted"
-    if state.state == "ended" and state.status:
-        return state.status
-    return status
+    """The run's status as its directory tells it (:func:`~rig.engine.run_state.run_status`: the
+    index still says 'running' for a run whose process died); the app's own run is running."""
+    if row["id"] == active_id:
+        return str(row["status"])
+    return run_status(Path(row["directory"]), row["status"])[0]
 
 
 class ConformityVerdict(BaseModel):
