@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 from analysis.io import AnalysisInputError
 from rig.engine.run_state import run_state
 from rig.engine.runstore import INDEX_WAIT_S, RunIndex
-from rig.history import History, drift_table, run_results
+from rig.history import History, drift_table, reissue_text, run_results
 from rig.result_text import value_text
 from rig.run_input import inside, load_meta
 from rig.run_segments import is_run_dir
@@ -66,9 +66,10 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     # compose before drawing a number, so bad input does not use one up
     draft = compose(run_dirs, limits=limits, limits_path=limits_path, history=history,
                     issue=Issue(number="DRAFT", issued=""), serial=serial, own_run=own_run, provisional=provisional)
+    reissue = None if provisional else history.same_runs(draft.item.serial, [p.run_id for p in draft.procedures])
     now = datetime.now(UTC)
     number = history.next_number(draft.item.serial, now)
-    cert = draft.model_copy(update={"number": number,
+    cert = draft.model_copy(update={"number": number, "reissue_of": reissue,
                                     "dates": draft.dates.model_copy(update={"issued": now.date().isoformat()})})
     paths = write_certificate(cert, out_dir or run_dirs[-1], template)
     if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
@@ -131,7 +132,8 @@ def cmd_certificate(args: argparse.Namespace) -> int:
                                             template=args.template, index=index, provisional=args.provisional)
             took = time.perf_counter() - t0
             print(f"certificate {cert.number} for sensor {cert.item.serial} ({took:.1f} s)"
-                  + (f", {cert.provisional}" if cert.provisional else "") + ":", file=sys.stderr)
+                  + (f", {cert.provisional}" if cert.provisional else "")
+                  + (f", {reissue_text(cert.reissue_of)}" if cert.reissue_of else "") + ":", file=sys.stderr)
             for kind in ("pdf", "json", "xml"):
                 print(paths[kind])
     except DiagnosticError as exc:
@@ -176,6 +178,8 @@ def _print_calibrations(serial: str, rows: list[dict]) -> None:
           f"{'drift':>10} {'per year':>10} {'drift/Uc':>9}")
     for r in rows:
         drift = "" if r.get("drift") is None else f"{r['drift']:+10.1f}"
+        if r.get("reissue_of"):
+            drift = f"re-issue of {r['reissue_of']}"
         per_year = "" if r.get("drift_per_year") is None else f"{r['drift_per_year']:+10.1f}"
         en = "" if r.get("drift_en") is None else f"{r['drift_en']:+9.2f}"
         value = value_text(r["scale_factor"], r["expanded_uncertainty"])

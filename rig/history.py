@@ -96,6 +96,15 @@ class History(SqliteStore):
                               "ORDER BY calibration_end, certificate, channel, method", (serial,)).fetchall()
         return [_entry(r) for r in rows]
 
+    def same_runs(self, serial: str, runs: list[str]) -> str | None:
+        """The first certificate of ``serial`` made from exactly ``runs``, None if there is none: a
+        certificate made from them again re-issues it (no new calibration, no drift)."""
+        wanted = sorted(runs)
+        with self._db() as db:
+            rows = db.execute("SELECT DISTINCT certificate, runs FROM calibration_history WHERE serial = ? "
+                              "ORDER BY certificate", (serial,)).fetchall()
+        return next((r["certificate"] for r in rows if sorted(json.loads(r["runs"])) == wanted), None)
+
     def previous(self, serial: str, channel: str, before: str) -> HistoryEntry | None:
         """The latest certified result of ``channel`` whose calibration ended before ``before`` (ISO).
 
@@ -122,6 +131,11 @@ def run_results(index: str | Path, serial: str) -> list[dict[str, Any]]:
     return out
 
 
+def reissue_text(original: str) -> str:
+    """What a certificate made again from the same runs is: said by ``rig certificate`` and the TUI."""
+    return f"a re-issue of {original} from the same runs: it replaces no calibration and adds no drift"
+
+
 def number_of(certificate: str) -> int:
     """The counter value of a certificate number: ``SXC-2026-000007`` -> 7."""
     return int(certificate.rsplit("-", 1)[1])
@@ -143,13 +157,18 @@ def _entry(row: Any) -> HistoryEntry:
 
 def drift_table(entries: list[HistoryEntry]) -> list[dict[str, Any]]:
     """Per channel and method, each calibration with its drift from the one before (value, per year,
-    and in units of the combined U)."""
+    and in units of the combined U). A certificate made from the same runs as one before re-issues it
+    (``reissue_of``): the same calibration, so no drift, and the next drift is from the first."""
     out: list[dict[str, Any]] = []
     last: dict[tuple[str, str], HistoryEntry] = {}
     for e in entries:
         key = (e.channel, e.method)
         prev = last.get(key)
         row: dict[str, Any] = e.model_dump()
+        if prev is not None and sorted(prev.runs) == sorted(e.runs):
+            row["reissue_of"] = prev.certificate
+            out.append(row)
+            continue
         if prev is not None:
             row.update(drift_values(e.scale_factor, e.expanded_uncertainty, e.calibration_end, prev))
         out.append(row)

@@ -186,7 +186,9 @@ async def test_abort_while_the_prompt_is_open(tmp_path):
         app.query_one("#proc-list", DataTable).focus()
         await pilot.press("s")
         await wait_for(pilot, lambda: isinstance(app.screen, PromptScreen) and bool(app.screen.query("#choice-0")), "the operator prompt")
-        await choose(pilot, app, "#choice-1")  # "abort"
+        await choose(pilot, app, "#choice-1")  # "abort": asks first, as the a key does
+        await wait_for(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the confirmation")
+        await pilot.click("#yes")
         await wait_for(pilot, lambda: not app.bridge.active and "run_end" in _events(app), "the run's end")
         assert next(e for e in app.events if e.event == "run_end").status == "aborted"
         assert "operator answered 'abort'" in app.status_text

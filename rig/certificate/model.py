@@ -362,6 +362,8 @@ class Certificate(BaseModel):
     number: str
     # "PROVISIONAL — run … not complete": made with a run still running or interrupted (shown on every page)
     provisional: str | None = None
+    # the certificate made before from exactly the same runs: this one re-issues it (no new calibration)
+    reissue_of: str | None = None
     laboratory: Laboratory
     item: Item
     dates: Dates

@@ -66,8 +66,8 @@ from rig.run_files import check_resumable
 from rig.tui.bridge import CHANNELS, RunBridge
 from rig.tui.catalog import Catalog, ProcedureEntry
 from rig.tui.closing import while_shown
-from rig.tui.history_view import detail_lines, shown_status
-from rig.tui.screens import ConfirmScreen, HelpScreen, PromptScreen
+from rig.tui.history_view import certificate_question, detail_lines, reissue_text, shown_status
+from rig.tui.screens import ABORT_QUESTION, ConfirmScreen, HelpScreen, PromptScreen
 from rig.units import format_duration
 from rig.yaml_source import Diagnostic, DiagnosticError
 
@@ -527,8 +527,7 @@ class SixcalApp(App[int]):
             if yes and self.bridge.abort("the operator pressed Abort"):
                 self.status_text = "aborting: bringing the rig to its safe state..."
 
-        self.push_screen(ConfirmScreen("Abort the run? The heater goes off and the table stops.",
-                                       yes="Abort run", no="Keep running"), confirmed)
+        self.push_screen(ConfirmScreen(ABORT_QUESTION, yes="Abort run", no="Keep running"), confirmed)
 
     @on(Button.Pressed)
     @while_shown
@@ -712,12 +711,20 @@ class SixcalApp(App[int]):
         self._update_buttons()
 
     def action_certificate(self) -> None:
-        """Make the certificate of the highlighted completed run."""
+        """Make the certificate of the highlighted completed run, once the technician confirms it
+        (a number is drawn that is never used again)."""
         row = self._selected_run()
         if row is None or self.bridge.active or row["status"] != "completed":
             return
-        self.notify("making the certificate...")
-        self._make_certificate(Path(row["directory"]))
+        run_dir = Path(row["directory"])
+
+        def confirmed(yes: bool | None) -> None:
+            if yes:
+                self.notify("making the certificate...")
+                self._make_certificate(run_dir)
+
+        question = certificate_question(self.cfg.runs_dir / "index.sqlite", row)
+        self.push_screen(ConfirmScreen(question, yes="Issue certificate", no="Cancel"), confirmed)
 
     @work(thread=True, exclusive=True, group="certificate")
     def _make_certificate(self, run_dir: Path) -> None:
@@ -729,11 +736,12 @@ class SixcalApp(App[int]):
             self.call_from_thread(self.notify, f"no certificate: {str(exc).splitlines()[0]}", severity="error",
                                   timeout=10)
             return
-        self.call_from_thread(self._certificate_made, cert.number, paths.get("pdf"))
+        self.call_from_thread(self._certificate_made, cert.number, paths.get("pdf"), cert.reissue_of)
 
     @while_shown
-    def _certificate_made(self, number: str, pdf: Path | None) -> None:
-        self.notify(f"certificate {number}: {pdf}", timeout=15)
+    def _certificate_made(self, number: str, pdf: Path | None, reissue_of: str | None = None) -> None:
+        again = f", {reissue_text(reissue_of)}" if reissue_of else ""
+        self.notify(f"certificate {number}{again}: {pdf}", timeout=15)
         self._show_run_detail()
 
     # ------------------------------------------------------------------ app

@@ -15,6 +15,8 @@ from pydantic import BaseModel, ConfigDict
 
 from rig.certificate.limits import Limits
 from rig.engine.run_state import run_status
+from rig.engine.runstore import IndexUnavailable
+from rig.history import History, reissue_text
 from rig.noise_text import noise_texts, run_limits
 from rig.result_text import row_payload, shown_of_row
 from rig.run_input import RunFileError, load_run_json, validated
@@ -77,4 +79,18 @@ def detail_lines(row: dict[str, Any], results: list[dict[str, Any]]) -> list[str
     return lines
 
 
-__all__ = ["certificate_lines", "detail_lines", "shown_status"]
+def certificate_question(index: Path, row: dict[str, Any]) -> str:
+    """What the TUI asks before it issues a certificate of the run ``row``: a new number, and whether
+    these runs were certified before (a new one then re-issues that one)."""
+    question = (f"Issue a calibration certificate of sensor {row['sensor']} from run {row['id']}? It takes a "
+                "new certificate number, never used again.")
+    try:
+        before = History(index).same_runs(str(row["sensor"]), [str(row["id"])]) if index.is_file() else None
+    except IndexUnavailable:
+        before = None
+    if before is not None:
+        question += f"\n\nThis run was certified before: the new certificate would be {reissue_text(before)}."
+    return question
+
+
+__all__ = ["certificate_lines", "certificate_question", "detail_lines", "reissue_text", "shown_status"]

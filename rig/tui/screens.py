@@ -15,11 +15,16 @@ KEYS = [
     ("c", "continue a paused run"),
     ("a", "abort the run (asks first; the rig goes to its safe state)"),
     ("r", "resume the selected interrupted run (History)"),
-    ("m", "make the certificate of the selected run (History)"),
+    ("m", "certificate of the selected run (History; asks first)"),
     ("?", "this help"),
     ("q", "quit (asks first while a run is active, then aborts it safely)"),
     ("Tab / Shift+Tab", "move between fields; Enter presses a button"),
 ]
+
+
+#: the prompt answer that ends the run (the engine aborts on it)
+ABORT_CHOICE = "abort"
+ABORT_QUESTION = "Abort the run? The heater goes off and the table stops."
 
 
 class PromptScreen(ModalScreen[str]):
@@ -51,14 +56,29 @@ class PromptScreen(ModalScreen[str]):
                     variant = "error" if choice == "abort" else ("primary" if i == 0 else "default")
                     yield Button(choice, id=f"choice-{i}", variant=variant)
 
+    def _safe_button(self) -> Button:
+        """The first choice that does not end the run: Enter on the first focus answers it."""
+        safe = next((i for i, c in enumerate(self.choices) if c != ABORT_CHOICE), 0)
+        return self.query_one(f"#choice-{safe}", Button)
+
     def on_mount(self) -> None:
-        """The first choice has the focus: Enter answers it."""
-        self.query_one("#choice-0", Button).focus()
+        self._safe_button().focus()
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
-        """Answer with the pressed choice."""
-        idx = int((event.button.id or "choice-0").split("-")[1])
-        self.dismiss(self.choices[idx])
+        """Answer with the pressed choice; abort only once confirmed, as the ``a`` key asks."""
+        event.stop()
+        choice = self.choices[int((event.button.id or "choice-0").split("-")[1])]
+        if choice != ABORT_CHOICE:
+            self.dismiss(choice)
+            return
+
+        def confirmed(yes: bool | None) -> None:
+            if yes:
+                self.dismiss(choice)
+            else:
+                self._safe_button().focus()
+
+        self.app.push_screen(ConfirmScreen(ABORT_QUESTION, yes="Abort run", no="Keep running"), confirmed)
 
 
 class ConfirmScreen(ModalScreen[bool]):

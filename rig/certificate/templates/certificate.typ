@@ -191,6 +191,8 @@ against local gravity; self-noise by Allan deviation and Welch PSD.
 #text(size: 8pt)[Limits: #data.limits_file (SHA-256 #data.limits_sha256.slice(0, 16)…).]
 
 #section[Previous calibration and drift]
+#if data.at("reissue_of", default: none) != none [ This certificate re-issues #data.reissue_of from the same
+  runs: it replaces no calibration and adds no drift to the calibration history. ]
 #if data.previous.len() == 0 [ No previous calibration of this sensor in the calibration history. ] else [
   #grid-table(columns: (auto, auto, auto, auto, auto, auto),
     header: ("Axis", "Previous certificate", "Ended", "Previous value ± U", "Drift (per year)", [Drift / U#sub[c]]),
