@@ -31,7 +31,7 @@ def significant(x: float, digits: int = 2) -> str:
     if not math.isfinite(x) or x == 0:
         return f"{x:g}"
     e = math.floor(math.log10(abs(x)))
-    if -5 <= e < 7:
+    if -7 <= e < 7:
         return f"{round(x, digits - 1 - e):.{max(digits - 1 - e, 0)}f}"
     return f"{x:.{digits - 1}e}"
 
