@@ -59,7 +59,7 @@ def noise_texts(payload: dict[str, Any], limits: Limits | None) -> list[str]:
     for label, ch, nt in _per_channel(payload):
         try:
             v = noise_value(ch, nt)
-        except (KeyError, TypeError, ValueError):  # a result the certificate could not read either
+        except (AttributeError, KeyError, TypeError, ValueError):  # a result the certificate could not read either
             continue
         verdicts = {q: item.verdict.upper() for q, item in judged(v, limits)} if limits is not None else {}
         parts = []

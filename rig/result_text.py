@@ -68,7 +68,7 @@ def _one(channel: str, part: dict[str, Any], unit: str) -> Shown | None:
         return None
     budget = part.get("uncertainty") if isinstance(part.get("uncertainty"), dict) else {}
     expanded = _number(budget.get("expanded") if budget else part.get("expanded_uncertainty"))
-    expanded = None if part.get("indicative") else expanded
+    expanded = None if part.get("indicative") or expanded is None or expanded <= 0 else expanded
     return Shown(channel, value, expanded, str(budget.get("unit") or unit), _number(budget.get("k")))
 
 

@@ -106,3 +106,17 @@ def test_previous_calibration_and_method_difference_use_the_same_rule():
                                calibration_end="2026-12-01T00:00:00", scale_factor=200720.6,
                                expanded_uncertainty=380.7, drift=12.0, drift_per_year=None, drift_en=0.01234)
     assert prev.result == "200720 ± 380" and prev.drift_en_text == "+0.01"
+
+
+def test_malformed_result_contents_show_nothing_rather_than_fail():
+    from rig.noise_text import noise_texts
+    from rig.result_text import shown_results
+
+    for bad in [{"results": {"HJX": {"noise": {"fit": []}}}}, {"results": []},
+                {"results": {"HJX": {"noise": {"fit": {"coefficients": {"N": 3}}}}}}]:
+        assert noise_texts(bad, None) == []
+    for bad in [{"vertical": []}, {"vertical": {"scale_factor": "x"}}, {"gyros": {"HJX": 3}},
+                {"scale_factor": float("nan")}]:
+        assert shown_results(bad, "HJX") == []
+    (s,) = shown_results({"scale_factor": 1.0, "uncertainty": {"expanded": -1.0}}, "HJX")
+    assert s.expanded is None  # a U that is no uncertainty is not shown as one
