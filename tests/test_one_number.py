@@ -63,13 +63,19 @@ def test_summary_show_history_and_tui_print_the_same_strings(earth_run, capsys):
     assert row is not None
     row["shown"] = shown_status(row, None)
     tui = "\n".join(detail_lines(row, index.results(run_dir.name)))
+    from rig.engine.journal import read_journal
+    from rig.tui.app import describe
+
+    log = "\n".join(describe(e).plain for e in read_journal(run_dir) if e.event == "analysis")
 
     for name, text in expected.items():
         assert f"{name:<34} {text} (k = 2)  PASS" in summary
         assert re.search(rf"{re.escape(name)} +{re.escape(text)}\n", show)
         assert re.search(rf"{re.escape(name)} +{re.escape(text)}\n", history)
         assert f"{name}: {text}" in tui
-    for view in (summary, show, history, tui):
+    assert f"analysis earth-rotation: ok - {expected['earth-rotation-stream1']}" in log  # the TUI's Run log
+    assert f"analysis gravity: ok - {expected['gravity-HNZ-stream1']}" in log
+    for view in (summary, show, history, tui, log):
         assert "HJ*" not in view and total not in view  # the vertical gyro, never the "total"
 
 

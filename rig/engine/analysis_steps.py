@@ -183,7 +183,8 @@ def make_runner(
             summary["selection"] = payload.get("selection")
         if row.value is not None:
             unit = "counts/(rad/s)" if channel in GYRO_CHANNELS or channel == "HJ*" else "counts/(m/s^2)"
-            summary.update(scale_factor=row.value, expanded_uncertainty=row.uncertainty, unit=row.unit or unit)
+            summary.update(channel=row.channel, scale_factor=row.value, expanded_uncertainty=row.uncertainty,
+                           unit=row.unit or unit)
         if refused is not None:
             summary["index"] = f"not in the run index: {refused}; {CATCH_UP}"
         return summary

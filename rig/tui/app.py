@@ -62,6 +62,7 @@ from rig.engine.events import (
 from rig.engine.runstore import IndexUnavailable, RunIndex
 from rig.engine.session import RunOutcome
 from rig.procedure import Plan
+from rig.result_text import shown_results
 from rig.run_files import check_resumable
 from rig.tui.bridge import CHANNELS, RunBridge
 from rig.tui.catalog import Catalog, ProcedureEntry
@@ -131,10 +132,8 @@ def describe(ev: JournalEvent) -> Text:
             style = "bold green" if ev.status == "completed" else "bold red"
         case Analysis():
             res = ev.result or {}
-            sf = res.get("scale_factor")
-            msg = f"analysis {ev.method}: {ev.status}" + (
-                f" - {res.get('channels')} {sf:.1f} +/- {res.get('expanded_uncertainty') or 0:.1f} {res.get('unit')}"
-                if sf is not None else "")
+            shown = shown_results(res, str(res.get("channel") or res.get("channels") or ""))
+            msg = f"analysis {ev.method}: {ev.status}" + "".join(f" - {s.text()}" for s in shown)
             if ev.status == "failed":
                 msg, style = msg + f" ({ev.message})", "red"
         case Stable():
