@@ -61,9 +61,11 @@ def certificate_lines(run_dir: Path) -> list[str]:
 
 def detail_lines(row: dict[str, Any], results: list[dict[str, Any]]) -> list[str]:
     """The run's detail: procedure, sensor and status (``row['shown']``), its scale factors with U
-    (``results``: its rows of the run index) and its certificates."""
+    (``results``: its rows of the run index), its certificates, then its noise figures with their
+    verdicts (six lines a recording: the scale factors come first, where the panel shows them)."""
     lines = [f"{row['procedure']}  sensor {row['sensor']}  {row['shown']}"
              + (f": {row['message']}" if row.get("message") else "")]
+    noise: list[str] = []
     limits: list[Limits | None] = []  # read once, for the first noise result
     for r in results:
         shown = shown_of_row(r)
@@ -72,8 +74,8 @@ def detail_lines(row: dict[str, Any], results: list[dict[str, Any]]) -> list[str
         if payload is not None:
             if not limits:
                 limits.append(run_limits(Path(row["directory"])))
-            lines += [f"  {r['name']}: {text}" for text in noise_texts(payload, limits[0])]
-    lines += certificate_lines(Path(row["directory"]))
+            noise += [f"  {r['name']}: {text}" for text in noise_texts(payload, limits[0])]
+    lines += certificate_lines(Path(row["directory"])) + noise
     if len(lines) == 1:
         lines.append("  no results")
     return lines
