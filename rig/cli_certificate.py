@@ -65,9 +65,10 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     draft = compose(run_dirs, limits=limits, limits_path=limits_path, history=history,
                     issue=Issue(number="DRAFT", issued=""), serial=serial, own_run=own_run, provisional=provisional,
                     lab_path=lab_path)
+    reissue = None if provisional else history.same_runs(draft.item.serial, [p.run_id for p in draft.procedures])
     now = datetime.now(UTC)
     number = history.next_number(draft.item.serial, now)
-    cert = draft.model_copy(update={"number": number,
+    cert = draft.model_copy(update={"number": number, "reissue_of": reissue,
                                     "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
     paths = write_certificate(cert, out_dir or run_dirs[-1], template)
     if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
@@ -111,6 +112,7 @@ def _has_calibration(run: Path) -> bool:
 
 def cmd_certificate(args: argparse.Namespace) -> int:
     from analysis.io import AnalysisInputError
+    from rig.history import reissue_text
 
     try:
         if args.all is not None:
@@ -138,7 +140,8 @@ def cmd_certificate(args: argparse.Namespace) -> int:
                                             lab_path=args.lab)
             took = time.perf_counter() - t0
             print(f"certificate {cert.number} for sensor {cert.item.serial} ({took:.1f} s)"
-                  + (f", {cert.provisional}" if cert.provisional else "") + ":", file=sys.stderr)
+                  + (f", {cert.provisional}" if cert.provisional else "")
+                  + (f", {reissue_text(cert.reissue_of)}" if cert.reissue_of else "") + ":", file=sys.stderr)
             for kind in ("pdf", "json", "xml"):
                 print(paths[kind])
     except DiagnosticError as exc:
@@ -152,6 +155,7 @@ def cmd_certificate(args: argparse.Namespace) -> int:
 
 
 def cmd_history(args: argparse.Namespace) -> int:
+    from rig.engine.runstore import RunIndex
     from rig.history import History, drift_table, run_results
 
     index = args.runs_dir / "index.sqlite"
@@ -160,6 +164,11 @@ def cmd_history(args: argparse.Namespace) -> int:
         return 2
     rows = drift_table(History(index).entries(args.serial))
     per_run = run_results(index, args.serial)
+    if not rows and not RunIndex(index).runs(args.serial):
+        known = sorted({r["sensor"] for r in RunIndex(index).runs() if r["sensor"]})
+        print(f"rig history: error: no run and no calibration of sensor {args.serial!r} in {index} "
+              f"(sensors there: {', '.join(known) or 'none'})", file=sys.stderr)
+        return 2
     if args.json:
         print(json.dumps({"serial": args.serial, "calibrations": rows, "run_results": per_run}))
         return 0
@@ -170,22 +179,24 @@ def cmd_history(args: argparse.Namespace) -> int:
     if per_run:
         print(f"\nanalysis results of the runs of sensor {args.serial} (U, k = 2):")
         for r in per_run:
-            u = "" if r["uncertainty"] is None else f" ± {r['uncertainty']:.1f}"
-            print(f"  {r['started'][:19]}  {r['run_id']:<48} {r['channel'] or '':<4} {r['name']:<32} "
-                  f"{r['value']:.1f}{u} {r['unit'] or ''}")
+            print(f"  {r['started'][:19]}  {r['run_id']:<48} {r['name']:<32} {r['text']}")
     return 0
 
 
 def _print_calibrations(serial: str, rows: list[dict]) -> None:
+    from rig.result_text import value_text
+
     print(f"sensor {serial}: certified scale factors (U, k = 2), drift from the calibration before")
-    print(f"{'ended':<11} {'certificate':<16} {'axis':<5} {'method':<12} {'scale factor ± U':>22} "
+    print(f"{'ended':<11} {'certificate':<16} {'axis':<5} {'method':<26} {'scale factor ± U':>22} "
           f"{'drift':>10} {'per year':>10} {'drift/Uc':>9}")
     for r in rows:
         drift = "" if r.get("drift") is None else f"{r['drift']:+10.1f}"
+        if r.get("reissue_of"):
+            drift = f"re-issue of {r['reissue_of']}"
         per_year = "" if r.get("drift_per_year") is None else f"{r['drift_per_year']:+10.1f}"
         en = "" if r.get("drift_en") is None else f"{r['drift_en']:+9.2f}"
-        value = f"{r['scale_factor']:.1f} ± {r['expanded_uncertainty']:.1f}"
-        print(f"{r['calibration_end'][:10]:<11} {r['certificate']:<16} {r['channel']:<5} {r['method']:<12} "
+        value = value_text(r["scale_factor"], r["expanded_uncertainty"])
+        print(f"{r['calibration_end'][:10]:<11} {r['certificate']:<16} {r['channel']:<5} {r['method']:<26} "
               f"{value:>22} {drift:>10} {per_year:>10} {en:>9}")
 
 
