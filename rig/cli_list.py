@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from rig.diagnostics import DiagnosticError
 from rig.paths import DEFAULT_SENSORS, REPO_ROOT
+from rig.run_statuses import STATUSES
 from rig.units import format_duration
 
 if TYPE_CHECKING:
@@ -22,7 +23,6 @@ if TYPE_CHECKING:
 
 # the models (pydantic) are imported by the commands that read files, so that the parser starts without them
 
-STATUSES = ("running", "completed", "aborted", "failed", "unsafe")
 DEFAULT_PROCEDURES = REPO_ROOT / "procedures"
 
 
@@ -129,8 +129,12 @@ def cmd_runs(args: argparse.Namespace) -> int:
             return 2
         report = repair_index(args.runs_dir)
         print("\n".join(report.lines()), file=sys.stderr)
+    from rig.engine.run_state import run_status
+
     index = _index(args.runs_dir)
     rows = index.runs(args.sensor) if index is not None else []
+    for r in rows:  # the index is a cache a dead process leaves at 'running': the directory says
+        r["status"], r["message"] = run_status(Path(r["directory"]), r["status"])
     wanted = {s for group in (args.status or []) for s in group}
     if wanted:
         rows = [r for r in rows if r["status"] in wanted]
@@ -160,6 +164,7 @@ def _find(run: str, runs_dir: Path) -> Path | None:
 
 def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
     """One run: its plan, how it ended and why, and its results."""
+    from rig.engine.run_state import run_status
     from rig.run_files import check_resumable
 
     files = check_resumable(run_dir)  # every file the run needs, read as untrusted input
@@ -167,17 +172,36 @@ def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
     index = _index(run_dir.parent) or _index(runs_dir)
     row = index.run(meta.run_id) if index is not None else None
     results = index.results(meta.run_id) if index is not None else []
+    status, reason = run_status(run_dir)
     return {
         "run_id": meta.run_id, "directory": str(run_dir), "sensor": meta.sensor,
-        "status": row["status"] if row else "unknown (not in the run index)",
-        "reason": (row["message"] or "") if row else "",
+        "status": status, "reason": reason,
         "started": row["started"] if row else None, "ended": row["ended"] if row else None,
         "plan": {"procedure": plan.procedure, "title": plan.title, "parameters": plan.parameters,
                  "steps": plan.last_index, "duration_s": plan.total_duration},
-        "results": [{"name": r["name"], "channel": r["channel"], "value": r["value"],
-                     "uncertainty": r["uncertainty"], "unit": r["unit"]} for r in results],
+        "results": _results(run_dir, results),
         "result_files": sorted(p.name for p in (run_dir / "results").glob("*.json")),
     }
+
+
+def _results(run_dir: Path, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each scale factor of the run's results with its U, and each channel's noise figures."""
+    from rig.noise_text import noise_texts, run_limits
+    from rig.result_text import row_payload, shown_of_row
+
+    out: list[dict[str, Any]] = []
+    limits = None
+    for r in rows:
+        shown = shown_of_row(r)
+        out += [{"name": r["name"], "channel": s.channel, "value": s.value, "uncertainty": s.expanded,
+                 "unit": s.unit, "text": s.text()} for s in shown]
+        payload = row_payload(r) if not shown else None
+        if payload is not None:
+            limits = limits or run_limits(run_dir)
+            texts = noise_texts(payload, limits) or [f"{r['channel'] or ''}: curves, in results/{r['name']}.json"]
+            out += [{"name": r["name"], "channel": text.split()[0].rstrip(":"), "value": None, "uncertainty": None,
+                     "unit": None, "text": text} for text in texts]
+    return out
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -200,11 +224,9 @@ def cmd_show(args: argparse.Namespace) -> int:
              f"status    {d['status']}" + (f": {d['reason']}" if d["reason"] else ""),
              f"started   {d['started']}   ended {d['ended']}"]
     if d["results"]:
-        lines.append("results")
-        lines += ["  " + line for line in _table(
-            [[r["name"], r["channel"] or "", "" if r["value"] is None else f"{r['value']:.6g}",
-              "" if r["uncertainty"] is None else f"± {r['uncertainty']:.3g}", r["unit"] or ""] for r in d["results"]],
-            ["name", "channel", "value", "U", "unit"])]
+        lines.append("results (± expanded U)")
+        lines += ["  " + line for line in _table([[r["name"], r["text"]] for r in d["results"]],
+                                                 ["name", "result"])]
     else:
         lines.append("results   none")
     return _emit(args, d, lines)
@@ -227,7 +249,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where runs are stored (default runs/)")
     p.add_argument("--sensor", help="only the runs of this serial number")
     p.add_argument("--status", type=_statuses, action="append", metavar="STATUS[,STATUS]",
-                   help=f"only runs that ended so ({', '.join(STATUSES)}; repeatable)")
+                   help=f"only runs with this status ({', '.join(STATUSES)}; repeatable)")
     p.add_argument("--repair", action="store_true",
                    help="rebuild runs/index.sqlite from the run directories first (a damaged file is kept aside)")
     p.add_argument("--json", action="store_true", help=json_help)

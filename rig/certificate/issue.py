@@ -54,9 +54,10 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     draft = compose(run_dirs, limits=limits, limits_path=limits_path, history=history,
                     issue=Issue(number="DRAFT", issued=""), serial=serial, own_run=own_run, provisional=provisional,
                     lab_path=lab_path)
+    reissue = None if provisional else history.same_runs(draft.item.serial, [p.run_id for p in draft.procedures])
     now = datetime.now(UTC)
     number = history.next_number(draft.item.serial, now)
-    cert = draft.model_copy(update={"number": number,
+    cert = draft.model_copy(update={"number": number, "reissue_of": reissue,
                                     "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
     paths = write_certificate(cert, out_dir or run_dirs[-1], template)
     if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
