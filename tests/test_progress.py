@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import io
 import json
+from pathlib import Path
 
 from drivers.virtual_time import run_virtual
 from rig.config import DEFAULT_SIM_RIG
@@ -14,7 +15,7 @@ from rig.engine.operator import ScriptedOperator
 from rig.engine.progress import FractionProgress, ProgressPrinter
 from rig.engine.session import resume_run
 from rig.procedure.plan import Action
-from tests.engine_runs import go, plan_for
+from tests.engine_runs import go, plan_for, run
 
 
 def _progress(elapsed: float, eta: float, planned: float, index: int = 3, kind: str = "record") -> Progress:
@@ -51,19 +52,70 @@ def test_operator_time_does_not_count_toward_the_percentage(tmp_path):
     assert 550.0 < after.eta < 650.0
 
 
-def test_without_a_terminal_a_line_every_tenth_and_every_minute():
-    # before the fix: nothing between 0.0 % and 99.7 % during a 2 h record
+def _elapsed_s(line: str) -> int:
+    h, m, sec = line.split("elapsed ")[1].split()[0].split(":")
+    return int(h) * 3600 + int(m) * 60 + int(sec)
+
+
+def test_without_a_terminal_a_line_every_tenth_and_every_wall_minute():
+    # a 2 h record reported every 10 simulated seconds, 2 s of wall time apart: 24 wall minutes
     out = io.StringIO()
-    printer = ProgressPrinter(out, live=False)
+    wall = [0.0]
+    printer = ProgressPrinter(out, live=False, now=lambda: wall[0])
     planned = 7200.0
-    for t in range(0, 7200, 10):  # the engine reports every 10 simulated seconds
+    for t in range(0, 7200, 10):
+        wall[0] = t / 5.0
         printer.on_progress(_progress(float(t), planned - t, planned))
     lines = out.getvalue().splitlines()
-    elapsed = [int(h) * 3600 + int(m) * 60 + int(s) for h, m, s in
-               (line.split("elapsed ")[1].split()[0].split(":") for line in lines)]
-    assert max(b - a for a, b in zip(elapsed, elapsed[1:], strict=False)) <= 60
+    walls = [_elapsed_s(line) / 5.0 for line in lines]
+    assert max(b - a for a, b in zip(walls, walls[1:], strict=False)) <= 60.0
     tenths = {int(float(line.split("]")[1].split("%")[0]) // 10) for line in lines}
     assert tenths == set(range(10))
+    assert len(lines) <= 10 + 24  # the tenths and at most one line a wall minute
+
+
+def test_a_simulated_minute_is_no_reason_for_a_line():
+    # uncapped virtual time passes 2 h in a few wall seconds: the tenths only, not 120 lines
+    out = io.StringIO()
+    printer = ProgressPrinter(out, live=False, now=lambda: 5.0)
+    for t in range(0, 7200, 10):
+        printer.on_progress(_progress(float(t), 7200.0 - t, 7200.0))
+    lines = out.getvalue().splitlines()
+    assert [_elapsed_s(line) for line in lines] == [720 * k for k in range(10)]
+
+
+def _step(index: int, source: str, segments: list[str], kind: str = "table.step", label: str | None = None) -> Action:
+    args = {"duration": 10.0, "label": label} if kind == "record" else {}
+    return Action.model_validate({"index": index, "kind": kind, "duration": 10.0, "source": source,
+                                  "segments": segments, "description": kind, "args": args})
+
+
+def test_a_line_at_each_new_procedure_segment_group_and_status():
+    steps = [
+        _step(1, "a.yaml:3:5", []),                                   # the first report
+        _step(2, "a.yaml:4:5", []),
+        _step(3, "b.yaml:2:5", []),                                   # a new procedure
+        _step(4, "b.yaml:5:5", ["tilt/HJX/pos1"]),                    # a new group
+        _step(5, "b.yaml:6:5", ["tilt/HJX/pos1", "tilt/HJX/pos1/step01"]),
+        _step(6, "b.yaml:7:5", []),
+        _step(7, "b.yaml:6:5", ["tilt/HJX/pos1", "tilt/HJX/pos1/step02"]),  # the same group again
+        _step(8, "b.yaml:5:5", ["tilt/HJX/pos2"]),                    # a new group
+        _step(9, "b.yaml:9:5", [], kind="record", label="noise/ambient"),  # a labelled record is one
+        _step(10, "b.yaml:9:5", []),
+    ]
+    out = io.StringIO()
+    printer = ProgressPrinter(out, live=False, now=lambda: 0.0)
+    planned = 1e6  # no new tenth in these steps
+    for s in steps:
+        for k in range(3):  # three reports per step: only the step's start can earn a line
+            printer.on_progress(Progress(s.index, 10, s, 10.0 * s.index + k, planned - s.index, "running", "",
+                                         planned, 0.0))
+    printer.on_progress(Progress(10, 10, steps[-1], 101.0, planned - 10, "paused", "", planned, 0.0))
+    printer.on_progress(Progress(10, 10, steps[-1], 102.0, planned - 10, "paused", "", planned, 0.0))
+    printer.on_progress(Progress(10, 10, steps[-1], 103.0, planned - 10, "running", "", planned, 0.0))
+    lines = out.getvalue().splitlines()
+    assert [int(line[1:].split("/")[0]) for line in lines] == [1, 3, 4, 8, 9, 10, 10]
+    assert lines[-2].endswith("(paused)") and not lines[-1].endswith("(paused)")
 
 
 def test_a_cheap_call_prints_nothing_between_lines():
@@ -143,3 +195,87 @@ def test_an_analysis_shows_its_progress_on_the_same_display():
     assert bar.display.drawing
     bar.done()
     assert not bar.display.drawing and "psd HJX" in live.getvalue()
+
+
+def _chapter(action: Action) -> tuple[str, str | None]:
+    """The procedure file of a step, and its segment group: the outermost open segment, or the one it opens."""
+    own = getattr(action.args, "label", None) if action.kind in ("segment_start", "record") else None
+    return action.source.rsplit(":", 2)[0], action.segments[0] if action.segments else own
+
+
+def test_a_short_run_without_a_terminal_prints_a_line_only_where_the_rules_say(tmp_path, write):
+    # prompts, an included procedure entered and left, segment groups, a labelled record, a pause, a
+    # long record; its wall clock is injected as the simulated clock (a run at --speed 1)
+    write("sub.yaml", """
+        procedure: sub
+        requires: [imu]
+        steps:
+          - record: 3 min
+          - segment: {label: sub/a, steps: [{record: 1 min}]}
+        """)
+    plan = plan_for(tmp_path, """
+        procedure: main
+        requires: [imu, table]
+        steps:
+          - prompt: {message: "mount the sensor", choices: [ready]}
+          - record: {duration: 2 min, label: noise/ambient}
+          - include: {file: sub.yaml}
+          - segment:
+              label: tilt/HJX/pos1
+              steps:
+                - record: 30 s
+                - repeat:
+                    count: 3
+                    as: n
+                    steps:
+                      - segment: {label: "tilt/HJX/pos1/step{n:02d}", steps: [{table.step: {direction: alternate}}, {record: 20 s}]}
+          - prompt: {message: "turn the sensor", choices: [ready]}
+          - record: 6 min
+          - record: 1 min
+        """)
+    out = io.StringIO()
+    printer = ProgressPrinter(out, live=False, now=lambda: asyncio.get_running_loop().time())
+    reports: list[tuple[Progress, bool]] = []  # each report, and whether it got a line
+    written = [0]
+
+    def seen(p: Progress) -> None:  # observers are called in order: the printer has had this report
+        reports.append((p, len(out.getvalue()) > written[0]))
+        written[0] = len(out.getvalue())
+
+    async def pause_once(engine):
+        await asyncio.sleep(300.0)
+        engine.request_pause()
+        await asyncio.sleep(120.0)
+        engine.request_resume()
+
+    def on_engine(engine):
+        asyncio.get_running_loop().create_task(pause_once(engine))
+
+    outcome = run(plan, tmp_path, observers=[printer, Callbacks(progress=seen)], on_engine=on_engine)
+    assert outcome.status == "completed", outcome.message
+    lines = out.getvalue().splitlines()
+    assert len(lines) == sum(printed for _, printed in reports)
+    assert 10 <= len(lines) <= 40, "\n".join(lines)
+
+    procedure, group, decile, status, last_wall = None, None, -1, "", None
+    last_index = -1
+    for p, printed in reports:
+        wall = p.elapsed
+        file, group_now = _chapter(p.action)
+        change = int(p.fraction * 10) != decile or p.status != status or last_wall is None
+        if p.index != last_index:
+            change = change or file != procedure or (group_now or group) != group
+            procedure, group = file, group_now or group
+            last_index = p.index
+        decile, status = int(p.fraction * 10), p.status
+        if change:
+            assert printed, f"no line at a new tenth, status, procedure or group: step {p.index} {p.action.kind}"
+        elif printed:
+            assert wall - last_wall >= 60.0, f"a line without a reason at step {p.index}, {wall - last_wall:.0f} s"
+        else:
+            assert wall - last_wall < 60.0, f"no line after a wall minute without one, at step {p.index}"
+        if printed:
+            last_wall = wall
+    assert sum(line.endswith("record: record 6 min") for line in lines) >= 6  # tenths and minutes
+    assert any(line.endswith("(paused)") for line in lines), "\n".join(lines)
+    assert {Path(_chapter(p.action)[0]).name for p, _ in reports} == {"proc.yaml", "sub.yaml"}

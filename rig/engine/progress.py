@@ -6,11 +6,14 @@ anything else (a log, CI, ``make``). Everything that shows progress goes through
 - :class:`ProgressPrinter`, a :class:`~rig.engine.observer.RunObserver` of a run (``rig run``,
   ``rig resume``, ``rig batch``): step, percentage and ETA of the plan's machine time. The percentage
   counts the plan's expected machine time (waits for the operator move it not at all, and a resumed
-  run continues where it stopped); operator time is shown apart. Without a terminal a line is written
-  when a new tenth of the plan is reached, when the status changes, at a step that starts after
-  ``heartbeat`` clock seconds without a line, and at least every ``heartbeat`` clock seconds during a
-  long step. The engine reports often (every simulated 10 s on uncapped virtual time, i.e. hundreds
-  of times a real second), so a report that prints nothing does only a few comparisons.
+  run continues where it stopped); operator time is shown apart. Without a terminal (a log, ``make``)
+  a line is written at the first report, when a new tenth of the plan is reached, when the status
+  changes (running, paused), at a step that starts a new procedure (another file than the step
+  before) or a new segment group (its outermost segment), and after ``heartbeat`` seconds of wall
+  time without a line: a log follows the person reading it, not the simulated clock, which passes a
+  31 h campaign in two minutes. The engine reports often (every simulated 10 s on uncapped virtual
+  time, i.e. hundreds of times a real second), so a report that prints nothing does only a few
+  comparisons.
 - :class:`FractionProgress`, the fraction-done callback of a long computation (``rig analyze allan``,
   ``psd``): percentage and ETA from the process's own run time, after 2 s, at most once a second.
 """
@@ -19,9 +22,11 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TextIO
 
 from rig.engine.events import JournalEvent, Prompt, RunEnd
+from rig.procedure.plan import Action, SegmentArgs
 from rig.units import format_duration
 
 if TYPE_CHECKING:
@@ -97,17 +102,39 @@ def progress_line(p: Progress) -> str:
     return line if state == "running" else f"{line}  ({state})"
 
 
-class ProgressPrinter:
-    """A run's progress on the display: a live bar on a terminal, else a line per tenth, status
-    change or ``heartbeat``. A run observer: subscribe it (``start_run(observers=[printer])``)."""
+def _procedure(action: Action) -> str:
+    """The procedure file a step comes from (its ``source`` is ``file:line:column``)."""
+    return action.source.rsplit(":", 2)[0]
 
-    def __init__(self, stream: TextIO | None = None, *, heartbeat: float = 60.0, live: bool | None = None) -> None:
+
+def _group(action: Action) -> str | None:
+    """The segment group a step belongs to: its outermost open segment, or the segment it opens."""
+    if action.segments:
+        return action.segments[0]
+    if isinstance(action.args, SegmentArgs) and action.kind == "segment_start":
+        return action.args.label
+    return action.label
+
+
+class ProgressPrinter:
+    """A run's progress on the display: a live bar on a terminal, else plain lines (see the module's
+    docstring for when). A run observer: subscribe it (``start_run(observers=[printer])``).
+
+    ``now`` is the wall clock of the plain lines' heartbeat: a person reading a log waits in real
+    time, and a simulated run's clock can pass a minute in a millisecond.
+    """
+
+    def __init__(self, stream: TextIO | None = None, *, heartbeat: float = 60.0, live: bool | None = None,
+                 now: Callable[[], float] = time.monotonic) -> None:
         self.display = ProgressDisplay(stream, live=live)
         self.heartbeat = heartbeat
+        self._now = now
         self._index = -1
         self._decile = -1
-        self._state = ""
-        self._last_line_at: float | None = None  # clock (elapsed) seconds of the last line written
+        self._status = ""
+        self._procedure: str | None = None
+        self._group: str | None = None
+        self._last_line_at: float | None = None  # wall-clock seconds of the last line written
 
     @property
     def tty(self) -> bool:
@@ -122,16 +149,27 @@ class ProgressPrinter:
     def on_progress(self, p: Progress) -> None:
         if self.tty:
             self._live(p)
-            return
-        decile = int(p.fraction * 10)
-        state = p.status if p.action.kind != "prompt" else "prompt"
-        quiet = p.elapsed - self._last_line_at if self._last_line_at is not None else None
-        new_step = p.index != self._index
-        self._index = p.index
-        if (quiet is None or decile != self._decile or state != self._state
-                or quiet >= self.heartbeat or (new_step and quiet >= self.heartbeat / 6)):
-            self._decile, self._state, self._last_line_at = decile, state, p.elapsed
+        elif self._due(p):
+            self._last_line_at = self._now()
             self.display.line(progress_line(p))
+
+    def _due(self, p: Progress) -> bool:
+        """Whether this report gets a line: the first, a new tenth, a new status, a step that starts a
+        new procedure or segment group, or a heartbeat minute of wall time without a line."""
+        due = self._last_line_at is None
+        decile = int(p.fraction * 10)
+        if decile != self._decile or p.status != self._status:
+            self._decile, self._status, due = decile, p.status, True
+        if p.index != self._index:  # the engine reports each step's start first
+            self._index = p.index
+            procedure, group = _procedure(p.action), _group(p.action)
+            if procedure != self._procedure:
+                self._procedure, due = procedure, True
+            if group is not None and group != self._group:
+                self._group, due = group, True
+        if not due and self._last_line_at is not None:
+            due = self._now() - self._last_line_at >= self.heartbeat
+        return due
 
     def _live(self, p: Progress) -> None:
         if p.action.kind == "prompt":
