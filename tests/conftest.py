@@ -34,6 +34,24 @@ def pytest_configure(config: pytest.Config) -> None:
     )
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """For ``make test`` (pytest-xdist, ``--dist loadgroup --no-loadscope-reorder``): a module's tests
+    share a worker unless they name an ``xdist_group`` of their own, so a module-scoped fixture is
+    built once, not once per worker; and the campaign groups, the longest, are handed out first, so
+    that no worker starts one while the other has nothing left to do."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
+    heavy = {_group_of(item) for item in items if item.get_closest_marker("campaign") is not None}
+    items.sort(key=lambda item: _group_of(item) not in heavy)  # stable: the rest keep their order
+
+
+def _group_of(item: pytest.Item) -> str:
+    # as pytest-xdist names the group of an item with several marks
+    names = {str(m.args[0] if m.args else m.kwargs.get("name", "default")) for m in item.iter_markers("xdist_group")}
+    return "_".join(sorted(names))
+
+
 def pytest_asyncio_loop_factories(config: pytest.Config, item: pytest.Item):
     """Every async test runs on virtual time (the simulated rig's ground) unless marked real_time."""
     from drivers.virtual_time import VirtualTimeLoop

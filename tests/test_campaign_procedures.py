@@ -79,6 +79,7 @@ def test_accel_step_table_calibrates_hnx_and_hnz_in_two_positions(tmp_path):
         assert abs(r["scale_factor"] / truth[r["channel"]] - 1) < 0.1  # a manual step table scatters
 
 
+@pytest.mark.campaign
 def test_campaign_ends_in_a_certificate_and_a_summary(tmp_path, capsys):
     out = _run("campaign.yaml", tmp_path)
     assert out.status == "completed", out.message
