@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import asyncio
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import pytest
+
+if TYPE_CHECKING:
+    from drivers.sim.world import World
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -83,3 +88,24 @@ def run_sim_campaign():
         return out.run_dir
 
     return run
+
+
+@dataclass(frozen=True)
+class SimRun:
+    """A completed run on the simulated rig, and the simulated world it ran in (its drawn truth)."""
+
+    run_dir: Path
+    world: World
+
+
+@pytest.fixture(scope="session")
+def certificate_campaign(tmp_path_factory: pytest.TempPathFactory, run_sim_campaign) -> SimRun:
+    """procedures/certificate_campaign.yaml, shortened (HJZ tilt table, earth reference, self-noise), ending
+    in its certificate: run once per session for the modules that only read it (test_certificate.py,
+    test_stationxml.py: mark them ``xdist_group("certificate_campaign")`` so one worker runs them all).
+    A test that changes the run works on a copy."""
+    sims: list[Any] = []
+    run = run_sim_campaign(REPO / "procedures/certificate_campaign.yaml",
+                           tmp_path_factory.mktemp("certificate-campaign") / "runs",
+                           ["steps=4", "earth=12 min", "noise=10 min"], on_engine=lambda e: sims.append(e.conn.sim))
+    return SimRun(run, sims[0].world)

@@ -19,7 +19,7 @@ from rig.certificate.limits import default_limits_path, load_limits, verdict
 from rig.certificate.model import Certificate
 from rig.cli import main
 from rig.cli_certificate import issue_certificate
-from rig.config import DEFAULT_SENSORS, REPO_ROOT, load_sensors
+from rig.config import DEFAULT_SENSORS, load_sensors
 from rig.engine.events import Analysis
 from rig.engine.journal import read_journal
 from rig.history import History, HistoryEntry
@@ -27,12 +27,13 @@ from rig.history import History, HistoryEntry
 LIMITS = default_limits_path("IMU50")
 
 
+pytestmark = [pytest.mark.campaign, pytest.mark.xdist_group("certificate_campaign")]
+
+
 @pytest.fixture(scope="module")
-def campaign(tmp_path_factory, run_sim_campaign) -> Path:
+def campaign(certificate_campaign) -> Path:
     """procedures/certificate_campaign.yaml, shortened, on the simulated rig; it ends in a certificate."""
-    runs = tmp_path_factory.mktemp("cert") / "runs"
-    return run_sim_campaign(REPO_ROOT / "procedures/certificate_campaign.yaml", runs,
-                            ["steps=4", "earth=12 min", "noise=10 min"])
+    return certificate_campaign.run_dir
 
 
 @pytest.fixture(scope="module")

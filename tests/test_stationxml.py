@@ -28,23 +28,17 @@ from rig.engine.events import SegmentStart
 from rig.engine.observer import Callbacks
 from rig.run_segments import load_segments
 
-CAMPAIGN = REPO_ROOT / "procedures/certificate_campaign.yaml"
 LIMITS = default_limits_path("IMU50")
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("sxml") / "runs"
+pytestmark = [pytest.mark.campaign, pytest.mark.xdist_group("certificate_campaign")]
 
 
 @pytest.fixture(scope="module")
-def campaign(runs, run_sim_campaign):
+def campaign(certificate_campaign):
     """The short certificate campaign (HJZ tilt table, earth reference at heading 30°, self-noise), with
     its simulated world."""
-    sims: list = []
-    run = run_sim_campaign(CAMPAIGN, runs, ["steps=4", "earth=12 min", "noise=10 min"],
-                           on_engine=lambda e: sims.append(e.conn.sim))
-    return run, sims[0].world
+    return certificate_campaign.run_dir, certificate_campaign.world
 
 
 @pytest.fixture(scope="module")
@@ -54,9 +48,10 @@ def issued(campaign, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def noise_run(campaign, runs, run_sim_campaign) -> Path:
+def noise_run(campaign, tmp_path_factory, run_sim_campaign) -> Path:
     """Three hours of self-noise of the same unit, after the certificate's calibration began."""
-    return run_sim_campaign(REPO_ROOT / "procedures/self_noise.yaml", runs, ["duration=3 h"])
+    return run_sim_campaign(REPO_ROOT / "procedures/self_noise.yaml", tmp_path_factory.mktemp("sxml") / "runs",
+                            ["duration=3 h"])
 
 
 def _segment(run: Path, label: str) -> tuple[UTCDateTime, UTCDateTime]:
