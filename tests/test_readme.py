@@ -5,7 +5,8 @@ repository's ``procedures/``, ``config/`` and ``examples/`` and starts with an e
 must exit 0. In a block whose commands start with ``$ ``, the other lines are the output shown and are
 not run. The only changes made to a command are those of the tables below, each with its reason; a
 line this test does not know (another program, a placeholder it cannot fill) fails with its README
-line rather than being skipped.
+line rather than being skipped. A ``rig run`` that the substitutions make the same run as one before
+it (the same procedure and options, the last ``--set`` of a parameter winning) is not run twice.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -208,11 +210,45 @@ def test_readme_substitutions_are_applied_as_documented(tmp_path):
         s.fill(Command(8, "rig campaign show <campaign>"))
 
 
+def same_run(cmd: str) -> tuple[str, ...] | None:
+    """What a ``rig run`` command runs: its words with every ``--set`` but a parameter's last, and the
+    default ``--runs-dir runs``, left out (None for other commands)."""
+    words = shlex.split(cmd)
+    if words[:2] != ["rig", "run"]:
+        return None
+    sets: dict[str, str] = {}
+    rest: list[str] = []
+    i = 0
+    while i < len(words):
+        if words[i] == "--set" and i + 1 < len(words):
+            name, _, value = words[i + 1].partition("=")
+            sets.pop(name, None)
+            sets[name] = value
+            i += 2
+        elif words[i:i + 2] == ["--runs-dir", "runs"]:
+            i += 2
+        else:
+            rest.append(words[i])
+            i += 1
+    return (*sorted(rest[2:]), *(f"{k}={v}" for k, v in sorted(sets.items())))
+
+
+def test_a_run_made_the_same_by_the_substitutions_is_recognised():
+    a = same_run("rig run procedures/campaign.yaml --sim --sensor 0083 --yes --runs-dir runs --set earth=10min")
+    b = same_run("rig run procedures/campaign.yaml --sensor 0083 --sim --set earth=59h --yes --set earth=10min")
+    assert a == b is not None
+    assert same_run("rig run procedures/campaign.yaml --sim --sensor 0083 --yes --set earth=59h") != a
+    assert same_run("rig run procedures/campaign.yaml --sim --sensor 0110 --yes --set earth=10min") != a
+    assert same_run("rig runs --sensor 0083") is None
+
+
+@pytest.mark.campaign
 @pytest.mark.real_time
 def test_every_readme_command_runs(tmp_path):
     session = Session(tmp_path)
     commands = readme_commands(README.read_text(encoding="utf-8"))
     assert commands, "no ```sh block in README.md"
+    ran: set[tuple[str, ...]] = set()
     for c in commands:
         reason = next((why for prefix, why in SKIP if c.text.startswith(prefix)), None)
         if reason is not None:
@@ -221,6 +257,10 @@ def test_every_readme_command_runs(tmp_path):
             pytest.fail(f"{c.where()}\n  is not a command this test knows: make it a `rig` command, or add it "
                         "to SKIP in tests/test_readme.py with the reason", pytrace=False)
         cmd = session.fill(c)
+        if (run := same_run(cmd)) is not None:
+            if run in ran:
+                continue  # the same run as an earlier command once the substitutions are made
+            ran.add(run)
         if cmd.startswith("rig sim"):
             session.sim(cmd, c.where())
         else:
