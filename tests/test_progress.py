@@ -264,12 +264,12 @@ def test_a_short_run_without_a_terminal_prints_a_line_only_where_the_rules_say(t
         file, group_now = _chapter(p.action)
         change = int(p.fraction * 10) != decile or p.status != status or last_wall is None
         if p.index != last_index:
-            change = change or file != procedure or (group_now or group) != group
+            change = change or file != procedure or (group_now or group) != group or p.action.kind == "prompt"
             procedure, group = file, group_now or group
             last_index = p.index
         decile, status = int(p.fraction * 10), p.status
         if change:
-            assert printed, f"no line at a new tenth, status, procedure or group: step {p.index} {p.action.kind}"
+            assert printed, f"no line at a new tenth, status, prompt, procedure or group: step {p.index} {p.action.kind}"
         elif printed:
             assert wall - last_wall >= 60.0, f"a line without a reason at step {p.index}, {wall - last_wall:.0f} s"
         else:
@@ -278,4 +278,5 @@ def test_a_short_run_without_a_terminal_prints_a_line_only_where_the_rules_say(t
             last_wall = wall
     assert sum(line.endswith("record: record 6 min") for line in lines) >= 6  # tenths and minutes
     assert any(line.endswith("(paused)") for line in lines), "\n".join(lines)
+    assert sum(line.endswith("(waiting for the operator)") for line in lines) == 2
     assert {Path(_chapter(p.action)[0]).name for p, _ in reports} == {"proc.yaml", "sub.yaml"}

@@ -8,8 +8,8 @@ anything else (a log, CI, ``make``). Everything that shows progress goes through
   counts the plan's expected machine time (waits for the operator move it not at all, and a resumed
   run continues where it stopped); operator time is shown apart. Without a terminal (a log, ``make``)
   a line is written at the first report, when a new tenth of the plan is reached, when the status
-  changes (running, paused), at a step that starts a new procedure (another file than the step
-  before) or a new segment group (its outermost segment), and after ``heartbeat`` seconds of wall
+  changes (running, paused), at each prompt, at a step that starts a new procedure (another file
+  than the step before) or a new segment group (its outermost segment), and after ``heartbeat`` seconds of wall
   time without a line: a log follows the person reading it, not the simulated clock, which passes a
   31 h campaign in two minutes. The engine reports often (every simulated 10 s on uncapped virtual
   time, i.e. hundreds of times a real second), so a report that prints nothing does only a few
@@ -154,8 +154,8 @@ class ProgressPrinter:
             self.display.line(progress_line(p))
 
     def _due(self, p: Progress) -> bool:
-        """Whether this report gets a line: the first, a new tenth, a new status, a step that starts a
-        new procedure or segment group, or a heartbeat minute of wall time without a line."""
+        """Whether this report gets a line: the first, a new tenth, a new status, a prompt, a step that
+        starts a new procedure or segment group, or a heartbeat minute of wall time without a line."""
         due = self._last_line_at is None
         decile = int(p.fraction * 10)
         if decile != self._decile or p.status != self._status:
@@ -167,6 +167,7 @@ class ProgressPrinter:
                 self._procedure, due = procedure, True
             if group is not None and group != self._group:
                 self._group, due = group, True
+            due = due or p.action.kind == "prompt"  # where the run waited for the operator
         if not due and self._last_line_at is not None:
             due = self._now() - self._last_line_at >= self.heartbeat
         return due
