@@ -9,9 +9,9 @@ anything else (a log, CI, ``make``). Everything that shows progress goes through
   run continues where it stopped); operator time is shown apart. Without a terminal (a log, ``make``)
   a line is written at the first report, when a new tenth of the plan is reached, when the status
   changes (running, paused), at each prompt, at a step that starts a new procedure (another file
-  than the step before) or a new segment group (its outermost segment), and after ``heartbeat`` seconds of wall
-  time without a line: a log follows the person reading it, not the simulated clock, which passes a
-  31 h campaign in two minutes. The engine reports often (every simulated 10 s on uncapped virtual
+  than the step before) or a new segment group (its outermost segment), and after ``heartbeat``
+  seconds of wall time without a line: a log follows the person reading it, not the simulated
+  clock, which passes a 31 h campaign in two minutes. The engine reports often (every simulated 10 s on uncapped virtual
   time, i.e. hundreds of times a real second), so a report that prints nothing does only a few
   comparisons.
 - :class:`FractionProgress`, the fraction-done callback of a long computation (``rig analyze allan``,
