@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import asyncio
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import pytest
+
+if TYPE_CHECKING:
+    from drivers.sim.world import World
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -32,6 +37,24 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", "real_time: run this async test on a plain asyncio loop (real sockets, threads, subprocesses)"
     )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """For ``make test`` (pytest-xdist, ``--dist loadgroup --no-loadscope-reorder``): a module's tests
+    share a worker unless they name an ``xdist_group`` of their own, so a module-scoped fixture is
+    built once, not once per worker; and the campaign groups, the longest, are handed out first, so
+    that no worker starts one while the other has nothing left to do."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
+    heavy = {_group_of(item) for item in items if item.get_closest_marker("campaign") is not None}
+    items.sort(key=lambda item: _group_of(item) not in heavy)  # stable: the rest keep their order
+
+
+def _group_of(item: pytest.Item) -> str:
+    # as pytest-xdist names the group of an item with several marks
+    names = {str(m.args[0] if m.args else m.kwargs.get("name", "default")) for m in item.iter_markers("xdist_group")}
+    return "_".join(sorted(names))
 
 
 def pytest_asyncio_loop_factories(config: pytest.Config, item: pytest.Item):
@@ -65,3 +88,25 @@ def run_sim_campaign():
         return out.run_dir
 
     return run
+
+
+@dataclass(frozen=True)
+class SimRun:
+    """A completed run on the simulated rig, and the simulated world it ran in (its drawn truth)."""
+
+    run_dir: Path
+    world: World
+
+
+@pytest.fixture(scope="session")
+def certificate_campaign(tmp_path_factory: pytest.TempPathFactory, run_sim_campaign) -> SimRun:
+    """procedures/certificate_campaign.yaml, shortened (HJZ tilt table, earth reference, self-noise), ending
+    in its certificate: run once per session for the modules that only read it (test_certificate.py,
+    test_stationxml.py: mark them ``xdist_group("certificate_campaign")`` so one worker runs them all).
+    A test that changes the run works on a copy."""
+    sims: list[Any] = []
+    run = run_sim_campaign(REPO / "procedures/certificate_campaign.yaml",
+                           tmp_path_factory.mktemp("certificate-campaign") / "runs",
+                           ["steps=4", "earth=12 min", "noise=10 min", "customer=Geophysik LMU", "received=2026-12-01"],
+                           on_engine=lambda e: sims.append(e.conn.sim))
+    return SimRun(run, sims[0].world)
