@@ -74,16 +74,18 @@ def _one(channel: str, part: dict[str, Any], unit: str) -> Shown | None:
 
 def shown_results(payload: dict[str, Any], channel: str | None = None) -> list[Shown]:
     """The scale factors a result file's content shows, each with its U: a table or gravity result's
-    one factor, an earth-rotation result's vertical gyro, a multi-position result's gyros; none for
+    one factor, an earth-rotation result's vertical gyro, a multi-position result's gyros or
+    accelerometers; none for
     a result without a scale factor (noise: :mod:`rig.noise_text`)."""
     unit = str(payload.get("unit") or "")
     if isinstance(payload.get("vertical"), dict):  # earth rotation, one orientation
         z = (payload.get("channels") or {}).get("z") if isinstance(payload.get("channels"), dict) else None
         one = _one(str(z or "HJZ"), payload["vertical"], unit)
         return [one] if one is not None else []
-    if isinstance(payload.get("gyros"), dict):  # earth rotation, several orientations
-        out = [_one(str(ch), part, unit) for ch, part in payload["gyros"].items() if isinstance(part, dict)]
-        return [s for s in out if s is not None]
+    for triad in ("gyros", "accelerometers"):  # several orientations: earth rotation, gravity
+        if isinstance(payload.get(triad), dict):
+            out = [_one(str(ch), part, unit) for ch, part in payload[triad].items() if isinstance(part, dict)]
+            return [s for s in out if s is not None]
     one = _one(str(channel or payload.get("channel") or ""), payload, unit)
     return [one] if one is not None else []
 

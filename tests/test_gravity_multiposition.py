@@ -125,3 +125,15 @@ def test_rig_analyze_runs_the_engine_method_on_a_run_directory(six_faces, capsys
     assert main(["analyze", "cross-axis", str(out.run_dir)]) == 2
     err = capsys.readouterr().err
     assert str(out.run_dir) in err and "no tilt position segment" in err
+
+
+def test_the_run_summary_shows_each_accelerometer_of_the_faces(six_faces):
+    from rig.result_text import value_text
+    from rig.run_summary import summary_lines
+
+    out, _, _ = six_faces
+    lines, _ = summary_lines(out.run_dir)
+    res = json.loads((out.run_dir / "results/gravity-multiposition-mp.json").read_text())["accelerometers"]
+    for ch, a in res.items():
+        text = f"{ch} {value_text(a['scale_factor'], a['uncertainty']['expanded'])}"
+        assert any("gravity-multiposition-mp" in ln and text in ln for ln in lines), (text, lines)
