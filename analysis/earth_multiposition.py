@@ -90,6 +90,28 @@ class EarthMultipositionResult(BaseModel):
     notes: list[str] = Field(default_factory=list)
 
 
+class PositionSections(BaseModel):
+    """A triad's section means in one orientation: each channel's mean and its batch-means Type A."""
+
+    n_sections: int
+    mid_time: float  # clock time of the middle of its sections
+    mean_counts: dict[str, float]
+    u_counts: dict[str, float]
+
+
+def position_sections(orient: Orientation, chans: Sequence[Sequence[Piece]], names: Sequence[str],
+                      section_s: float) -> PositionSections:
+    """The section means of ``chans`` (one list of pieces per channel of ``names``) in one orientation."""
+    fs = chans[0][0].sampling_rate if chans and chans[0] else 100.0
+    m, starts, _ = section_means(list(chans), section_points(section_s, fs))
+    if m.shape[0] < 2:
+        raise AnalysisInputError(f"{orient.label}: needs two {section_s:g} s sections or more for a Type A")
+    st = [section_type_a([m[:, i]]).stats for i in range(len(names))]
+    return PositionSections(n_sections=int(m.shape[0]), mid_time=float(starts.mean()) + section_s / 2.0,
+                            mean_counts={c: s.mean for c, s in zip(names, st, strict=True)},
+                            u_counts={c: float(s.u or 0.0) for c, s in zip(names, st, strict=True)})
+
+
 def _fit(w: np.ndarray, r: np.ndarray, u: np.ndarray) -> tuple[float, float, np.ndarray]:
     """Weighted straight line r = S·w + B: (S, B, covariance 2×2)."""
     a = np.column_stack([w, np.ones_like(w)])
@@ -121,16 +143,10 @@ def earth_multiposition(
         raise AnalysisInputError(f"multi-position earth rate needs two orientations or more, got {len(positions)}")
     means: list[PositionMean] = []
     for orient, chans in positions:
-        fs = chans[0][0].sampling_rate if chans and chans[0] else 100.0
-        m, starts, _ = section_means(list(chans), section_points(section_s, fs))
-        if m.shape[0] < 2:
-            raise AnalysisInputError(f"{orient.label}: needs two {section_s:g} s sections or more for a Type A")
-        st = [section_type_a([m[:, i]]).stats for i in range(3)]
+        ps = position_sections(orient, chans, GYROS, section_s)
         w = earth_rate_in_sensor(latitude_deg, orient.heading_deg, orient.roll_deg, pitch_deg=orient.pitch_deg)
-        means.append(PositionMean(orientation=orient, n_sections=int(m.shape[0]),
-                                  mid_time=float(starts.mean()) + section_s / 2.0,
-                                  mean_counts={g: s.mean for g, s in zip(GYROS, st, strict=True)},
-                                  u_counts={g: float(s.u or 0.0) for g, s in zip(GYROS, st, strict=True)},
+        means.append(PositionMean(orientation=orient, n_sections=ps.n_sections, mid_time=ps.mid_time,
+                                  mean_counts=ps.mean_counts, u_counts=ps.u_counts,
                                   earth_rate={g: float(v) for g, v in zip(GYROS, w, strict=True)}))
     lat_u = math.radians(latitude_tol_deg) / math.sqrt(3.0)
     head_u = math.radians(heading_tol_deg) / math.sqrt(3.0)

@@ -27,11 +27,10 @@ from collections.abc import Sequence
 import numpy as np
 from pydantic import BaseModel, Field
 
-from analysis.calibration_earth import section_means, section_points
 from analysis.cross_axis import BEYOND
+from analysis.earth_multiposition import position_sections
 from analysis.io import AnalysisInputError, Piece
 from analysis.orientations import Orientation, in_sensor_frame
-from analysis.section_stats import section_type_a
 from analysis.uncertainty import UncertaintyBudget, UncertaintyComponent, combine, component
 
 ACCELS = ("HNX", "HNY", "HNZ")
@@ -105,17 +104,10 @@ def gravity_multiposition(
         raise AnalysisInputError(f"multi-position gravity needs two faces or more, got {len(positions)}")
     faces: list[FaceMean] = []
     for orient, chans in positions:
-        fs = chans[0][0].sampling_rate if chans and chans[0] else 100.0
-        m, starts, _ = section_means(list(chans), section_points(section_s, fs))
-        if m.shape[0] < 2:
-            raise AnalysisInputError(f"{orient.label}: needs two {section_s:g} s sections or more for a Type A")
-        st = [section_type_a([m[:, i]]).stats for i in range(3)]
-        up = _up(orient)
-        faces.append(FaceMean(orientation=orient, n_sections=int(m.shape[0]),
-                              mid_time=float(starts.mean()) + section_s / 2.0,
-                              mean_counts={a: s.mean for a, s in zip(ACCELS, st, strict=True)},
-                              u_counts={a: float(s.u or 0.0) for a, s in zip(ACCELS, st, strict=True)},
-                              gravity={a: float(gravity * v) for a, v in zip(ACCELS, up, strict=True)}))
+        ps = position_sections(orient, chans, ACCELS, section_s)
+        faces.append(FaceMean(orientation=orient, n_sections=ps.n_sections, mid_time=ps.mid_time,
+                              mean_counts=ps.mean_counts, u_counts=ps.u_counts,
+                              gravity={a: float(gravity * v) for a, v in zip(ACCELS, _up(orient), strict=True)}))
     ups = np.array([_up(f.orientation) for f in faces])
     excited = [j for j in range(3) if np.ptp(ups[:, j]) > _EXCITED]
     t_mid = np.array([f.mid_time for f in faces])
