@@ -27,7 +27,7 @@ from pydantic import BaseModel
 from analysis.calibration_earth import INDICATIVE
 from analysis.earth_multiposition import EarthMultipositionResult
 from analysis.gravity_multiposition import GravityMultipositionResult
-from analysis.io import AnalysisInputError
+from analysis.io import AnalysisInputError, Segment
 from analysis.ord import OperatingRange
 from analysis.results import EarthRotationResult, GravityResult, SectionScaleFactor, StepCalibrationResult
 from analysis.section_stats import section_type_a
@@ -81,7 +81,7 @@ from rig.procedure.plan import Plan
 from rig.result_text import value_text
 from rig.run_files import load_run_plan
 from rig.run_input import RunMeta, data_files, inside, load_meta, load_run_json, non_finite, validated
-from rig.run_segments import instruments_of_kind, is_run_dir
+from rig.run_segments import instruments_of_kind, is_run_dir, load_segments
 from rig.text_file import open_regular
 from rig.yaml_source import DiagnosticError, load_yaml
 
@@ -205,13 +205,16 @@ _NOISE_MODELS: dict[str, type[BaseModel]] = {"allan": AllanAnalysis, "psd": PsdA
 def _collect(runs: list[_Run]) -> _Collected:
     c = _Collected()
     for run in runs:
+        segments: list[Segment] | None = None
         for method, path in run.analyses():
             if method not in (*CALIBRATION_METHODS, *_NOISE_MODELS):
                 continue
             data = load_run_json(run.path, path.relative_to(run.path), folder="results")
             src = _rel(run, path)
-            if method in CALIBRATION_METHODS and (temp := result_temperature(run, path)) is not None:
-                c.temps[src] = temp
+            if method in CALIBRATION_METHODS:
+                segments = segments if segments is not None else load_segments(run.path)
+                if (temp := result_temperature(run, path, segments)) is not None:
+                    c.temps[src] = temp
             if method in ("tilt", "step"):
                 r = validated(StepCalibrationResult, data, path)
                 c.steps[f"{r.method}:{r.channel}"].append((src, r))

@@ -10,11 +10,11 @@ from typing import Protocol
 
 import numpy as np
 
-from analysis.io import AnalysisInputError
+from analysis.io import AnalysisInputError, Segment
 from analysis.results import StepCalibrationResult
 from analysis.selection import select_segments
 from rig.engine.events import Analysis, JournalEvent
-from rig.run_segments import load_segments, segment_temperature
+from rig.run_segments import segment_temperature
 
 
 class _RunLike(Protocol):
@@ -22,15 +22,15 @@ class _RunLike(Protocol):
     events: list[JournalEvent]
 
 
-def result_temperature(run: _RunLike, result_file: Path) -> tuple[float, float] | None:
+def result_temperature(run: _RunLike, result_file: Path, segments: list[Segment]) -> tuple[float, float] | None:
     """(mean, std or 0) of the reference thermometer over the segments the result was made of; None
-    where the journal names none or holds no reading there."""
+    where the journal names none or holds no reading there. ``segments``: the run's (read once per run)."""
     name = result_file.name
     label = next((str((ev.result or {}).get("segments") or "") for ev in run.events
                   if isinstance(ev, Analysis) and str((ev.result or {}).get("file") or "").endswith(name)), "")
     if not label:
         return None
-    segs = select_segments(load_segments(run.path), label)
+    segs = select_segments(segments, label)
     if not segs:
         return None
     try:
