@@ -5,7 +5,7 @@ API the analyses use. The per-τ sums are in ``analysis.allan_sums``, their nume
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Literal
 
 import numpy as np
@@ -178,10 +178,16 @@ def allan_deviation(data: np.ndarray | Sequence[np.ndarray], sampling_rate: floa
                 progress((base + f * n) / total)
 
         # MDEV costs about four times the OADEV per τ: weight the progress accordingly.
-        sa, ca = oadev_sums(x, mp, progress=lambda f, p=sub_progress: p(0.2 * f), lag1=lag1)
+        def oadev_progress(f: float, p: Callable[[float], None] = sub_progress) -> None:
+            p(0.2 * f)
+
+        def mdev_progress(f: float, p: Callable[[float], None] = sub_progress) -> None:
+            p(0.2 + 0.8 * f)
+
+        sa, ca = oadev_sums(x, mp, progress=oadev_progress, lag1=lag1)
         a_sum[use] += sa
         a_cnt[use] += ca
-        sm, cm = mdev_sums(x, mp, progress=lambda f, p=sub_progress: p(0.2 + 0.8 * f))
+        sm, cm = mdev_sums(x, mp, progress=mdev_progress)
         m_sum[use] += sm
         m_cnt[use] += cm
         mpf = mp.astype(np.float64)
@@ -219,7 +225,7 @@ def allan_deviation(data: np.ndarray | Sequence[np.ndarray], sampling_rate: floa
     )
 
 
-def edf_for_alphas(res: AllanResult, alphas: Sequence[int], *, modified: bool = False) -> np.ndarray:
+def edf_for_alphas(res: AllanResult, alphas: Sequence[int] | np.ndarray, *, modified: bool = False) -> np.ndarray:
     """The EDF of each τ of ``res`` had its noise exponent been ``alphas`` (one per τ), summed over the
     pieces as ``allan_deviation`` sums them: for a fit whose model says which noise dominates where,
     where the identification from a handful of τ-averages cannot."""

@@ -117,7 +117,7 @@ def _sz(t: np.ndarray, f: float, alpha: int, d: int, limit: bool = False) -> np.
     return out
 
 
-def _sum_exact(j_max: int, m_terms: int, s: float, f: float, alpha: int, d: int, limit: bool) -> float:
+def _sum_exact(j_max: int, m_terms: float, s: float, f: float, alpha: int, d: int, limit: bool) -> float:
     """Σ_{j=1}^{J-1} (1 - j/M) s_z(j/S)², term by term."""
     if j_max <= 1:
         return 0.0

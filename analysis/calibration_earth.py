@@ -215,7 +215,7 @@ def earth_rotation_scale_factors(
                                  type_b(mh, ref_h, tan, tan, math.hypot(tan, math.sqrt(0.5))), indicative)
     total = _section_result(sf_t, om, "rad/s", GYRO_UNIT, "scale factor, all gyros (earth rotation, total)",
                             type_b(mt, om, 0.0, None, math.sqrt(2.0 / 3.0)), indicative)
-    if indicative:
+    if bias_limits is None:
         notes = [f"{INDICATIVE}: a static recording in one orientation cannot tell the sensor bias from the "
                  "earth rate, and no bias limits were given; no uncertainty is stated"]
     else:
@@ -291,7 +291,7 @@ def gravity_scale_factor(
     if with_figure:
         figure = SectionFigure(section_start=[float(t) for t in starts], means={channel: [float(v) for v in m]})
     note = (f"{INDICATIVE}: a static recording in one orientation cannot tell the accelerometer bias from g, "
-            "and no bias limits were given; no uncertainty is stated" if indicative else
+            "and no bias limits were given; no uncertainty is stated" if bias_limits is None else
             f"the accelerometer bias is not separated from g in a static recording: it is in the budget as the "
             f"{bias_limits.source}'s limits")
     return GravityResult(

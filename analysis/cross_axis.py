@@ -319,10 +319,10 @@ def accelerometer_sensitivity_matrix(
         for row in ACCELS:
             if row == col or row not in sf or col not in sf:
                 continue
-            ratios = np.array([h[row] for h in sr.slopes if row in h])
-            if ratios.size:
+            step_ratios = np.array([h[row] for h in sr.slopes if row in h])
+            if step_ratios.size:
                 u = math.hypot(rel_u[row], rel_u[col])
-                entries.append(_entry(row, col, ratios, sf[row], sf[col], f"step {col}", u, mount_tol_rad))
+                entries.append(_entry(row, col, step_ratios, sf[row], sf[col], f"step {col}", u, mount_tol_rad))
     if not entries:
         raise AnalysisInputError("no tilt run about HJX/HJY and no step run: nothing to take the accelerometer "
                                  "matrix from")

@@ -208,13 +208,13 @@ def identify_noise(allan: AllanResult, quantity: Quantity | None = None) -> Nois
 
     # Segment, round, merge neighbours that round alike, refit.
     raw = _segment(u, w, wt) if len(u) >= 2 else [(0, len(u))]
-    merged: list[list[int]] = []
+    merged: list[tuple[int, int, float]] = []
     for i, j in raw:
         s = round(2.0 * _line(u[i:j], w[i:j], wt[i:j])[0]) / 2.0 if j - i >= 2 else 0.0
         if merged and merged[-1][2] == s:
-            merged[-1][1] = j
+            merged[-1] = (merged[-1][0], j, s)
         else:
-            merged.append([i, j, s])
+            merged.append((i, j, s))
 
     sections: list[NoiseSection] = []
     for i, j, _ in merged:

@@ -206,13 +206,16 @@ class ModbusTemperatureController:
                 reconnect_delay=0,
             )
         s = self.settings
+        if s.stopbits not in (1, 2):
+            # Modbus RTU frames have one or two stop bits; pyserial's 1.5 has no place here
+            raise ValueError(f"{self.name}: Modbus RTU needs 1 or 2 stop bits, not {s.stopbits}")
         return AsyncModbusSerialClient(
             self.url,
             framer=FramerType.RTU,
             baudrate=s.baudrate,
             bytesize=s.bytesize,
             parity=s.parity,
-            stopbits=s.stopbits,
+            stopbits=int(s.stopbits),
             timeout=timeout,
             retries=self.retries,
             reconnect_delay=0,
@@ -277,7 +280,7 @@ class ModbusTemperatureController:
                     self.reconnects += 1
                     continue
                 except ModbusIOException as exc:
-                    if not client.connected:
+                    if client is None or not client.connected:
                         # the link died while we waited: that is a lost link, not a silent device
                         last = InstrumentLinkLost(
                             self.name, self.url, f"{what}: link lost while waiting: {exc}"

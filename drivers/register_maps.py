@@ -90,24 +90,21 @@ class ControllerProfile:
         return role in self.registers
 
 
-_RO = {"writable": False}
-_RW = {"writable": True}
-
 EUROTHERM_3200 = ControllerProfile(
     name="eurotherm3200",
     description="Eurotherm 3200 series, 2000-series comms map (PV HR1, SP HR2, OP HR3, WSP HR5, run HR23)",
     registers={
-        "pv": RegisterSpec(1, **_RO),
-        "setpoint": RegisterSpec(2, **_RW),
-        "output": RegisterSpec(3, **_RO),
-        "working_output": RegisterSpec(4, **_RO),  # writable in manual, which we do not simulate
-        "working_setpoint": RegisterSpec(5, **_RO),
-        "alarm1": RegisterSpec(13, **_RW),  # [unverified] address on the 3200 (3500: 10241)
-        "alarm2": RegisterSpec(14, **_RW),  # [unverified]
+        "pv": RegisterSpec(1, writable=False),
+        "setpoint": RegisterSpec(2, writable=True),
+        "output": RegisterSpec(3, writable=False),
+        "working_output": RegisterSpec(4, writable=False),  # writable in manual, which we do not simulate
+        "working_setpoint": RegisterSpec(5, writable=False),
+        "alarm1": RegisterSpec(13, writable=True),  # [unverified] address on the 3200 (3500: 10241)
+        "alarm2": RegisterSpec(14, writable=True),  # [unverified]
         # programmer status: 0 reset, 1 run, 2 hold, 3 end; our simulator regulates only in run
         "run": RegisterSpec(23, scale=1, signed=False, writable=True),
         "sp_rate": RegisterSpec(35, signed=False, writable=True),
-        "error": RegisterSpec(39, **_RO),
+        "error": RegisterSpec(39, writable=False),
         "alarm_status": RegisterSpec(75, scale=1, signed=False, writable=False),  # our own choice
         "auto_manual": RegisterSpec(273, scale=1, signed=False, writable=True),
     },
@@ -126,10 +123,10 @@ OMRON_E5CC = ControllerProfile(
     name="omron_e5cc",
     description="Omron E5CC (E5_C family), 2-byte mode: PV 0x2000, status 0x2001, SP 0x2103",
     registers={
-        "pv": RegisterSpec(0x2000, **_RO),
+        "pv": RegisterSpec(0x2000, writable=False),
         "status": RegisterSpec(0x2001, scale=1, signed=False, writable=False),
-        "output": RegisterSpec(0x2005, **_RO),  # [unverified] heating MV monitor
-        "setpoint": RegisterSpec(0x2103, **_RW),
+        "output": RegisterSpec(0x2005, writable=False),  # [unverified] heating MV monitor
+        "setpoint": RegisterSpec(0x2103, writable=True),
         # operation command: value = command << 8 | info [unverified, H175 manual]
         "run": RegisterSpec(0x0000, scale=1, signed=False, writable=True, readable=False),
     },
@@ -145,9 +142,9 @@ AUTONICS_TK = ControllerProfile(
     name="autonics_tk",
     description="Autonics TK4 series: PV input register 0x03E8 (FC04), SV 0x0000, RUN/STOP 0x0032",
     registers={
-        "pv": RegisterSpec(0x03E8, function=4, **_RO),
-        "output": RegisterSpec(0x03EC, function=4, **_RO),  # [unverified] heating MV
-        "setpoint": RegisterSpec(0x0000, **_RW),
+        "pv": RegisterSpec(0x03E8, function=4, writable=False),
+        "output": RegisterSpec(0x03EC, function=4, writable=False),  # [unverified] heating MV
+        "setpoint": RegisterSpec(0x0000, writable=True),
         "auto_manual": RegisterSpec(0x0003, scale=1, signed=False, writable=True),
         "run": RegisterSpec(0x0032, scale=1, signed=False, writable=True),  # 0 RUN, 1 STOP
     },

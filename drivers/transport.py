@@ -87,14 +87,15 @@ class SerialTransport:
         self._buffer.clear()
         try:
             if self.in_process:
-                self._port = self._open_port()
+                port = self._open_port()
             else:
-                self._port = await asyncio.to_thread(self._open_port)
+                port = await asyncio.to_thread(self._open_port)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise InstrumentLinkLost(self.name, self.url, f"cannot open: {exc}") from exc
+        self._port = port
         if self.in_process:
-            self._port.timeout = 0
-            self._loop.add_reader(self._port.fileno(), self._on_readable)
+            port.timeout = 0
+            self._loop.add_reader(port.fileno(), self._on_readable)
             return
         self._thread = threading.Thread(target=self._reader, name=f"{self.name}-reader", daemon=True)
         self._thread.start()

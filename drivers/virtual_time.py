@@ -27,9 +27,10 @@ import concurrent.futures
 import selectors
 import time
 from collections.abc import Callable, Coroutine
-from typing import Any, TypeVar
+from typing import Any, TypeVar, TypeVarTuple
 
 T = TypeVar("T")
+Ts = TypeVarTuple("Ts")
 
 #: a capped loop that falls this far behind real time forgets the debt instead of racing to catch up
 _MAX_LAG_REAL_S = 0.5
@@ -121,7 +122,9 @@ class VirtualTimeLoop(asyncio.SelectorEventLoop):
         self.jumps += 1
         return events
 
-    def run_in_executor(self, executor: Any, func: Callable[..., T], *args: Any) -> asyncio.Future[T]:
+    def run_in_executor(
+        self, executor: concurrent.futures.Executor | None, func: Callable[[*Ts], T], *args: *Ts
+    ) -> asyncio.Future[T]:
         fut = super().run_in_executor(executor, func, *args)
         self._held += 1
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import socket
+from typing import cast
 
 from pymodbus.constants import ExcCodes
 from pymodbus.exceptions import NoSuchIdException
@@ -137,11 +138,11 @@ class ControllerSimulator(LoopbackServer):
     async def on_start(self) -> None:
         self._rtu = self._modbus_server(("127.0.0.1", 0), FramerType.RTU)
         await self._rtu.serve_forever(background=True)
-        self._inner_port = self._rtu.transport.sockets[0].getsockname()[1]
+        self._inner_port = _listening_port(self._rtu)
         if self.modbus_tcp:
             self._tcp = self._modbus_server((self.host, 0), FramerType.SOCKET)
             await self._tcp.serve_forever(background=True)
-            self.tcp_port = self._tcp.transport.sockets[0].getsockname()[1]
+            self.tcp_port = _listening_port(self._tcp)
 
     async def on_stop(self) -> None:
         await self.cancel_task(self._ramp)
@@ -323,3 +324,10 @@ class ControllerSimulator(LoopbackServer):
             )
             await self.clock.sleep(step)
         self.world.set_controller(setpoint_c=self.target_sp_c)
+
+
+def _listening_port(server: ModbusTcpServer) -> int:
+    """The port a started server listens on: pymodbus types its listener as a transport, but a
+    listening server holds an asyncio.Server there."""
+    listener = cast(asyncio.Server, server.transport)
+    return int(listener.sockets[0].getsockname()[1])

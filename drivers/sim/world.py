@@ -433,7 +433,7 @@ class FaultPlan:
     modbus_exception: int = 0  # answer every request with this Modbus exception code (0 = never)
     extra: dict[str, float] = field(default_factory=dict)
 
-    def watch(self, callback: Callable[[], None]) -> None:
+    def watch(self, callback: Callable[[], object]) -> None:
         """Call ``callback()`` after every change of a field."""
         self.__dict__.setdefault("_watchers", []).append(callback)
 

@@ -23,6 +23,8 @@ from drivers import inproc
 class Serial(SerialBase):
     """A serial port whose far end is a simulator in this process."""
 
+    is_open: bool  # set by SerialBase.__init__; declared for the type checker, pyserial has no stubs
+
     def open(self) -> None:
         if self._port is None:
             raise SerialException("Port must be configured before it can be used.")
