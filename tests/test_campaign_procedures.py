@@ -3,6 +3,7 @@ overrides), the campaign ends in a certificate, and every run ends with a summar
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from drivers.virtual_time import run_virtual
 from rig.cli import main
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT, load_rig_doc, load_sensors
 from rig.engine.operator import ScriptedOperator
+from rig.engine.progress import ProgressPrinter
 from rig.procedure import load_plan
 from rig.procedure.resolver import parse_overrides
 from rig.run_summary import summary_lines
@@ -36,12 +38,13 @@ SHORT: dict[str, list[str]] = {
 }
 
 
-def _run(name: str, tmp_path: Path):
+def _run(name: str, tmp_path: Path, observers: list | None = None):
     rig, doc = load_rig_doc(DEFAULT_SIM_RIG)
     plan = load_plan(REPO_ROOT / "procedures" / name, rig, rig_doc=doc,
                      sensor=load_sensors(DEFAULT_SENSORS).get("0083"), overrides=parse_overrides(SHORT[name]))
     return run_virtual(start_run(plan, rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
-                                 runs_dir=tmp_path / "runs", operator=ScriptedOperator(), unattended=True))
+                                 runs_dir=tmp_path / "runs", operator=ScriptedOperator(), unattended=True,
+                                 observers=observers or []))
 
 
 def _analyses(run_dir: Path) -> list[dict]:
@@ -82,8 +85,13 @@ def test_accel_step_table_calibrates_hnx_and_hnz_in_two_positions(tmp_path):
 
 @pytest.mark.campaign
 def test_campaign_ends_in_a_certificate_and_a_summary(tmp_path, capsys):
-    out = _run("campaign.yaml", tmp_path)
+    log = io.StringIO()
+    # the log make demo writes (no terminal), its wall-clock heartbeat left out: the lines the plan's
+    # structure earns (tenths, prompts, procedures, segment groups) leave room for a few heartbeats
+    out = _run("campaign.yaml", tmp_path, observers=[ProgressPrinter(log, live=False, now=lambda: 0.0)])
     assert out.status == "completed", out.message
+    progress = log.getvalue().splitlines()
+    assert 30 <= len(progress) <= 70, "\n".join(progress)
     cert = next(e for e in _analyses(out.run_dir) if e["method"] == "certificate")
     assert cert["status"] == "ok"
     data = json.loads((out.run_dir / cert["result"]["files"]["json"]).read_text())

@@ -197,6 +197,27 @@ def test_an_analysis_shows_its_progress_on_the_same_display():
     assert not bar.display.drawing and "psd HJX" in live.getvalue()
 
 
+def test_a_group_set_up_by_the_prompt_just_printed_has_the_prompt_line():
+    prompt = Action.model_validate({"index": 2, "kind": "prompt", "duration": 0.0, "source": "a.yaml:2:5",
+                                    "segments": [], "description": "put the sensor in position 1",
+                                    "args": {"message": "put the sensor in position 1", "choices": ["ready"]}})
+    steps = [
+        _step(1, "a.yaml:1:5", []),
+        prompt,
+        _step(3, "a.yaml:3:5", []),
+        _step(4, "a.yaml:4:5", ["tilt/HJX/pos1"]),   # set up by the prompt two steps before: no line
+        _step(5, "a.yaml:5:5", []),
+        _step(6, "a.yaml:6:5", ["tilt/HJX/pos2"]),   # no prompt before it: a line
+        _step(7, "a.yaml:7:5", []),
+    ]
+    out = io.StringIO()
+    printer = ProgressPrinter(out, live=False, now=lambda: 0.0)
+    planned = 1e6
+    for s in steps:
+        printer.on_progress(Progress(s.index, 7, s, 10.0 * s.index, planned - s.index, "running", "", planned, 0.0))
+    assert [int(line[1:].split("/")[0]) for line in out.getvalue().splitlines()] == [1, 2, 6]
+
+
 def _chapter(action: Action) -> tuple[str, str | None]:
     """The procedure file of a step, and its segment group: the outermost open segment, or the one it opens."""
     own = getattr(action.args, "label", None) if action.kind in ("segment_start", "record") else None
@@ -258,14 +279,19 @@ def test_a_short_run_without_a_terminal_prints_a_line_only_where_the_rules_say(t
     assert 10 <= len(lines) <= 40, "\n".join(lines)
 
     procedure, group, decile, status, last_wall = None, None, -1, "", None
-    last_index = -1
+    last_index, prompt_line, folded = -1, None, 0
     for p, printed in reports:
         wall = p.elapsed
         file, group_now = _chapter(p.action)
         change = int(p.fraction * 10) != decile or p.status != status or last_wall is None
         if p.index != last_index:
-            change = change or file != procedure or (group_now or group) != group or p.action.kind == "prompt"
+            new_group = (group_now or group) != group
+            # a group the prompt printed just before set up (a few steps on) has the prompt's line
+            set_up = new_group and prompt_line is not None and p.index - prompt_line <= 5
+            folded += set_up
+            change = change or file != procedure or (new_group and not set_up) or p.action.kind == "prompt"
             procedure, group = file, group_now or group
+            prompt_line = None if new_group else prompt_line
             last_index = p.index
         decile, status = int(p.fraction * 10), p.status
         if change:
@@ -276,6 +302,8 @@ def test_a_short_run_without_a_terminal_prints_a_line_only_where_the_rules_say(t
             assert wall - last_wall < 60.0, f"no line after a wall minute without one, at step {p.index}"
         if printed:
             last_wall = wall
+            prompt_line = p.index if p.action.kind == "prompt" else None
+    assert folded >= 1, "the plan has a group set up right after a prompt"
     assert sum(line.endswith("record: record 6 min") for line in lines) >= 6  # tenths and minutes
     assert any(line.endswith("(paused)") for line in lines), "\n".join(lines)
     assert sum(line.endswith("(waiting for the operator)") for line in lines) == 2

@@ -9,7 +9,8 @@ anything else (a log, CI, ``make``). Everything that shows progress goes through
   run continues where it stopped); operator time is shown apart. Without a terminal (a log, ``make``)
   a line is written at the first report, when a new tenth of the plan is reached, when the status
   changes (running, paused), at each prompt, at a step that starts a new procedure (another file
-  than the step before) or a new segment group (its outermost segment), and after ``heartbeat``
+  than the step before) or a new segment group (its outermost segment) — unless the line just written
+  is the prompt that set the group up (it names the position already) — and after ``heartbeat``
   seconds of wall time without a line: a log follows the person reading it, not the simulated
   clock, which passes a 31 h campaign in two minutes. The engine reports often (every simulated 10 s on uncapped virtual
   time, i.e. hundreds of times a real second), so a report that prints nothing does only a few
@@ -116,6 +117,9 @@ def _group(action: Action) -> str | None:
     return action.label
 
 
+_PROMPT_REACH = 5  # steps after a prompt within which a new segment group is the one it set up
+
+
 class ProgressPrinter:
     """A run's progress on the display: a live bar on a terminal, else plain lines (see the module's
     docstring for when). A run observer: subscribe it (``start_run(observers=[printer])``).
@@ -135,6 +139,7 @@ class ProgressPrinter:
         self._procedure: str | None = None
         self._group: str | None = None
         self._last_line_at: float | None = None  # wall-clock seconds of the last line written
+        self._prompt_line: int | None = None  # the step of the last line if a prompt's, until a group starts
 
     @property
     def tty(self) -> bool:
@@ -151,11 +156,13 @@ class ProgressPrinter:
             self._live(p)
         elif self._due(p):
             self._last_line_at = self._now()
+            self._prompt_line = p.index if p.action.kind == "prompt" else None
             self.display.line(progress_line(p))
 
     def _due(self, p: Progress) -> bool:
         """Whether this report gets a line: the first, a new tenth, a new status, a prompt, a step that
-        starts a new procedure or segment group, or a heartbeat minute of wall time without a line."""
+        starts a new procedure or segment group (not one the prompt just printed set up), or a heartbeat
+        minute of wall time without a line."""
         due = self._last_line_at is None
         decile = int(p.fraction * 10)
         if decile != self._decile or p.status != self._status:
@@ -166,7 +173,11 @@ class ProgressPrinter:
             if procedure != self._procedure:
                 self._procedure, due = procedure, True
             if group is not None and group != self._group:
-                self._group, due = group, True
+                # the prompt's line, just written a few steps before, stands for the group the
+                # operator set up (it names the position)
+                set_up = self._prompt_line is not None and p.index - self._prompt_line <= _PROMPT_REACH
+                self._group, due = group, due or not set_up
+                self._prompt_line = None
             due = due or p.action.kind == "prompt"  # where the run waited for the operator
         if not due and self._last_line_at is not None:
             due = self._now() - self._last_line_at >= self.heartbeat
