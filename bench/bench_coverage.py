@@ -25,7 +25,7 @@ the certificate pools them (both positions, both streams).
     .venv/bin/python bench/bench_coverage.py --units 0083 --seeds 1-6
     .venv/bin/python bench/bench_coverage.py --procedures earth --set earth:duration=1h --units 0083,0024 --seeds 1-2
 
-Targets (issue 21): coverage at least 90 % and median |z| between 0.2 and 0.5 for every method with
+Targets: coverage at least 90 % and median |z| between 0.2 and 0.5 for every method with
 N >= 40. Results that state no U (indicative) are counted apart.
 """
 

@@ -232,7 +232,7 @@ def test_uncertainty_budget_of_a_32_step_calibration():
 
 def test_steps_of_two_set_ups_mixed_in_one_recording_are_refused():
     """The lever set-up (8.23e-4 rad per step) and the temperature set-up (bridge on the table, three times
-    that) in one file: the outlier test used to keep the larger group and divide it by the lever's angle
+    that) in one file: an outlier test alone keeps the larger group and divides it by the lever's angle
     (603300 ± 3400 for a truth of 201082, from the demo's HJY day files)."""
     rng = np.random.default_rng(5)
     lever = cs.tilt_counts(cs.plan_moves(8, rng), 100.0, theta=THETA, seed=21)

@@ -23,7 +23,7 @@ def _run(argv, capsys):
 
 
 def test_speed_without_sim_is_refused(at_repo, capsys):
-    # before the fix: ValueError: --speed only applies to a simulated rig, exit 1
+    # not a traceback: ValueError: --speed only applies to a simulated rig, exit 1
     rc, err = _run(["run", "procedures/self_noise.yaml", "--speed", "1000", "--sensor", "0083",
                     "--runs-dir", str(at_repo / "runs")], capsys)
     assert rc == 2
@@ -32,7 +32,7 @@ def test_speed_without_sim_is_refused(at_repo, capsys):
 
 
 def test_run_without_sensor_is_refused_with_the_known_serials(at_repo, capsys):
-    # before the fix: KeyError: "unknown sensor serial 'None' ..."
+    # not a traceback: KeyError: "unknown sensor serial 'None' ..."
     rc, err = _run(["run", "procedures/self_noise.yaml", "--sim", "--runs-dir", str(at_repo / "runs")], capsys)
     assert rc == 2
     assert "--sensor: a run needs the serial of the unit on the rig (known: 0024, 0025" in err
@@ -131,7 +131,7 @@ def test_every_option_has_help_and_no_machine_specific_default(command, repo):
 
 
 def test_a_list_parameter_in_brackets(at_repo, capsys):
-    # before the fix: --set "temperatures=[30 degC, 40 degC]" failed ("cannot read '[30 degC'")
+    # a naive split on commas fails here: --set "temperatures=[30 degC, 40 degC]" ("cannot read '[30 degC'")
     for value in ("[30 degC, 40 degC]", "30 degC,40 degC"):
         assert main(["validate", "procedures/temperature_sweep.yaml", "--rig", "config/rig.sim.yaml",
                      "--set", f"temperatures={value}"]) == 0

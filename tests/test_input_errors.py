@@ -1,8 +1,8 @@
 """Bad input of every kind an adversarial review found: a located error and exit 2.
 
 Each case is a small file (or command-line value) and the exact ``line:column`` and message it must
-get; before the fix each of these was a traceback (exit 1), a silent acceptance, or an echo of a
-foreign file.
+get, where the easy failure is a traceback (exit 1), a silent acceptance, or an echo of a foreign
+file.
 """
 
 from __future__ import annotations

@@ -1,8 +1,6 @@
 """Link outages and reconnects, and the time the interlocks had no temperature to judge, are journal
-events and in the run summary (issue 30, point 7).
-
-Before the fix an outage that the driver's back-off bridged showed only in ``run.log``, and the
-over-temperature interlock judged the last value it had meanwhile without a word.
+events and in the run summary: an outage that the driver's back-off bridges must not show only in
+``run.log``, nor may the over-temperature interlock judge the last value it had meanwhile without a word.
 """
 
 from __future__ import annotations
@@ -42,7 +40,7 @@ def _outage(sim_name: str, seconds: float, after: float = 120.0):
 
 def test_a_controller_outage_the_backoff_bridges_is_journalled_with_the_blind_interval(tmp_path):
     # 8 s: the controller driver's six tries (0.2 s ... 3.2 s apart) reconnect before it gives up,
-    # so no error and no interlock trip: before the fix the journal had nothing of it
+    # so no error and no interlock trip: only the journal's link events tell of it
     out = go(plan_for(tmp_path, SOAK), DEFAULT_SIM_RIG, tmp_path, _outage("temperature", 8.0))
     assert out.status == "completed", out.message
     events = list(read_journal(out.run_dir))

@@ -1,9 +1,9 @@
-"""Names that become paths (issue 30, point 2): analyze names, labels, procedure names, serials and
+"""Names that become paths: analyze names, labels, procedure names, serials and
 run ids are checked when the procedure is validated (``file:line:column``, exit 2), and where a file
 is made from one it must stay inside its directory.
 
-Before the fix, ``analyze: {name: ../run}`` passed ``rig validate`` and overwrote ``run.json``, and a
-``/`` or 300 characters in a procedure name, a serial or a label passed validation and failed the run.
+Unchecked, ``analyze: {name: ../run}`` would pass ``rig validate`` and overwrite ``run.json``, and a
+``/`` or 300 characters in a procedure name, a serial or a label would pass validation and fail the run.
 """
 
 from __future__ import annotations

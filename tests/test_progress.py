@@ -24,7 +24,7 @@ def _progress(elapsed: float, eta: float, planned: float, index: int = 3, kind: 
 
 
 def test_operator_time_does_not_count_toward_the_percentage(tmp_path):
-    # before the fix: '[ 2/23] 89.4% ... ETA 0:02:39' right after the first prompt
+    # counting operator time would give '[ 2/23] 89.4% ... ETA 0:02:39' right after the first prompt
     plan = plan_for(tmp_path, """
         procedure: ask
         requires: [imu]
@@ -138,7 +138,7 @@ def test_the_live_bar_stops_for_a_prompt():
 
 
 def test_resume_continues_the_count(tmp_path):
-    # before the fix: 'rig resume' restarted at 0.0 %
+    # 'rig resume' must not restart at 0.0 %
     plan = plan_for(tmp_path, """
         procedure: two
         requires: [imu]

@@ -1,7 +1,7 @@
 """Fuzzing the readers of a run directory: ``rig certificate``, ``rig show`` and the TUI's History on
 crafted copies of a real run end in exit 0 or 2 with no traceback, within a bounded time.
 
-The copies carry each fault of issue 30 point 5 (an alias bomb, deep nesting, non-finite numbers, a
+The copies carry each fault a hostile or damaged run directory can hold (an alias bomb, deep nesting, non-finite numbers, a
 huge journal line, a result of another run, symlinks out of the run, FIFOs, wrong types) and random
 damage to each file (byte flips, truncations, insertions, JSON values replaced, a file deleted or
 swapped for a FIFO or a symlink). Cases come from a seeded generator, so CI runs the same ones each

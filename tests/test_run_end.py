@@ -1,6 +1,5 @@
-"""Every run that started ends its journal with a ``run_end`` (issue 30, point 7): before the fix a
-failed connect left none (the summary said "unknown"), and a SIGTERM while the run started killed the
-process and left the index at 'running'."""
+"""Every run that started ends its journal with a ``run_end``: a failed connect too (else the summary
+says "unknown"), and a SIGTERM while the run starts (else the index stays at 'running')."""
 
 from __future__ import annotations
 

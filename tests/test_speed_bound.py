@@ -1,5 +1,4 @@
-"""``--speed`` has a lower bound (issue 30, point 7): ``--speed 1e-300`` was accepted and the run
-never ended. Each case runs in a process of its own, so a regression fails on the timeout instead of
+"""``--speed`` has a lower bound: with ``--speed 1e-300`` a run would never end. Each case runs in a process of its own, so a regression fails on the timeout instead of
 hanging the suite."""
 
 from __future__ import annotations
@@ -14,7 +13,7 @@ from rig.config import REPO_ROOT
 
 @pytest.mark.parametrize("speed", ["1e-300", "0.009"])
 def test_a_speed_below_a_hundredth_is_refused_before_a_run_exists(tmp_path, speed):
-    # in a process of its own: before the fix the run started and never ended
+    # in a process of its own: a run that started would never end
     res = subprocess.run([sys.executable, "-m", "rig.cli", "run", "procedures/self_noise.yaml", "--sim",
                           "--sensor", "0083", "--speed", speed, "--runs-dir", str(tmp_path / "runs")],
                          cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)

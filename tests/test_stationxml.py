@@ -1,4 +1,4 @@
-"""The certificate's StationXML in the seismology toolchain (issue 25): it validates against the FDSN
+"""The certificate's StationXML in the seismology toolchain: it validates against the FDSN
 schema with every connected channel, ObsPy's PPSD (as ``ppsd_arguments`` sets it up) agrees with
 ``rig analyze psd``, ``remove_sensitivity`` gives back the simulator's input within U, and a rotation of
 the simulated sensor about a known axis reads back with its sign and azimuth through ObsPy."""

@@ -1,4 +1,4 @@
-"""A run directory is input like any other (issue 30, point 5): each crafted file that made
+"""A run directory is input like any other: each crafted file that could make
 ``rig certificate``, ``rig show`` or the TUI's History fail (a traceback, a hang, another run's result
 or a foreign file's hash on a certificate) is refused with the file (and line) named and exit 2, and
 nothing is written before the refusal."""
