@@ -4,6 +4,10 @@ Prints one line per instrument, ``NAME URL`` (with ``--json`` one JSON object on
 serves. The rig file (``config/rig.sim.yaml``) chooses the controller profile, the multimeter codec,
 the IMU rate, the geometry and the site; a URL ``socket://127.0.0.1:0`` means "any free port",
 a fixed port is kept. SIGINT/SIGTERM stop every simulator cleanly.
+
+Nobody turns the simulated sensor when a prompt of a run over TCP asks for it: ``rig sim`` takes the
+operator's physical actions on a control channel (``rig/sim_control.py``, its address on stderr), and
+``rig sim-mount URL --axis HJX --position 2`` sends one.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ async def serve(args: argparse.Namespace) -> int:
 
     from drivers.clock import ScaledClock
     from drivers.sim.rig_sim import SimulatedRig
+    from rig.sim_control import control_url, serve_control
     from rig.sim_rig import rig_kwargs, sensor_truth
 
     clock = ScaledClock(speed=args.speed)
@@ -42,9 +47,12 @@ async def serve(args: argparse.Namespace) -> int:
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
+    control: asyncio.Server | None = None
     try:
         urls = await rig.start()
+        control = await serve_control(rig, "127.0.0.1", args.control_port)
         print(format_urls(urls, args.json), flush=True)
+        print(f"rig sim: operator actions (rig sim-mount) at {control_url(control)}", file=sys.stderr, flush=True)
         tcp_url = getattr(rig.sims["temperature"], "tcp_url", None)
         if tcp_url:  # for Modbus/TCP tools such as ``mbpoll -m tcp``; the driver URL is the RTU one
             print(f"rig sim: temperature also as Modbus TCP at {tcp_url}", file=sys.stderr, flush=True)
@@ -52,6 +60,8 @@ async def serve(args: argparse.Namespace) -> int:
               "Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
         await stop.wait()
     finally:
+        if control is not None:
+            control.close()
         await rig.stop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
@@ -97,7 +107,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=speed_factor, default=1.0,
                    help="simulated seconds per real second, on the wall clock (default: 1)")
     p.add_argument("--json", action="store_true", help="print the URLs as one JSON object on one line")
+    p.add_argument("--control-port", type=int, default=0,
+                   help="loopback port of the operator's actions (default: any free port, printed on stderr)")
     p.set_defaults(func=_run_with_default_rig)
+
+    m = sub.add_parser(
+        "sim-mount",
+        help="turn or remount the sensor of a running rig sim, as the operator would",
+        description="Send one physical action to rig sim's control channel (its address is on rig sim's "
+        "stderr): mount the simulated sensor with AXIS along the tilt axis, in position 1 or 2 (turned by "
+        "180 degrees), on a set-up. On a real rig the operator does this when a prompt asks.",
+    )
+    m.add_argument("control", help="the control channel, socket://127.0.0.1:PORT")
+    m.add_argument("--axis", required=True, help="the sensor axis along the tilt axis (HJX, HJY, HJZ or X, Y, Z)")
+    m.add_argument("--position", type=int, default=1, choices=[1, 2], help="1: as marked; 2: turned by 180 degrees")
+    m.add_argument("--setup", default="tilt_lever", choices=["tilt_lever", "tilt_direct", "vertical", "pier"],
+                   help="where the sensor sits (default: tilt_lever, the bridge on the lever)")
+    m.add_argument("--face", default=None, choices=["Zup", "Zdown", "Yup", "Ydown", "Xup", "Xdown"],
+                   help="on the pier: the axis that points up")
+    m.add_argument("--heading-deg", type=float, default=None, help="on the pier: the heading of the X axis")
+    m.set_defaults(func=_mount)
+
+
+def _mount(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from rig.sim_control import send_action
+
+    mount: dict[str, object] = {"setup": args.setup, "axis": args.axis, "position": args.position}
+    if args.face is not None:
+        mount["face"] = args.face
+    if args.heading_deg is not None:
+        mount["heading_deg"] = args.heading_deg
+    try:
+        reply = asyncio.run(send_action(args.control, {"mount": mount}))
+    except (OSError, ValueError, TimeoutError) as exc:
+        print(f"rig sim-mount: cannot reach rig sim at {args.control}: {exc}", file=sys.stderr)
+        return 2
+    if not reply.get("ok"):
+        print(f"rig sim-mount: refused: {reply.get('error')}", file=sys.stderr)
+        return 2
+    print(f"rig sim-mount: mounted {reply['mount']}")
+    return 0
 
 
 def _run_with_default_rig(args: argparse.Namespace) -> int:
