@@ -17,6 +17,7 @@ import json
 import signal
 import sys
 from pathlib import Path
+from typing import Any
 
 from rig.cli_types import speed_factor
 
@@ -147,8 +148,17 @@ def _mount(args: argparse.Namespace) -> int:
     if not reply.get("ok"):
         print(f"rig sim-mount: refused: {reply.get('error')}", file=sys.stderr)
         return 2
-    print(f"rig sim-mount: mounted {reply['mount']}")
+    print(describe_mount(reply["mount"]))
     return 0
+
+
+def describe_mount(m: dict[str, Any]) -> str:
+    """What ``rig sim-mount`` says it did, from the control channel's reply."""
+    heading = f" at heading {m['heading_deg']:g} deg" if "heading_deg" in m else ""
+    where = f"on the pier{heading}" if m["setup"] == "pier" else f"on {m['setup']}"
+    turned = f", turned {m['roll_deg']:g} deg about X and {m['pitch_deg']:g} deg about Y" if (
+        m["roll_deg"] or m["pitch_deg"]) else ""
+    return f"rig sim-mount: {m['axis']} along the tilt axis, position {m['position']}, {where}{turned}"
 
 
 def _run_with_default_rig(args: argparse.Namespace) -> int:

@@ -42,7 +42,9 @@ def apply_action(rig: Mountable, message: Any) -> dict[str, Any]:
     heading = mount.heading_deg if "heading_deg" in mount.model_fields_set else None
     rig.declare_setup(setup=mount.setup, axis=mount.axis, position=mount.position, heading_deg=heading,
                       roll_deg=mount.roll_deg, pitch_deg=mount.pitch_deg)
-    return {"ok": True, "mount": mount.model_dump(exclude_none=True)}
+    done = {"setup": mount.setup, "axis": mount.axis, "position": mount.position, "heading_deg": heading,
+            "roll_deg": mount.roll_deg, "pitch_deg": mount.pitch_deg}
+    return {"ok": True, "mount": {k: v for k, v in done.items() if v is not None}}
 
 
 async def serve_control(rig: Mountable, host: str = "127.0.0.1", port: int = 0) -> asyncio.Server:

@@ -67,6 +67,8 @@ RUN_ID = re.compile(r"runs/\d{8}T\d{6}Z-(?P<proc>[a-z_]+)-(?P<sensor>\d{4})")
 SKIP = [  # (prefix, why): each says why it cannot run here
     ("make ", "make demo/make test set up the machine and run this whole suite"),
     ("rig tui", "the TUI serves a terminal until closed"),
+    ("rig sim-mount ", "it needs the control channel of a rig sim that is serving; tests/test_sim_operator.py runs it"
+     " against one, with the README's output lines"),
     (".venv/bin/python bench/", "benchmarks take minutes and are run by make bench"),
     ("rig batch examples/campaign-batch.yaml", "three whole campaigns (minutes of CPU each); the campaign itself runs"
      " above and in tests/test_campaign_procedures.py, and the batch file's format in tests/test_cli_batch.py"),

@@ -75,6 +75,19 @@ class _Recorder:
         self.calls.append(kw)
 
 
+def test_the_readme_shows_what_sim_mount_prints(capsys):
+    """The README's two sim-mount examples, against a stand-in for rig sim's world: the same lines."""
+    from rig.cli_sim import describe_mount
+
+    readme = (REPO / "README.md").read_text()
+    shown = re.findall(r"^# (rig sim-mount: .*)$", readme, flags=re.M)
+    rig = _Recorder()
+    said = [describe_mount(apply_action(rig, {"mount": {"axis": "HJX", "position": 2}})["mount"]),
+            describe_mount(apply_action(rig, {"mount": {"setup": "pier", "face": "Yup", "heading_deg": 30,
+                                                         "axis": "HJZ", "position": 1}})["mount"])]
+    assert shown == said
+
+
 def test_an_action_is_checked_like_a_procedure_mount():
     rig = _Recorder()
     assert apply_action(rig, {"mount": {"axis": "HJX", "position": 2}})["ok"]
