@@ -276,6 +276,9 @@ def run_coverage(units: list[str], seeds: list[int], procedures: list[str], over
                  workers: int = 1) -> list[Row]:
     """Every unit and seed through the procedures (on ``workers`` processes), as rows."""
     jobs = [(u, s, procedures, overrides) for u in units for s in seeds]
+    # the jobs already fill the cores: each run's per-channel analyses stay in its own process rather
+    # than start a pool of two workers inside every job (four processes fighting for two cores)
+    os.environ.setdefault("SIXCAL_ANALYSIS_PROCESSES", "0")
     if workers <= 1:
         return [r for job in jobs for r in one_unit(*job)]
     with ProcessPoolExecutor(max_workers=workers) as pool:
