@@ -11,6 +11,7 @@ from rig import (
     cli_analyze_calibration,
     cli_analyze_noise,
     cli_certificate,
+    cli_db,
     cli_list,
     cli_run,
     cli_tui,
@@ -28,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     register_sim(sub)
     cli_run.register(sub)
     cli_certificate.register(sub)
+    cli_db.register(sub)
     cli_list.register(sub)
     cli_tui.register(sub)
 

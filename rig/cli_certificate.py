@@ -18,6 +18,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from rig.certificate.issue import DEFAULT_TEMPLATE, issue_certificate
+from rig.cli_db import EXIT_UNREACHABLE, add_store_options
 from rig.diagnostics import DiagnosticError
 
 # the certificate machinery and the models the index and the run files are read with are imported
@@ -60,6 +61,7 @@ def _has_calibration(run: Path) -> bool:
 
 def cmd_certificate(args: argparse.Namespace) -> int:
     from analysis.io import AnalysisInputError
+    from rig.engine.store import LabStoreUnavailable
     from rig.history import reissue_text
 
     try:
@@ -96,6 +98,10 @@ def cmd_certificate(args: argparse.Namespace) -> int:
         for d in exc.diagnostics:
             print(d, file=sys.stderr)
         return 2
+    except LabStoreUnavailable as exc:
+        print(f"rig certificate: error: {exc}; no certificate number can be issued while the register is "
+              "away (nothing was written; run it again when the server answers)", file=sys.stderr)
+        return EXIT_UNREACHABLE
     except (AnalysisInputError, KeyError, OSError, ValueError) as exc:
         print(f"rig certificate: error: {str(exc).strip().splitlines()[0]}", file=sys.stderr)
         return 2
@@ -103,27 +109,51 @@ def cmd_certificate(args: argparse.Namespace) -> int:
 
 
 def cmd_history(args: argparse.Namespace) -> int:
+    from rig.cli_db import lab_url_of
+    from rig.engine.store import LabStoreUnavailable
+
+    try:
+        return _history(args, lab_url_of(args))
+    except LabStoreUnavailable as exc:
+        print(f"rig history: error: {exc}", file=sys.stderr)
+        return EXIT_UNREACHABLE
+
+
+def _history(args: argparse.Namespace, lab_url: str | None) -> int:
+    """``rig history`` from the laboratory store at ``lab_url`` (every rig's runs), else the run index."""
+    from rig.engine.lab_pg import LabRunStore
     from rig.engine.runstore import RunIndex
     from rig.history import History, drift_table, run_results
+    from rig.lab_register import LabRegister
 
     index = args.runs_dir / "index.sqlite"
-    if not index.is_file():
+    if lab_url is not None:
+        store, register, where = LabRunStore(lab_url), LabRegister(lab_url), LabRunStore(lab_url).server
+    elif not index.is_file():
         print(f"rig history: error: {index}: no run index", file=sys.stderr)
         return 2
-    rows = drift_table(History(index).entries(args.serial))
-    per_run = run_results(index, args.serial)
-    if not rows and not RunIndex(index).runs(args.serial):
-        known = sorted({r["sensor"] for r in RunIndex(index).runs() if r["sensor"]})
-        print(f"rig history: error: no run and no calibration of sensor {args.serial!r} in {index} "
+    else:
+        store, register, where = RunIndex(index), History(index), str(index)
+    rows = drift_table(register.entries(args.serial))
+    per_run = run_results(store, args.serial)
+    runs = store.runs(args.serial)
+    if not rows and not runs:
+        known = sorted({r["sensor"] for r in store.runs() if r["sensor"]})
+        print(f"rig history: error: no run and no calibration of sensor {args.serial!r} in {where} "
               f"(sensors there: {', '.join(known) or 'none'})", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({"serial": args.serial, "calibrations": rows, "run_results": per_run}))
+        print(json.dumps({"serial": args.serial, "calibrations": rows, "run_results": per_run,
+                          "runs": [{k: r[k] for k in ("id", "rig", "procedure", "status", "started", "ended")}
+                                   for r in runs]}))
         return 0
     if not rows:
-        print(f"no certified calibration of sensor {args.serial} in {index}")
+        print(f"no certified calibration of sensor {args.serial} in {where}")
     else:
         _print_calibrations(args.serial, rows)
+    print(f"\nruns of sensor {args.serial} in {where}, oldest first:")
+    for r in runs:
+        print(f"  {r['started'][:19]}  {r['rig']:<16} {r['status']:<10} {r['id']}")
     if per_run:
         print(f"\nanalysis results of the runs of sensor {args.serial} (U, k = 2):")
         for r in per_run:
@@ -170,4 +200,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("serial", metavar="SERIAL")
     p.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where runs are stored (default runs/)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_store_options(p)
     p.set_defaults(func=cmd_history)

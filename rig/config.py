@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 from rig.limits import Limits
 from rig.names import name_problem
 from rig.paths import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT
+from rig.store_url import check_store_url
 from rig.units import CANONICAL, parse_quantity
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark, SourceDoc, load_yaml, validate_model
 
@@ -322,6 +323,14 @@ class RigConfig(Strict):
     # folders (relative to the rig file) an 'include' may reach besides the procedure's own tree
     include_path: list[str] = []
     limits: Limits = Limits()
+    # the laboratory's shared store (postgresql://...; rig.store_url): None, the laboratory file's or
+    # runs/index.sqlite
+    history: str | None = None
+
+    @field_validator("history")
+    @classmethod
+    def _store_url(cls, v: str | None) -> str | None:
+        return check_store_url(v) if v else None
 
     @field_validator("instruments")
     @classmethod

@@ -17,6 +17,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from rig.engine.runstore import RunIndex, SqliteStore
+from rig.engine.store import RunStore
 from rig.result_text import shown_of_row
 
 SCHEMA = """
@@ -118,12 +119,14 @@ class History(SqliteStore):
         return _entry(row) if row else None
 
 
-def run_results(index: str | Path, serial: str) -> list[dict[str, Any]]:
+def run_results(index: str | Path | RunStore, serial: str) -> list[dict[str, Any]]:
     """Every scale factor of every run of ``serial`` that the engine stored in the run store's
     ``results`` table (certified or not), oldest run first, as :func:`rig.result_text.shown_of_row`
-    shows it (one row per channel: a multi-position result has three)."""
+    shows it (one row per channel: a multi-position result has three). ``index``: the run index's
+    file, or a run store (the laboratory's)."""
+    store = RunIndex(index) if isinstance(index, str | Path) else index
     out = []
-    for r in RunIndex(index).scale_factors(serial):
+    for r in store.scale_factors(serial):
         for s in shown_of_row(r):
             out.append({"run_id": r["run_id"], "procedure": r["procedure"], "started": r["started"],
                         "name": r["name"], "channel": s.channel, "value": s.value, "uncertainty": s.expanded,

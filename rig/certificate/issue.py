@@ -38,11 +38,11 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     from rig.certificate.compose import Issue, compose, history_entries, issue_date
     from rig.certificate.limits import default_limits_path, load_limits
     from rig.certificate.render import write_certificate
-    from rig.history import History
+    from rig.lab_register import Registration, open_register
     from rig.run_input import inside
 
     wait = {} if index_wait is None else {"timeout": index_wait}
-    history = History(index or index_path(run_dirs), **wait)
+    history = open_register(index or index_path(run_dirs), lab_store_of(run_dirs[0], lab_path), **wait)
     if limits_path is None:
         from rig.certificate.compose import load_run
         from rig.config import load_sensors
@@ -56,13 +56,28 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
                     lab_path=lab_path)
     reissue = None if provisional else history.same_runs(draft.item.serial, [p.run_id for p in draft.procedures])
     now = datetime.now(UTC)
-    number = history.next_number(draft.item.serial, now)
-    cert = draft.model_copy(update={"number": number, "reissue_of": reissue,
-                                    "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
-    paths = write_certificate(cert, out_dir or run_dirs[-1], template)
-    if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
-        history.record(history_entries(cert))
-    return cert, paths
+    made: dict[str, Any] = {}
+
+    def write(number: str) -> Registration:
+        cert = draft.model_copy(update={"number": number, "reissue_of": reissue,
+                                        "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
+        made["cert"], made["paths"] = cert, write_certificate(cert, out_dir or run_dirs[-1], template)
+        return Registration(serial=cert.item.serial, runs=[p.run_id for p in cert.procedures],
+                            issued=cert.dates.issued, provisional=cert.provisional is not None,
+                            certificate=cert.model_dump(mode="json"), files=made["paths"],
+                            # a provisional one is no calibration a later one drifts from
+                            entries=history_entries(cert) if cert.provisional is None else [])
+
+    history.issue(draft.item.serial, now, write)
+    return made["cert"], made["paths"]
+
+
+def lab_store_of(run_dir: Path, lab_path: Path | None) -> str | None:
+    """The laboratory store a run's certificate is registered in: its rig file's ``history:``, else the
+    laboratory file's (:mod:`rig.store_url`); None: the run index beside the run."""
+    from rig.store_url import history_of, store_url
+
+    return store_url(history_of(run_dir / "rig.yaml"), lab_path)
 
 
 def certify_own_run(run_dir: Path, index_wait: float) -> dict[str, Any]:

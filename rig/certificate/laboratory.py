@@ -19,6 +19,8 @@ class LabFile(BaseModel):
     address: str
     accreditation: str | None = None  # None: the laboratory is not accredited
     contact: str | None = None
+    # the laboratory's shared certificate register and history (postgresql://...; rig.store_url)
+    history: str | None = None
 
 
 def load_lab(path: Path = DEFAULT_LAB) -> LabFile:

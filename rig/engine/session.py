@@ -27,18 +27,20 @@ from rig.engine.events import ActionEnd, Connected
 from rig.engine.index_sync import IndexSync, with_repair
 from rig.engine.instruments import open_rig
 from rig.engine.journal import Journal, read_journal
+from rig.engine.lab_link import open_run_index
 from rig.engine.observer import RunObserver
 from rig.engine.operator import Operator
 from rig.engine.repair import repair_archive, repair_journal
 from rig.engine.resume_point import ResumePoint, resume_point
 from rig.engine.run_log import run_log
 from rig.engine.runlock import RunLock
-from rig.engine.runstore import INDEX_WAIT_S, RunIndex, new_run_id
+from rig.engine.runstore import INDEX_WAIT_S, new_run_id
 from rig.engine.segment_windows import SegmentWindows
 from rig.engine.services import NO_SERVICES, RunServices
 from rig.engine.storage import NotEnoughSpace, Storage, restore_spilled, space_problem, spill_dir
 from rig.names import inside
 from rig.procedure.plan import AnalyzeArgs, Plan
+from rig.store_url import store_url
 
 
 @dataclass
@@ -306,7 +308,7 @@ async def _start_locked(
     (run_dir / "run.json").write_text(json.dumps(
         {"run_id": run_id, "sensor": sensor.serial, "speed": speed, "rig_file": str(rig_path),
          "procedure_file": plan.source, "parameters": plan.parameters, "seed": seed}, indent=2))
-    sync = IndexSync(RunIndex(runs_dir / "index.sqlite", timeout=index_wait), run_id, run_dir)
+    sync = IndexSync(open_run_index(runs_dir, timeout=index_wait, lab_url=store_url(rig.history)), run_id, run_dir)
     refused = sync.attempt(lambda: sync.index.add_run(
         run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name, simulated=rig.simulated,
         started=started, directory=run_dir))
@@ -398,7 +400,8 @@ async def _resume_locked(
     # simulated time must continue after what the crashed run already recorded
     clock = make_clock(rig, start=max(last_ts + 1.0, datetime.now(UTC).timestamp()) if rig.simulated else None)
     # the process that died may have left the index behind the directory: rewritten at the end
-    sync = IndexSync(RunIndex(run_dir.parent / "index.sqlite", timeout=index_wait), run_id, run_dir, rewrite=True)
+    sync = IndexSync(open_run_index(run_dir.parent, timeout=index_wait, lab_url=store_url(rig.history)), run_id,
+                     run_dir, rewrite=True)
 
     def running() -> None:
         if sync.index.run(run_id) is None:
