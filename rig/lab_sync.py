@@ -48,6 +48,7 @@ def sync_runs_dir(runs_dir: Path, lab_url: str, *, timeout: float = INDEX_WAIT_S
     """Send every run and certificate of ``runs_dir`` to the laboratory store at ``lab_url``."""
     store = LabRunStore(lab_url)
     report = SyncReport(server=store.server)
+    store.check()  # a server that does not answer (or an old schema) is said before anything is read
     for run_dir in sorted(d for d in runs_dir.iterdir() if d.is_dir() and is_run_dir(d)):
         try:
             row, results = rows_of_run(run_dir)
