@@ -119,6 +119,10 @@ def test_the_sender_backs_off_and_delivers_when_the_store_answers(tmp_path):
         assert len(tries) >= 3
         answers.set()
         assert _until(lambda: not outbox.pending())
+        assert _until(lambda: not sender.running)  # an empty outbox keeps no thread
+        outbox.put("run", "r2")
+        sender.poke()
+        assert _until(lambda: not outbox.pending() and tries[-1] == "r2")
     finally:
         sender.stop(5)
 

@@ -246,6 +246,14 @@ def test_two_rigs_certify_in_one_register_and_none_while_it_is_away(pg, tmp_path
         assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
     finally:
         pg.start()
+    # a certificate whose PDF cannot be made takes no number and leaves no half of itself
+    bad = tmp_path / "bad.typ"
+    bad.write_text("#let x = (\n")
+    with pytest.raises(Exception, match="(?i)typst|unclosed|expected|compil"):
+        main(["certificate", str(out.run_dir), "--out", str(tmp_path / "out"), "--template", str(bad)])
+    capsys.readouterr()
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
+    assert LabRegister(url).certificates() == []
     assert main(["certificate", str(out.run_dir), "--out", str(tmp_path / "out")]) == 0
     capsys.readouterr()
     [row] = LabRegister(url).certificates()

@@ -61,7 +61,16 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     def write(number: str) -> Registration:
         cert = draft.model_copy(update={"number": number, "reissue_of": reissue,
                                         "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
-        made["cert"], made["paths"] = cert, write_certificate(cert, out_dir or run_dirs[-1], template)
+        folder = out_dir or run_dirs[-1]
+        before = set(folder.iterdir()) if folder.is_dir() else set()
+        try:
+            made["cert"], made["paths"] = cert, write_certificate(cert, folder, template)
+        except BaseException:
+            # no half-written certificate bears the number (a laboratory register hands it out again)
+            for f in set(folder.iterdir()) - before if folder.is_dir() else ():
+                if number in f.name:
+                    f.unlink(missing_ok=True)
+            raise
         return Registration(serial=cert.item.serial, runs=[p.run_id for p in cert.procedures],
                             issued=cert.dates.issued, provisional=cert.provisional is not None,
                             certificate=cert.model_dump(mode="json"), files=made["paths"],

@@ -108,7 +108,8 @@ class Forwarder:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # one round at a time
+        self._idle = threading.Lock()  # the thread's end against a poke
 
     def flush(self) -> Flush:
         """Send what the outbox holds, oldest first; stop at the first failure (the server is away or
@@ -140,21 +141,29 @@ class Forwarder:
         return report
 
     def poke(self) -> None:
-        """Something was queued: send it soon, in the sender thread (started on the first poke)."""
-        if self._thread is None:
-            self._thread = threading.Thread(target=self._loop, name="lab-store-sender", daemon=True)
-            self._thread.start()
-        self._wake.set()
+        """Something was queued: send it soon, in the sender thread (started if none is running; it
+        ends once the outbox is empty, so a process that runs many runs keeps no idle threads)."""
+        with self._idle:
+            self._wake.set()
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._loop, name="lab-store-sender", daemon=True)
+                self._thread.start()
+
+    @property
+    def running(self) -> bool:
+        """Is a sender thread at work (or waiting out a back-off)?"""
+        return self._thread is not None
 
     def stop(self, timeout: float | None = None) -> None:
         """End the sender thread (what it has not sent stays in the outbox)."""
         self._stop.set()
         self._wake.set()
-        if self._thread is not None:
-            self._thread.join(timeout)
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout)
 
     def _loop(self) -> None:
-        wait: float | None = None
+        wait = 0.0
         while True:
             self._wake.wait(wait)
             self._wake.clear()
@@ -162,7 +171,11 @@ class Forwarder:
                 return
             report = self.flush()
             if report.error is None:
-                wait = None  # nothing left: sleep until the next poke
+                with self._idle:  # a poke after the flush read the outbox finds no thread and starts one
+                    if not self._wake.is_set():
+                        self._thread = None
+                        return
+                wait = 0.0
             else:
                 wait = retry_delay(self.failures, self.first_retry, self.max_retry)
                 # a poke during the wait must not turn the back-off into a busy retry
