@@ -33,11 +33,11 @@ async def serve(args: argparse.Namespace) -> int:
     import asyncio
 
     from drivers.clock import ScaledClock
-    from drivers.sim.rig_sim import SimulatedRig
-    from rig.sim_rig import rig_kwargs, sensor_truth
+    from rig.sim_rig import rig_of, sensor_truth, simulated_rig
 
     clock = ScaledClock(speed=args.speed)
-    rig = SimulatedRig(clock, sensor_truth(args.sensor, args.sensors), **rig_kwargs(args.rig))
+    config = rig_of(args.rig)
+    rig = simulated_rig(config, clock, sensor_truth(args.sensor, args.sensors))
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -45,9 +45,10 @@ async def serve(args: argparse.Namespace) -> int:
     try:
         urls = await rig.start()
         print(format_urls(urls, args.json), flush=True)
-        tcp_url = getattr(rig.sims["temperature"], "tcp_url", None)
-        if tcp_url:  # for Modbus/TCP tools such as ``mbpoll -m tcp``; the driver URL is the RTU one
-            print(f"rig sim: temperature also as Modbus TCP at {tcp_url}", file=sys.stderr, flush=True)
+        for name, sim in rig.sims.items():
+            tcp_url = getattr(sim, "tcp_url", None)
+            if tcp_url:  # for Modbus/TCP tools such as ``mbpoll -m tcp``; the driver URL is the RTU one
+                print(f"rig sim: {name} also as Modbus TCP at {tcp_url}", file=sys.stderr, flush=True)
         print(f"rig sim: sensor {args.sensor}, clock x{clock.speed:g} from {clock.now():.3f}; "
               "Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
         await stop.wait()

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping
 from datetime import date
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Protocol
@@ -109,8 +108,9 @@ class SerialLine(Strict):
 class InstrumentConfig(Strict):
     """What every instrument of the rig has: what it is, which driver speaks to it, and where.
 
-    Each instrument kind (rig/kinds/) extends this with its own settings; a rig file's entry is
-    validated against the model of the kind it names (see :func:`_by_kind`).
+    Each instrument kind (rig/kinds/) extends this with its own settings and each of its drivers with
+    the driver's; a rig file's entry is validated against the model of the kind and driver it names
+    (see :func:`_by_kind`), an entry without ``driver:`` against its kind's default driver.
     """
 
     kind: str
@@ -123,41 +123,43 @@ class InstrumentConfig(Strict):
     @field_validator("kind")
     @classmethod
     def _known_kind(cls, v: str) -> str:
-        kinds = instrument_kinds()
+        kinds = instrument_kinds().kind_names()
         if v not in kinds:
             raise ValueError(f"unknown instrument kind '{v}' (kinds: {', '.join(kinds)})")
         return v
 
     @model_validator(mode="after")
     def _kind_fields(self) -> InstrumentConfig:
-        expected = instrument_kinds()[self.kind].driver
-        if self.driver != expected:
-            raise ValueError(f"a {self.kind} uses driver '{expected}', not '{self.driver}'")
+        drivers = instrument_kinds().driver_names(self.kind)
+        if self.driver not in drivers:
+            raise ValueError(f"a {self.kind} has no driver '{self.driver}' (its drivers: {', '.join(drivers)})")
         return self
 
 
-class InstrumentKind(Protocol):
-    """What a rig file's entry needs of its instrument kind: the driver it names and its config model."""
+class InstrumentKinds(Protocol):
+    """What a rig file's entries are validated against: the instrument kinds and their drivers."""
 
-    @property
-    def driver(self) -> str: ...
+    def kind_names(self) -> list[str]: ...
 
-    @property
-    def config(self) -> type[InstrumentConfig]: ...
+    def default_driver(self, kind: str) -> str: ...
+
+    def driver_names(self, kind: str) -> list[str]: ...
+
+    def config_model(self, kind: str, driver: str) -> type[InstrumentConfig] | None: ...
 
 
 # the kinds are plug-ins above this data model: their registry hands itself in (use_instrument_kinds)
-_instrument_kinds: Mapping[str, InstrumentKind] | None = None
+_instrument_kinds: InstrumentKinds | None = None
 
 
-def use_instrument_kinds(kinds: Mapping[str, InstrumentKind]) -> None:
+def use_instrument_kinds(kinds: InstrumentKinds) -> None:
     """Validate rig files' instrument entries against ``kinds`` (rig/kinds/registry.py calls it)."""
     global _instrument_kinds
     _instrument_kinds = kinds
 
 
-def instrument_kinds() -> Mapping[str, InstrumentKind]:
-    """The instrument kinds a rig file may name, by name."""
+def instrument_kinds() -> InstrumentKinds:
+    """The instrument kinds and drivers a rig file may name."""
     if _instrument_kinds is None:
         # a programming error, not a bad rig file: RuntimeError passes through pydantic's validation
         raise RuntimeError("no instrument kinds are registered: import rig.kinds.registry before reading a rig file")
@@ -165,10 +167,13 @@ def instrument_kinds() -> Mapping[str, InstrumentKind]:
 
 
 def _by_kind(value: Any, handler: Any) -> Any:
-    """Validate a rig file's instrument entry with the config model of the kind it names."""
+    """Validate a rig file's instrument entry with the config model of the kind and driver it names."""
     kinds = instrument_kinds()
-    if isinstance(value, dict) and isinstance(value.get("kind"), str) and value["kind"] in kinds:
-        return kinds[value["kind"]].config.model_validate(value)
+    if isinstance(value, dict) and isinstance(value.get("kind"), str) and value["kind"] in kinds.kind_names():
+        driver = value.get("driver", kinds.default_driver(value["kind"]))
+        model = kinds.config_model(value["kind"], driver) if isinstance(driver, str) else None
+        if model is not None:
+            return model.model_validate(value)
     return handler(value)
 
 
@@ -339,11 +344,10 @@ class RigConfig(Strict):
         m = re.search(r"([0-9.]+)\s*ppm", tb.uncertainty) if tb is not None else None
         return float(m.group(1)) if m else DEFAULT_TIME_BASE_PPM
 
-    @property
-    def thermometer_uncertainty(self) -> float:
-        """Standard uncertainty (K) of the reference thermometer ``references.multimeter`` ('0.2 K (k=2)'),
+    def temperature_uncertainty(self, reference: str) -> float:
+        """Standard uncertainty (K) of the reference thermometer ``references.<reference>`` ('0.2 K (k=2)'),
         0 when the rig file states none."""
-        ref = self.references.get("multimeter")
+        ref = self.references.get(reference)
         m = re.search(r"([0-9.]+)\s*K\s*\(k\s*=\s*([0-9.]+)\)", ref.uncertainty) if ref is not None else None
         return float(m.group(1)) / float(m.group(2)) if m else 0.0
 

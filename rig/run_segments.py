@@ -14,7 +14,7 @@ from rig.config import DEFAULT_RIG, load_rig
 from rig.engine.events import Reading, Resume, RunStart
 from rig.engine.journal import JournalTail
 from rig.engine.segment_windows import SegmentWindows
-from rig.kinds import registry as _kinds  # noqa: F401 - registers the instrument kinds a rig file may name
+from rig.kinds.registry import temperature_readers
 from rig.run_input import inside
 
 
@@ -89,13 +89,13 @@ def journal_readings(run_dir: str | Path, instrument: str, quantity: str = "temp
     return list(_digest(run_dir).readings.get((instrument, quantity), []))
 
 
-def instruments_of_kind(run_dir: str | Path, kind: str) -> list[str]:
-    """The names the run's own rig file gives its instruments of ``kind`` (``thermometer``, ...): a lab's
-    rig file names them as it likes, and the journal's readings go by those names. A directory without
-    its rig file (made by another program) is read with the lab's default rig file, as for the
-    calibration context."""
+def temperature_instruments(run_dir: str | Path, role: str) -> list[str]:
+    """The names the run's own rig file gives its instruments that read a temperature in ``role``
+    (``thermometer``: a reference probe; ``controller``: a controller's own): a lab's rig file names them
+    as it likes, and the journal's readings go by those names. A directory without its rig file (made by
+    another program) is read with the lab's default rig file, as for the calibration context."""
     own = Path(run_dir) / "rig.yaml"
-    return load_rig(inside(Path(run_dir), "rig.yaml") if own.is_file() else DEFAULT_RIG).names_of_kind(kind)
+    return temperature_readers(load_rig(inside(Path(run_dir), "rig.yaml") if own.is_file() else DEFAULT_RIG), role)
 
 
 def segment_temperature(
@@ -103,11 +103,11 @@ def segment_temperature(
 ) -> tuple[float, float | None]:
     """Mean and std of the reference thermometers inside a segment (else the temperature controllers'
     PV, else the label's '45C')."""
-    for kind in ("thermometer", "temperature_controller"):
-        vals = [v for name in instruments_of_kind(run_dir, kind)
+    for role in ("thermometer", "controller"):
+        vals = [v for name in temperature_instruments(run_dir, role)
                 for t, v in journal_readings(run_dir, name) if start <= t < end]
         if vals:
-            if kind != "thermometer" and note:
+            if role != "thermometer" and note:
                 note(f"{label}: no reference thermometer readings, using the temperature controller's PV")
             return float(np.mean(vals)), float(np.std(vals, ddof=1)) if len(vals) > 1 else None
     tail = label.rsplit("/", 1)[-1].upper().removesuffix("C").removesuffix("DEG")

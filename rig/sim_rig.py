@@ -1,24 +1,34 @@
-"""The simulated rig of a rig configuration: which simulator stands in for each instrument, the
-simulated unit's truth from the sensor inventory, and the :class:`SimulatedRig` settings from the rig
-file. Shared by ``rig sim`` (rig/cli_sim.py) and the runs on a simulated rig, whose session
-(rig/sessions.py) hands :func:`simulate_rig` to the engine.
+"""The simulated rig of a rig configuration: the simulator each instrument's driver brings, the
+simulated unit's truth from the sensor inventory, and the world's settings from the rig file. Shared by
+``rig sim`` (rig/cli_sim.py) and the runs on a simulated rig, whose session (rig/sessions.py) hands
+:func:`simulate_rig` to the engine.
 """
 
 from __future__ import annotations
 
 import math
+from functools import cache
+from importlib import import_module
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 from urllib.parse import urlsplit
 
 from drivers.base import CHANNELS
 from drivers.clock import Clock
 from drivers.sim.imperfections import RigTolerances, Tolerance
-from drivers.sim.rig_sim import INSTRUMENTS, SimulatedRig
+from drivers.sim.rig_sim import SimPart, SimulatedRig, SimulatorFactory
 from drivers.sim.world import SensorTruth, ThermalParams
 from drivers.virtual_time import is_virtual
-from rig.config import DEFAULT_SENSORS, RigConfig, SensorInventory, SensorSpec, load_rig, load_sensors
-from rig.kinds.registry import KINDS
+from rig.config import (
+    DEFAULT_SENSORS,
+    DEFAULT_SIM_RIG,
+    RigConfig,
+    SensorInventory,
+    SensorSpec,
+    load_rig,
+    load_sensors,
+)
+from rig.kinds.registry import driver_of, temperature_readers
 
 DEFAULT_SENSOR = "0083"
 
@@ -56,8 +66,16 @@ def rig_tolerances(rig: RigConfig) -> RigTolerances:
         alignment_deg=math.degrees(g.alignment_tolerance),
         placement_deg=math.degrees(site.placement_tolerance),
         gravity=Tolerance(site.gravity, site.gravity_uncertainty),
-        probe_offset_c=Tolerance(0.0, rig.thermometer_uncertainty, "normal"),
+        probe_offset_c=Tolerance(0.0, _probe_uncertainty(rig), "normal"),
     )
+
+
+def _probe_uncertainty(rig: RigConfig) -> float:
+    """The standard uncertainty of the rig's reference probe, from the calibration its first thermometer
+    names (0 without one): what the simulated probe's offset is drawn within."""
+    cfg = next((rig.instruments[n] for n in temperature_readers(rig, "thermometer")), None)
+    reference = getattr(cfg, "reference", None)
+    return rig.temperature_uncertainty(reference) if isinstance(reference, str) else 0.0
 
 
 def sensor_truth(serial: str = DEFAULT_SENSOR, sensors_file: str | Path | None = None) -> SensorTruth:
@@ -76,17 +94,17 @@ def _port(url: str) -> int:
     return parts.port or 0
 
 
-def rig_kwargs(rig_file: str | Path | None) -> dict[str, Any]:
-    """:class:`SimulatedRig` keyword arguments from a rig file (empty without one)."""
-    if rig_file is None:
-        return {}
-    return sim_kwargs(load_rig(rig_file))
+@cache
+def _factory(path: str) -> SimulatorFactory:
+    """A driver's simulator from its ``module:function``."""
+    module, _, name = path.partition(":")
+    return cast(SimulatorFactory, getattr(import_module(module), name))
 
 
-def sim_kwargs(rig: RigConfig) -> dict[str, Any]:
-    """:class:`SimulatedRig` keyword arguments from a rig configuration: site, geometry, travel, ports,
-    and what each instrument kind adds of its own (controller profile, multimeter codec, IMU rate, ...)."""
-    kw: dict[str, Any] = {
+def sim_parts(rig: RigConfig) -> tuple[dict[str, SimPart], dict[str, Any]]:
+    """The simulators of a rig configuration (one per instrument whose driver brings one, in rig-file
+    order) and the world's settings: site, geometry, travel, and what each instrument sets of the world."""
+    world: dict[str, Any] = {
         "latitude_deg": rig.site.latitude_deg,
         "gravity": rig.site.gravity,
         "lever_factor": rig.geometry.lever_factor,
@@ -94,27 +112,37 @@ def sim_kwargs(rig: RigConfig) -> dict[str, Any]:
         "table_travel_mm": (rig.safety.table_travel_min * 1e3, rig.safety.table_travel_max * 1e3),
         "tolerances": rig_tolerances(rig),
     }
-    ports: dict[str, int] = {}
+    thermal: dict[str, Any] = {}
+    parts: dict[str, SimPart] = {}
     for name, inst in rig.instruments.items():
-        kind = KINDS[inst.kind]
-        role = kind.sim_role
-        if role is None:  # no simulator stands in for it: it is reached at its own URL
+        driver = driver_of(inst)
+        if driver.simulator is None:  # no simulator stands in for it: it is reached at its own URL
             continue
-        if role != name and name in INSTRUMENTS:
-            raise ValueError(f"instrument '{name}' is a {inst.kind}")
-        ports[role] = _port(inst.url)
-        if kind.sim_settings is not None:
-            kind.sim_settings(inst, rig, kw)
-    # a kind names plain settings (the real-rig path imports no simulator); the world's models are made here
-    thermal = {"chamber_tau_s": kw.pop("chamber_tau_s")} if "chamber_tau_s" in kw else {}
-    kw["thermal"] = ThermalParams(ambient_c=rig.site.ambient, **thermal)
-    kw["ports"] = ports
-    return kw
+        options = driver.sim_options(inst, rig) if driver.sim_options is not None else None
+        if options is not None:
+            thermal.update(options.world.get("thermal", {}))
+            world.update({k: v for k, v in options.world.items() if k != "thermal"})
+        parts[name] = SimPart(_factory(driver.simulator), options.simulator if options is not None else {},
+                              _port(inst.url))
+    world["thermal"] = ThermalParams(ambient_c=rig.site.ambient, **thermal)
+    return parts, world
+
+
+def rig_of(rig_file: str | Path | None) -> RigConfig:
+    """The simulated rig's configuration: ``rig_file``, else config/rig.sim.yaml."""
+    return load_rig(rig_file if rig_file is not None else DEFAULT_SIM_RIG)
+
+
+def simulated_rig(rig: RigConfig, clock: Clock, truth: SensorTruth, **options: Any) -> SimulatedRig:
+    """The simulated rig of a rig configuration for the unit of ``truth`` (not started yet); ``options``:
+    ``seed``, ``constants_seed``, ``in_process``, ``host``."""
+    parts, world = sim_parts(rig)
+    return SimulatedRig(clock, truth, parts, **world, **options)
 
 
 def simulate_rig(rig: RigConfig, clock: Clock, *, inventory: SensorInventory, sensor: SensorSpec, seed: int,
                  constants_seed: int | None) -> SimulatedRig:
     """The simulated rig of a rig configuration for one unit of the inventory (not started yet)."""
     # on virtual time the simulators live in this process, reached over socketpairs
-    return SimulatedRig(clock, truth_of(inventory, sensor), seed=seed, constants_seed=constants_seed,
-                        in_process=is_virtual(), **sim_kwargs(rig))
+    return simulated_rig(rig, clock, truth_of(inventory, sensor), seed=seed, constants_seed=constants_seed,
+                         in_process=is_virtual())

@@ -131,14 +131,12 @@ def test_without_a_data_sheet_bias_the_one_orientation_results_are_indicative(tm
 def test_a_resumed_run_keeps_its_rig_and_its_unit():
     """Resume draws new noise (seed + 1) on the same rig and unit: a crash does not change the bridge."""
     from drivers.clock import ManualClock
-    from drivers.sim.rig_sim import SimulatedRig
 
     truth = sim_rig.sensor_truth("0083")
-    kw = sim_rig.sim_kwargs(load_rig(DEFAULT_SIM_RIG))
-    kw.pop("ports")
-    first = SimulatedRig(ManualClock(START), truth, seed=4, include_imu=True, in_process=True, **kw)
-    resumed = SimulatedRig(ManualClock(START), truth, seed=5, constants_seed=4, include_imu=True, in_process=True, **kw)
-    other = SimulatedRig(ManualClock(START), truth, seed=5, include_imu=True, in_process=True, **kw)
+    rig = load_rig(DEFAULT_SIM_RIG)
+    first = sim_rig.simulated_rig(rig, ManualClock(START), truth, seed=4, in_process=True)
+    resumed = sim_rig.simulated_rig(rig, ManualClock(START), truth, seed=5, constants_seed=4, in_process=True)
+    other = sim_rig.simulated_rig(rig, ManualClock(START), truth, seed=5, in_process=True)
     assert first.world.imperfections == resumed.world.imperfections
     assert first.world.bridge_length_mm != other.world.bridge_length_mm
     for a, b in ((first, resumed),):

@@ -1,5 +1,5 @@
 """Instrument kinds: a new kind comes in through the registry alone, and every instrument of every kind
-(not the first one of each) is driven to its safe state."""
+(not the first one of each) is driven to its safe state. (A new driver of a kind: tests/test_kind_drivers.py.)"""
 
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ from rig.engine.operator import ScriptedOperator
 from rig.kinds.base import (
     ActionArgs,
     ActionDef,
+    Driver,
     InstrumentState,
     Kind,
     Planned,
@@ -48,6 +49,7 @@ T0 = 1_765_000_000.0
 # ----------------------------------------------------------------------------- a climate chamber, as a plug-in
 class ChamberConfig(InstrumentConfig):
     kind: Literal["climate_chamber"] = "climate_chamber"
+    driver: Literal["fake_chamber"] = "fake_chamber"
     ramp_rate: float = Field(2.0, gt=0)  # K per minute
 
 
@@ -108,14 +110,16 @@ async def chamber_safe(drv: FakeChamber, clock: Clock) -> str | None:
 
 CHAMBER = Kind(
     name="climate_chamber",
-    driver="fake_chamber",
+    default_driver="fake_chamber",
     config=ChamberConfig,
-    make_driver=lambda name, cfg, url, clock: FakeChamber(name, url),
     actions={"ramp": ActionDef(Ramp, PlannedRamp, plan_ramp, run_ramp, summary="ramp the chamber")},
     initial_state=lambda rig, cfg: ChamberState(temperature=rig.site.ambient),
     state_model=ChamberState,
-    safe_state=SafeState(action="hold_ambient", unknown="chamber state unknown", confirm=chamber_safe),
+    safe_state=SafeState(action="hold_ambient", label="chamber at ambient", unknown="chamber state unknown",
+                         confirm=chamber_safe),
 )
+FAKE_CHAMBER = Driver(name="fake_chamber", kind="climate_chamber", config=ChamberConfig,
+                      make=lambda name, cfg, url, clock: FakeChamber(name, url))
 
 CHAMBER_ENTRY = """
   chamber:
@@ -153,7 +157,7 @@ def test_a_kind_registered_alone_validates_plans_and_runs_on_the_simulated_rig(t
         """
     with pytest.raises(DiagnosticError, match="unknown instrument kind 'climate_chamber'"):
         load_rig_doc(rig)  # not a kind until registered
-    with registered(CHAMBER):
+    with registered(CHAMBER, FAKE_CHAMBER):
         cfg, _ = load_rig_doc(rig)
         assert isinstance(cfg.instruments["chamber"], ChamberConfig) and cfg.instruments["chamber"].ramp_rate == 1.5
         plan = _plan(tmp_path, rig, proc)
@@ -284,7 +288,7 @@ def test_each_instrument_entry_is_checked_against_its_own_kind(write):
     assert f"{p}:4:{lines[3].index('100') + 1}: instruments.imu.sample_rate: missing unit" in text
     assert f"{p}:5:{lines[4].index('profile') + 1}: unknown key 'profile'" in text  # a controller's, not a table's
     assert "unknown instrument kind 'climate_chamber' (kinds: temperature_controller, step_table, imu, thermometer)" in text
-    assert "a temperature_controller uses driver 'modbus_rtu', not 'metrahit'" in text
+    assert "a temperature_controller has no driver 'metrahit' (its drivers: modbus_rtu)" in text
 
 
 # ----------------------------------------------------------------------------- an imu by another name

@@ -14,16 +14,21 @@ from pymodbus.client import AsyncModbusSerialClient
 from pymodbus.framer import FramerType
 
 from drivers.base import InstrumentTimeout
-from drivers.clock import VirtualClock
+from drivers.clock import ManualClock, VirtualClock
 from drivers.metrahit import Metrahit
 from drivers.modbus_controller import ModbusTemperatureController
-from drivers.sim.rig_sim import INSTRUMENTS, SimulatedRig
+from drivers.sim.controller_sim import ControllerSimulator
+from drivers.sim.imu_sim import IMUSimulator
+from drivers.sim.multimeter_sim import MultimeterSimulator
+from drivers.sim.table_sim import TableSimulator
 from drivers.transport import SerialTransport
 from drivers.zaber_table import ZaberTable
 from rig.cli_sim import format_urls
-from rig.sim_rig import rig_kwargs, sensor_truth
+from rig.config import DEFAULT_SIM_RIG, load_rig
+from rig.sim_rig import sensor_truth, sim_parts, simulated_rig
 
 REPO = Path(__file__).resolve().parent.parent
+INSTRUMENTS = ("imu", "table", "temperature", "multimeter")  # config/rig.sim.yaml's names
 
 
 def test_sensor_truth_comes_from_the_inventory_file(tmp_path):
@@ -46,34 +51,52 @@ def test_sensor_truth_comes_from_the_inventory_file(tmp_path):
         sensor_truth("9999", own)
 
 
-def test_rig_file_sets_profile_ports_and_geometry():
-    kw = rig_kwargs(REPO / "config" / "rig.sim.yaml")
-    assert kw["controller_profile"] == "eurotherm3200" and kw["multimeter_mode"] == "send_mode"
-    assert kw["ports"] == dict.fromkeys(INSTRUMENTS, 0)
-    assert kw["bridge_length_mm"] == pytest.approx(405.0) and kw["table_travel_mm"] == pytest.approx(
+def test_rig_file_sets_each_simulator_its_port_and_the_world_its_geometry():
+    parts, world = sim_parts(load_rig(DEFAULT_SIM_RIG))
+    assert list(parts) == list(INSTRUMENTS)  # one simulator per instrument, from its driver, in rig-file order
+    assert parts["temperature"].options == {"profile": "eurotherm3200", "device_id": 1}
+    assert parts["multimeter"].options == {"mode": "send_mode", "interval_s": 10.0}  # min(reading interval, 25 s / 2.5)
+    assert parts["imu"].options == {"sample_rate": 100.0, "burst_s": 10.0}
+    assert parts["table"].options == {"device": 1, "axis": 1}
+    assert {name: part.port for name, part in parts.items()} == dict.fromkeys(INSTRUMENTS, 0)
+    assert world["bridge_length_mm"] == pytest.approx(405.0) and world["table_travel_mm"] == pytest.approx(
         (-10.0, 10.0)
     )
-    assert kw["thermal"].chamber_tau_s == pytest.approx(600.0) and kw["sample_rate"] == 100.0
+    assert world["thermal"].chamber_tau_s == pytest.approx(600.0) and world["table_speed_mm_s"] == pytest.approx(1.0)
     assert json.loads(format_urls({"imu": "socket://127.0.0.1:1"}, True)) == {"imu": "socket://127.0.0.1:1"}
+
+
+def test_the_simulated_rig_has_a_simulator_for_each_instrument_of_its_rig_file(tmp_path):
+    text = DEFAULT_SIM_RIG.read_text()
+    # the thermometer called 'dmm', no table: the simulators follow the rig file
+    text = text.replace("\n  multimeter:\n    kind: thermometer\n", "\n  dmm:\n    kind: thermometer\n", 1)
+    start = text.index("\n  table:\n")
+    text = text[:start] + text[text.index("\n  temperature:\n"):]
+    own = tmp_path / "rig.sim.yaml"
+    own.write_text(text)
+    rig = simulated_rig(load_rig(own), ManualClock(1_700_000_000.0), sensor_truth("0083"))
+    kinds = {name: type(sim) for name, sim in rig.sims.items()}
+    assert kinds == {"imu": IMUSimulator, "temperature": ControllerSimulator, "dmm": MultimeterSimulator}
+    assert TableSimulator not in kinds.values()
 
 
 async def test_one_world_behind_all_simulators():
     clock = VirtualClock(start=1_700_000_000.0)
-    rig = SimulatedRig(clock, sensor_truth("0083"), sample_rate=100.0)
+    rig = simulated_rig(load_rig(DEFAULT_SIM_RIG), clock, sensor_truth("0083"))
     async with rig:
         assert list(rig.urls) == list(INSTRUMENTS)
         # on virtual time the simulators are in process, reached over socketpairs
         assert all(u.startswith("sim://") for u in rig.urls.values())
         table = ZaberTable("table", rig.urls["table"], None, clock)
         ctl = ModbusTemperatureController("temperature", rig.urls["temperature"], None, clock)
-        meter = Metrahit("multimeter", rig.urls["multimeter"], None, clock)
+        meter = Metrahit("multimeter", rig.urls["multimeter"], None, clock, timeout=25.0)  # it sends every 10 s
         for inst in (table, ctl, meter):
             await inst.connect()
         try:
             # the IMU streams STDBIN frames with nobody asking
             raw = SerialTransport(rig.urls["imu"], name="imu", clock=clock)
             await raw.open()
-            data = await raw.read_some(5.0)
+            data = await raw.read_some(15.0)  # the rig file has it hand over a burst every 10 s
             assert b"IX" in data
             await raw.close()
             # the table moves the world; the controller drives it; the multimeter reads it
@@ -93,6 +116,10 @@ async def test_one_world_behind_all_simulators():
             assert await ctl.read_process_value() > 10.0
             rig.sims["table"].faults.stall = False
             assert await table.position() == 1000
+            # what the panel shows of the table and the controller, from the simulators, without a command
+            assert rig.live("table") == {"position_um": 1000, "busy": False}
+            assert rig.live("temperature")["setpoint_c"] == 30.0 and rig.live("temperature")["running"] is True
+            assert rig.live("multimeter") is None
         finally:
             for inst in (table, ctl, meter):
                 await inst.close()

@@ -18,6 +18,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import socket
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 from pymodbus.constants import ExcCodes
 from pymodbus.exceptions import NoSuchIdException
@@ -30,6 +32,9 @@ from drivers.clock import Clock
 from drivers.register_maps import ControllerProfile, RegisterSpec, load_profile
 from drivers.sim.loopback import LoopbackServer
 from drivers.sim.world import FaultPlan, World
+
+if TYPE_CHECKING:
+    from drivers.sim.rig_sim import SimSlot
 
 _WRITE_CODES = (5, 6, 15, 16, 22, 23)
 SP_LIMITS_C = (-50.0, 200.0)  # what our simulated controller accepts as setpoint
@@ -164,6 +169,11 @@ class ControllerSimulator(LoopbackServer):
         assert self._rtu is not None
         await asyncio.get_running_loop().connect_accepted_socket(self._rtu.handle_new_connection, theirs)
         return await asyncio.open_connection(sock=ours)
+
+    def live(self, now: float) -> dict[str, Any]:
+        """The working setpoint, output and run state, as the rig panel shows them (no bus traffic)."""
+        c = self.world.controller
+        return {"setpoint_c": c.setpoint_c, "output_pct": c.output_pct, "running": c.running}
 
     async def handle(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         up_reader, up_writer = await self._upstream()
@@ -323,3 +333,9 @@ class ControllerSimulator(LoopbackServer):
             )
             await self.clock.sleep(step)
         self.world.set_controller(setpoint_c=self.target_sp_c)
+
+
+def simulate(world: World, slot: SimSlot, options: Mapping[str, Any]) -> ControllerSimulator:
+    """The temperature controller of a simulated rig (``options``: ``profile``, ``device_id``)."""
+    return ControllerSimulator(world, slot.clock, host=slot.host, port=slot.port, in_process=slot.in_process,
+                               **options)

@@ -25,6 +25,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +36,9 @@ from drivers.sim.sensor_model import SensorModel
 from drivers.sim.world import FaultPlan, SensorTruth, World
 from drivers.stdbin import FRAME_SIZE, TICKS_PER_SECOND, encode_frames
 from drivers.virtual_time import is_virtual
+
+if TYPE_CHECKING:
+    from drivers.sim.rig_sim import SimSlot
 
 log = logging.getLogger(__name__)
 
@@ -277,3 +282,9 @@ class IMUSimulator:
         pos = hit * FRAME_SIZE + self._rng.integers(0, FRAME_SIZE, hit.size)
         buf[pos] ^= self._rng.integers(1, 256, hit.size).astype(np.uint8)  # never 0: always a real change
         return buf.tobytes()
+
+
+def simulate(world: World, slot: SimSlot, options: Mapping[str, Any]) -> IMUSimulator:
+    """The IMU50 of a simulated rig (``options``: ``sample_rate``, ``burst_s``)."""
+    return IMUSimulator(world, slot.truth, slot.clock, host=slot.host, port=slot.port, seed=slot.seed,
+                        constants_seed=slot.constants_seed, in_process=slot.in_process, **options)

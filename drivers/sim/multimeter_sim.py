@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-from typing import Literal
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Literal
 
 from drivers.clock import Clock
 from drivers.metrahit.bd232 import decode_bd232_wire, encode_bd232_reply
@@ -19,6 +20,9 @@ from drivers.metrahit.reading import FUNC_TEMPERATURE
 from drivers.metrahit.send_mode import SEND_INTERVALS_S, encode_send_mode
 from drivers.sim.loopback import LoopbackServer
 from drivers.sim.world import FaultPlan, World
+
+if TYPE_CHECKING:
+    from drivers.sim.rig_sim import SimSlot
 
 MODEL_29S_SEND = 0x0E  # model code in send mode
 MODEL_29S_BIDI = 14  # model code in BD232 func 3 replies
@@ -146,3 +150,9 @@ class MultimeterSimulator(LoopbackServer):
             digits, sign = [(count // 10**k) % 10 for k in range(6)], (0x08 if c < 0 else 0)
         # b4 (unused), b5 function, b6 range with bit 4 = new data, b7..b12 digits LS first
         return [0, self.function, 0x10 | sign, *digits]
+
+
+def simulate(world: World, slot: SimSlot, options: Mapping[str, Any]) -> MultimeterSimulator:
+    """The METRAHIT of a simulated rig (``options``: ``mode``, ``interval_s``)."""
+    return MultimeterSimulator(world, slot.clock, host=slot.host, port=slot.port, in_process=slot.in_process,
+                               **options)

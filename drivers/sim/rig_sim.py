@@ -1,25 +1,23 @@
-"""The whole simulated rig: one :class:`World`, four wire-level simulators.
+"""The whole simulated rig: one :class:`World` and the simulators of the rig's instruments.
 
-The IMU, the step table, the temperature controller and the multimeter each listen on their own
-``socket://127.0.0.1:PORT`` (``rig sim``) or, with ``in_process=True``, on their own ``sim://NAME``
-(a run in this process on virtual time), and share the world, so a table step tilts what the IMU measures and the
-heater the controller drives warms what the multimeter reads. ``sims[name].faults`` is each one's
-:class:`FaultPlan`, for tests that break one link while the others keep going.
+Which simulators there are is the caller's to say (rig/sim_rig.py builds them from the rig file, one
+for every instrument whose driver brings one): each is a :data:`SimulatorFactory` with its own
+options. Every simulator listens on its own ``socket://127.0.0.1:PORT`` (``rig sim``) or, with
+``in_process=True``, on its own ``sim://NAME`` (a run in this process on virtual time), and they share
+the world, so a table step tilts what the IMU measures and the heater the controller drives warms what
+the multimeter reads. ``sims[name].faults`` is each one's :class:`FaultPlan`, for tests that break one
+link while the others keep going.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal, Protocol
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 from drivers.clock import Clock
-from drivers.register_maps import ControllerProfile
-from drivers.sim.controller_sim import ControllerSimulator
 from drivers.sim.imperfections import RigTolerances, draw
-from drivers.sim.multimeter_sim import MultimeterSimulator
-from drivers.sim.table_sim import TableSimulator
 from drivers.sim.world import FaultPlan, SensorTruth, World
-
-INSTRUMENTS = ("imu", "table", "temperature", "multimeter")
 
 
 class Simulator(Protocol):
@@ -35,6 +33,34 @@ class Simulator(Protocol):
     async def stop(self) -> None: ...
 
 
+@dataclass(frozen=True)
+class SimSlot:
+    """Where one simulator runs and what it shares with the others: the world's clock, the simulated
+    unit, the rig's seeds, and its own port."""
+
+    name: str  # the instrument it stands in for
+    clock: Clock
+    truth: SensorTruth
+    seed: int  # the noise of this run
+    constants_seed: int  # the rig's and the unit's constants (a resumed run keeps them)
+    host: str = "127.0.0.1"
+    port: int = 0  # 0: any free one
+    in_process: bool | None = None
+
+
+#: a driver's simulator: (the shared world, its slot, its options from the rig file) -> the simulator
+SimulatorFactory = Callable[[World, SimSlot, Mapping[str, Any]], Simulator]
+
+
+@dataclass(frozen=True)
+class SimPart:
+    """One instrument of the simulated rig: its simulator, the simulator's options, and its port."""
+
+    make: SimulatorFactory
+    options: Mapping[str, Any] = field(default_factory=dict)
+    port: int = 0
+
+
 class SimulatedRig:
     """Builds the world and the simulators; ``start()`` opens their ports, ``stop()`` closes them."""
 
@@ -42,19 +68,10 @@ class SimulatedRig:
         self,
         clock: Clock,
         truth: SensorTruth,
+        parts: Mapping[str, SimPart],
         *,
-        sample_rate: float = 100.0,
-        controller_profile: str | ControllerProfile = "eurotherm3200",
-        multimeter_mode: Literal["send_mode", "bd232"] = "send_mode",
-        multimeter_interval_s: float = 1.0,
-        table_device: int = 1,
-        table_axis: int = 1,
-        controller_device_id: int = 1,
-        ports: dict[str, int] | None = None,
         host: str = "127.0.0.1",
-        include_imu: bool = True,
         in_process: bool | None = None,
-        imu_burst_s: float = 1.0,
         tolerances: RigTolerances | None = None,
         constants_seed: int | None = None,
         **world_kwargs: Any,
@@ -68,38 +85,12 @@ class SimulatedRig:
         if tolerances is not None:
             world_kwargs["imperfections"] = draw(tolerances, constants)
         self.world = World(clock, truth, **world_kwargs)
-        ports = ports or {}
-        self.sims: dict[str, Simulator] = {}
-        if include_imu:
-            # imported here so the other three simulators work without the IMU's numpy stack loaded
-            from drivers.sim.imu_sim import IMUSimulator
-
-            self.sims["imu"] = IMUSimulator(
-                self.world, truth, clock, sample_rate=sample_rate, host=host, port=ports.get("imu", 0),
-                seed=seed, constants_seed=constants, in_process=in_process, burst_s=imu_burst_s,
-            )
-        self.sims["table"] = TableSimulator(
-            self.world, clock, device=table_device, axis=table_axis, host=host, port=ports.get("table", 0),
-            in_process=in_process,
-        )
-        self.sims["temperature"] = ControllerSimulator(
-            self.world,
-            clock,
-            profile=controller_profile,
-            device_id=controller_device_id,
-            host=host,
-            port=ports.get("temperature", 0),
-            in_process=in_process,
-        )
-        self.sims["multimeter"] = MultimeterSimulator(
-            self.world,
-            clock,
-            mode=multimeter_mode,
-            interval_s=multimeter_interval_s,
-            host=host,
-            port=ports.get("multimeter", 0),
-            in_process=in_process,
-        )
+        # built in the order given (the rig file's): each simulator's in-process name follows from it
+        self.sims: dict[str, Simulator] = {
+            name: part.make(self.world, SimSlot(name, clock, truth, seed, constants, host, part.port, in_process),
+                            part.options)
+            for name, part in parts.items()
+        }
         self._started: list[str] = []
 
     def declare_setup(self, *, setup: str, axis: str, position: int, heading_deg: float | None = None,
@@ -118,8 +109,14 @@ class SimulatedRig:
 
     @property
     def urls(self) -> dict[str, str]:
-        """``{"imu": "socket://127.0.0.1:PORT", "table": ..., "temperature": ..., "multimeter": ...}``."""
+        """Each instrument's simulator URL: ``{"imu": "socket://127.0.0.1:PORT", "table": ..., ...}``."""
         return {name: sim.url for name, sim in self.sims.items()}
+
+    def live(self, name: str) -> dict[str, Any] | None:
+        """What the simulator of ``name`` shows of its instrument right now (its own account, with no
+        bus traffic: a run that is watched repeats to the bit), or None when it keeps no such account."""
+        query = getattr(self.sims.get(name), "live", None)
+        return dict(query(self.clock.now())) if callable(query) else None
 
     async def start(self) -> dict[str, str]:
         """Start every simulator (all or none: a failure stops those already running)."""
@@ -143,3 +140,6 @@ class SimulatedRig:
 
     async def __aexit__(self, *exc: object) -> None:
         await self.stop()
+
+
+__all__ = ["SimPart", "SimSlot", "SimulatedRig", "Simulator", "SimulatorFactory"]

@@ -12,10 +12,15 @@ It identifies itself as a Zaber X-LSM025A (``IDENTITY``), answering every settin
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 from drivers.clock import Clock
 from drivers.sim.loopback import LoopbackServer
 from drivers.sim.world import FaultPlan, World
+
+if TYPE_CHECKING:
+    from drivers.sim.rig_sim import SimSlot
 
 # What the simulator says it is, to whoever asks (zaber-motion's ``identify()`` reads all of these, in
 # this order, with the axis settings on axis 1): a Zaber X-LSM025A integrated linear stage (25.4 mm
@@ -66,6 +71,10 @@ class TableSimulator(LoopbackServer):
         self.axis = axis
         self.interrupted = False  # NI warning: the last move was cut short
         self.commands: list[str] = []  # every accepted command line, for tests
+
+    def live(self, now: float) -> dict[str, Any]:
+        """Where the table is and whether it moves, as the rig panel shows it (no bus traffic)."""
+        return {"position_um": int(self.world.table_position_um(now)), "busy": bool(self.world.table_busy(now))}
 
     async def handle(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         while True:
@@ -188,3 +197,8 @@ class TableSimulator(LoopbackServer):
         if checksummed:
             body += f":{zaber_checksum(body.encode('ascii')):02X}"
         return f"@{body}\r\n".encode("ascii")
+
+
+def simulate(world: World, slot: SimSlot, options: Mapping[str, Any]) -> TableSimulator:
+    """The step table of a simulated rig (``options``: ``device``, ``axis``)."""
+    return TableSimulator(world, slot.clock, host=slot.host, port=slot.port, in_process=slot.in_process, **options)

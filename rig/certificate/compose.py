@@ -81,7 +81,7 @@ from rig.procedure.plan import Plan
 from rig.result_text import value_text
 from rig.run_files import load_run_plan
 from rig.run_input import RunMeta, data_files, inside, load_meta, load_run_json, non_finite, validated
-from rig.run_segments import instruments_of_kind, is_run_dir, load_segments
+from rig.run_segments import is_run_dir, load_segments, temperature_instruments
 from rig.text_file import open_regular
 from rig.yaml_source import DiagnosticError, load_yaml
 
@@ -625,8 +625,8 @@ def _procedure(run: _Run, repo: Path, status: str) -> ProcedureRun:
 
 
 def _environment(runs: list[_Run]) -> Environment:
-    # the reference thermometers by kind: each run's own rig file names them
-    names = {r.path: instruments_of_kind(r.path, "thermometer") for r in runs}
+    # the reference thermometers (whatever their kind or driver): each run's own rig file names them
+    names = {r.path: temperature_instruments(r.path, "thermometer") for r in runs}
     shown = ", ".join(dict.fromkeys(n for ns in names.values() for n in ns)) or "reference thermometer"
     # a thermometer's NaN is journalled as read; it is no temperature of the calibration
     vals = [e.value for r in runs for e in r.events

@@ -1,7 +1,7 @@
 """Drivers built from the rig configuration; with a simulated rig, its simulators started first.
 
 The configuration is the single place that says which instrument is on which port: this module
-turns each entry into the driver of its kind, with the URL from the file, or, for a simulated rig,
+turns each entry into the driver it names, with the URL from the file, or, for a simulated rig,
 the URL of the simulator started in this process.
 """
 
@@ -16,12 +16,12 @@ from drivers.clock import Clock
 from drivers.link import LinkListener, LinkStatus
 from rig.config import InstrumentConfig, RigConfig, SensorInventory, SensorSpec
 from rig.engine.services import Simulators
-from rig.kinds.registry import KINDS
+from rig.kinds.registry import driver_of
 
 
 def make_driver(name: str, cfg: InstrumentConfig, url: str, clock: Clock) -> Any:
-    """The driver object for one configured instrument (its kind's factory)."""
-    return KINDS[cfg.kind].make_driver(name, cfg, url, clock)
+    """The driver object for one configured instrument (its driver's factory)."""
+    return driver_of(cfg).make(name, cfg, url, clock)
 
 
 @dataclass
@@ -69,6 +69,17 @@ class RigConnection:
     def world(self) -> Any:
         """The simulated world (None on a real rig)."""
         return getattr(self.sim, "world", None)
+
+    @property
+    def simulated(self) -> bool:
+        """Whether simulators stand in for the instruments."""
+        return self.sim is not None
+
+    def simulated_state(self, name: str) -> dict[str, Any] | None:
+        """What the simulator of instrument ``name`` shows of it (no bus traffic); None on a real rig or
+        when its simulator keeps no such account."""
+        live = getattr(self.sim, "live", None)
+        return live(name) if callable(live) else None
 
     def declare_setup(self, mount: dict[str, Any]) -> bool:
         """The operator set the sensor up as ``mount`` says (setup, axis, position, heading, roll): the
@@ -125,10 +136,8 @@ async def open_rig(
             raise ValueError("a simulated rig needs its simulators (rig.sessions starts runs with them)")
         sim = simulators(rig, clock, inventory=inventory, sensor=sensor, seed=seed, constants_seed=constants_seed)
         await sim.start()
-        for name, cfg in rig.instruments.items():
-            role = KINDS[cfg.kind].sim_role
-            if role is not None:  # a kind without a simulator is reached at its own URL
-                urls[name] = sim.urls[role]
+        # an instrument whose driver brings no simulator is reached at its own URL
+        urls.update({name: url for name, url in sim.urls.items() if name in urls})
     conn = RigConnection(drivers={}, kinds={n: c.kind for n, c in rig.instruments.items() if n in needed},
                          sim=sim, urls=urls)
     try:

@@ -150,6 +150,10 @@ class Watchers:
             self.journal.write("interlock_sighted", instrument=name, blind_s=blind_s)
         return celsius
 
+    def lost_instruments(self) -> set[str]:
+        """The instruments counted as lost now (each until it answers again)."""
+        return set(self._lost)
+
     def _mark_lost(self, role: str, exc: Exception) -> None:
         # an instrument counts as lost until it answers again; the interlock clears with it
         self._lost[role] = str(exc)

@@ -1,20 +1,23 @@
-"""What an instrument kind is: one object owning everything the rig knows about one kind of instrument.
+"""What an instrument kind is: a role on the rig, and the drivers that can fill it.
 
-A :class:`Kind` carries its rig-file config model, its procedure actions (argument model as written,
-typed arguments as planned, planner, executor), its driver factory, the simulator that stands in for
-it, its expected state for planning and resume, and its safe state. The resolver, the engine and the
-simulated rig only ever go through these; rig/kinds/registry.py lists the kinds.
+A :class:`Kind` is a role (a thermometer, a step table): its procedure actions (argument model as
+written, typed arguments as planned, planner, executor), its expected state for planning and resume,
+its safe state, the temperature it reads and how it shows itself on the rig panel. A :class:`Driver`
+is one model of instrument in that role: its rig-file config model (the entry's ``driver:``), its
+factory and the simulator that stands in for it. The resolver, the engine, the simulated rig and the
+displays only ever go through these; rig/kinds/registry.py lists the kinds and the drivers.
 """
 
 from __future__ import annotations
 
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
 from rig.config import InstrumentConfig, RigConfig
+from rig.kinds.live import InstrumentPanel
 from rig.kinds.ports import Action, RunContext
 
 if TYPE_CHECKING:
@@ -77,6 +80,8 @@ class PlanStep(Protocol):
 
 Planner = Callable[[PlanStep, Any], Planned | None]
 Executor = Callable[[RunContext, Action, Any], Awaitable[None]]
+#: the reference equipment an action relies on, from the rig and the instrument's entry
+ReferencesOf = Callable[[RigConfig, Any], Sequence[str]]
 
 
 @dataclass(frozen=True)
@@ -87,8 +92,13 @@ class ActionDef:
     planned: type[PlannedArgs]  # as the plan carries them
     plan: Planner
     run: Executor
-    references: tuple[str, ...] = ()  # reference equipment the action relies on
+    references: tuple[str, ...] | ReferencesOf = ()  # reference equipment the action relies on
     summary: str = ""
+
+    def references_of(self, rig: RigConfig, cfg: InstrumentConfig) -> list[str]:
+        """The names (in the rig file's ``references``) of the equipment this action relies on."""
+        refs = self.references if isinstance(self.references, tuple) else self.references(rig, cfg)
+        return list(refs)
 
 
 @dataclass(frozen=True)
@@ -96,22 +106,43 @@ class SafeState:
     """How a kind is brought to its safe state and what the journal calls it."""
 
     action: str  # journalled, e.g. 'heater_off'
+    label: str  # what a person reads for it, e.g. 'heater off'
     unknown: str  # the message when it cannot be confirmed
     confirm: Callable[[Any, Clock], Awaitable[str | None]]  # None = confirmed, else what stands in the way
     keep_trying: bool = False  # retried until the run closes its links when unconfirmed
 
 
 @dataclass(frozen=True)
+class SimOptions:
+    """What a driver's simulator is told of its instrument's rig-file entry: its own keyword options, and
+    what the instrument sets of the world all simulators share (the table's speed, the chamber's lag)."""
+
+    simulator: dict[str, Any] = field(default_factory=dict)
+    world: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Driver:
+    """One model of instrument in a kind's role: its rig-file entry, its factory and its simulator."""
+
+    name: str  # as the rig file writes it ('driver: metrahit')
+    kind: str  # the role it fills ('thermometer')
+    config: type[InstrumentConfig]  # the rig-file entry, with ``driver: Literal[name]``
+    make: Callable[[str, Any, str, Clock], Any]  # (name, config, url, clock) -> driver
+    # 'module:function' of its simulator (a drivers.sim SimulatorFactory), loaded only for a simulated rig:
+    # the real-rig path imports no simulator. None: no simulator, the instrument is reached at its own URL
+    simulator: str | None = None
+    sim_options: Callable[[Any, RigConfig], SimOptions] | None = None
+
+
+@dataclass(frozen=True)
 class Kind:
-    """Everything about one kind of instrument."""
+    """Everything about one role an instrument plays on the rig, whichever driver fills it."""
 
     name: str  # as written in the rig file ('kind: step_table')
-    driver: str  # the one driver that speaks to it ('driver: zaber_ascii')
-    config: type[InstrumentConfig]
-    make_driver: Callable[[str, Any, str, Clock], Any]  # (name, config, url, clock) -> driver
+    default_driver: str  # the driver an entry without ``driver:`` names
+    config: type[InstrumentConfig]  # what every entry of this kind has, whichever its driver
     actions: dict[str, ActionDef] = field(default_factory=dict)
-    sim_role: str | None = None  # the simulator of drivers/sim/rig_sim.py that stands in for it
-    sim_settings: Callable[[Any, RigConfig, dict[str, Any]], None] | None = None  # into SimulatedRig kwargs
     initial_state: Callable[[RigConfig, Any], InstrumentState] | None = None
     state_model: type[InstrumentState] | None = None
     # a plan written before plans kept states: (state before or None, action name, planned args) -> state after
@@ -120,9 +151,11 @@ class Kind:
     # on resume, whether a soak must be done again: None, or (temperatures read, setpoint) when off its band
     resoak_needed: Callable[[RunContext, str, Any, Any], Awaitable[tuple[list[float], float] | None]] | None = None
     safe_state: SafeState | None = None
-    # a temperature it reads all through the run: ('controller' | 'thermometer', driver -> reading)
+    # a temperature it reads all through the run: (role, driver -> reading); the role says what the
+    # reading judges: 'controller' (a controller's own probe), 'thermometer' (a reference probe)
     temperature: tuple[str, Callable[[Any], Awaitable[Any]]] | None = None
     on_over_temperature: Callable[[Any], Awaitable[None]] | None = None  # what it does when that interlock trips
+    panel: type[InstrumentPanel] = InstrumentPanel  # its live state on the rig panel, and how it reads
 
 
 def serial_settings(cfg: InstrumentConfig) -> SerialSettings:
@@ -143,5 +176,6 @@ def fmt_s(seconds: float) -> str:
     return f"{seconds:g} s"
 
 
-__all__ = ["Action", "ActionArgs", "ActionDef", "Executor", "InstrumentState", "Kind", "NoArgs", "NoPlannedArgs",
-           "PlanStep", "Planned", "PlannedArgs", "Planner", "RunContext", "SafeState", "fmt_s", "serial_settings"]
+__all__ = ["Action", "ActionArgs", "ActionDef", "Driver", "Executor", "InstrumentPanel", "InstrumentState", "Kind",
+           "NoArgs", "NoPlannedArgs", "PlanStep", "Planned", "PlannedArgs", "Planner", "RunContext", "SafeState",
+           "SimOptions", "fmt_s", "serial_settings"]

@@ -1,10 +1,11 @@
-"""The IMU under test (iXblue IMU50 over STDBIN): its settings, its one action, its driver and simulator."""
+"""The IMU under test: its settings, its one action and its panel; its drivers are in rig/kinds/drivers/
+(the iXblue IMU50 over STDBIN)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Literal
 
-from rig.config import InstrumentConfig, PositiveFrequency, RigConfig
+from rig.config import InstrumentConfig, PositiveFrequency
 from rig.kinds.base import (
     Action,
     ActionDef,
@@ -14,20 +15,16 @@ from rig.kinds.base import (
     Planned,
     PlanStep,
     RunContext,
-    serial_settings,
 )
 from rig.kinds.errors import EngineError
-
-if TYPE_CHECKING:
-    from drivers.clock import Clock
-    from drivers.imu50 import IMU50
+from rig.kinds.live import InstrumentPanel, fmt
 
 CHECK_SECONDS = 2.0
 DEFAULT_SAMPLE_RATE = 100.0  # Hz: the IMU50's output rate when the rig file states none
 
 
 class ImuConfig(InstrumentConfig):
-    """An IMU of the rig file."""
+    """An IMU of the rig file, whichever its driver."""
 
     kind: Literal["imu"] = "imu"
     sample_rate: PositiveFrequency | None = None
@@ -52,29 +49,21 @@ async def run_check(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
     ctx.journal.write("imu_check", frames=rec.stats.frames if rec else 0)
 
 
-def make_driver(name: str, cfg: ImuConfig, url: str, clock: Clock) -> IMU50:
-    from drivers.imu50 import IMU50  # numpy: imported when a rig is opened, not when a plan is made
+class ImuPanel(InstrumentPanel):
+    """An IMU shows its internal temperature (its frames are the recorder's, shown beside the panel)."""
 
-    return IMU50(name, url, serial_settings(cfg), clock, sample_rate=cfg.output_rate,
-                 read_timeout=cfg.timeout)
+    label = "IMU"
 
-
-def sim_settings(cfg: ImuConfig, rig: RigConfig, kw: dict[str, Any]) -> None:
-    if cfg.sample_rate:
-        kw["sample_rate"] = cfg.sample_rate
-    if cfg.timeout:
-        # bursts well inside the read timeout (and so the stall limit), however it is set
-        kw["imu_burst_s"] = min(10.0, cfg.timeout / 2.5)
+    def line(self) -> str:
+        return f"internal {fmt(self.values.get('temperature'), '.2f', 'degC')}"
 
 
 KIND = Kind(
     name="imu",
-    driver="ixblue_imu50",
+    default_driver="ixblue_imu50",
     config=ImuConfig,
-    make_driver=make_driver,
     actions={
         "check": ActionDef(NoArgs, NoPlannedArgs, plan_check, run_check, summary="check the IMU stream is alive"),
     },
-    sim_role="imu",
-    sim_settings=sim_settings,
+    panel=ImuPanel,
 )

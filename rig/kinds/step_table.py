@@ -1,13 +1,11 @@
-"""The step/tilt table (Lennartz CT-EW1 behind a Zaber-ASCII adaptor): settings, actions, driver,
-simulator, expected position, and its safe state (stopped, read back idle)."""
+"""The step/tilt table: actions, expected position, its safe state (stopped, read back idle) and its
+panel; its drivers are in rig/kinds/drivers/ (the Lennartz CT-EW1 behind a Zaber-ASCII adaptor)."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, Literal
 
-from pydantic import Field
-
-from rig.config import InstrumentConfig, Length, PositiveLength, PositiveSpeed, RigConfig, StepDuration
+from rig.config import InstrumentConfig, Length, PositiveLength, PositiveSpeed, StepDuration
 from rig.kinds.base import (
     Action,
     ActionArgs,
@@ -21,24 +19,21 @@ from rig.kinds.base import (
     PlanStep,
     RunContext,
     SafeState,
-    serial_settings,
 )
+from rig.kinds.live import InstrumentPanel
 from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
-    from drivers.zaber_table import ZaberTable
 
 TABLE_UNKNOWN = "table state unknown — check the rig"
 DEFAULT_SPEED = 1e-3  # m/s, when the rig file gives none
 
 
 class TableConfig(InstrumentConfig):
-    """A step table of the rig file."""
+    """A step table of the rig file, whichever its driver."""
 
     kind: Literal["step_table"] = "step_table"
-    device: int = Field(1, ge=0, le=99)
-    axis: int = Field(1, ge=0, le=9)
     speed: PositiveSpeed | None = None
 
 
@@ -217,35 +212,46 @@ async def safe_state(table: Any, clock: Clock) -> str | None:
         return f"table stop sent, but its state could not be read back: {exc}"
 
 
-# ----------------------------------------------------------------------------- wiring
-def make_driver(name: str, cfg: TableConfig, url: str, clock: Clock) -> ZaberTable:
-    from drivers.zaber_table import ZaberTable
+# ----------------------------------------------------------------------------- panel
+class TablePanel(InstrumentPanel):
+    """A table shows where it is and whether it moves."""
 
-    return ZaberTable(name, url, serial_settings(cfg), clock, device=cfg.device, axis=cfg.axis, timeout=cfg.timeout)
+    label = "step table"
+
+    def on_safe_state(self, action: str) -> None:
+        self.values["busy"] = False
+
+    async def poll(self, driver: Any) -> dict[str, Any]:
+        return {"position_um": int(await driver.position()), "busy": bool(await driver.is_busy())}
+
+    def _where(self, gap: str) -> str:
+        um = self.values.get("position_um")
+        busy = {True: "BUSY", False: "IDLE", None: "-"}[self.values.get("busy")]
+        return "-" if um is None else f"{um / 1000:.3f} mm{gap}{busy}"
+
+    def line(self) -> str:
+        where = self._where("  ")
+        return where if where == "-" else f"position {where}"
+
+    def brief(self) -> str:
+        return f"table {self._where(' ')}"
 
 
-def sim_settings(cfg: TableConfig, rig: RigConfig, kw: dict[str, Any]) -> None:
-    kw["table_device"], kw["table_axis"] = cfg.device, cfg.axis
-    if cfg.speed:
-        kw["table_speed_mm_s"] = cfg.speed * 1e3
-
-
+# ----------------------------------------------------------------------------- the kind
 KIND = Kind(
     name="step_table",
-    driver="zaber_ascii",
+    default_driver="zaber_ascii",
     config=TableConfig,
-    make_driver=make_driver,
     actions={
         "home": ActionDef(NoArgs, NoPlannedArgs, plan_home, run_home, ("table_gauge",), "home the table"),
         "step": ActionDef(Step, PlannedStep, plan_step, run_step, ("table_gauge",), "one table step"),
         "move_to": ActionDef(MoveTo, PlannedMoveTo, plan_move_to, run_move_to, ("table_gauge",), "move to"),
         "stop": ActionDef(NoArgs, NoPlannedArgs, plan_stop, run_stop, summary="stop the table"),
     },
-    sim_role="table",
-    sim_settings=sim_settings,
     initial_state=lambda rig, cfg: TableState(),
     state_model=TableState,
     legacy_state=legacy_state,
     restore=restore,
-    safe_state=SafeState(action="stop", unknown=TABLE_UNKNOWN, confirm=safe_state),
+    safe_state=SafeState(action="stop", label="table stopped", unknown=TABLE_UNKNOWN, confirm=safe_state),
+    panel=TablePanel,
 )

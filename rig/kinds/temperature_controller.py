@@ -1,12 +1,11 @@
-"""The chamber's temperature controller (Modbus RTU, Eurotherm map by default): settings, actions,
-driver, simulator, expected setpoint and chamber temperature, and its safe state (heater off, read back)."""
+"""The chamber's temperature controller: actions, expected setpoint and chamber temperature, its safe
+state (heater off, read back) and its panel; its drivers are in rig/kinds/drivers/ (Modbus RTU, the
+Eurotherm map by default)."""
 
 from __future__ import annotations
 
 import math
 from typing import TYPE_CHECKING, Any, Literal
-
-from pydantic import Field
 
 from drivers.base import InstrumentLinkLost
 from rig.config import (
@@ -14,9 +13,7 @@ from rig.config import (
     PlausibleTemperature,
     PositiveDuration,
     PositiveTemperatureDifference,
-    RigConfig,
     StepDuration,
-    Strict,
 )
 from rig.kinds.base import (
     Action,
@@ -32,35 +29,25 @@ from rig.kinds.base import (
     RunContext,
     SafeState,
     fmt_s,
-    serial_settings,
 )
 from rig.kinds.errors import EngineError
+from rig.kinds.live import InstrumentPanel, fmt
 from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
+from rig.kinds.thermometer import thermometer_references
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
-    from drivers.modbus_controller import ModbusTemperatureController
 
 HEATER_UNKNOWN = "heater state unknown — check the rig"
 ZERO_OUTPUT_PCT = 0.05  # below one count of a x10-scaled output register
 DEFAULT_TIME_CONSTANT_S = 600.0
 
 
-class ModbusSettings(Strict):
-    """Modbus RTU addressing and retry policy."""
-
-    device_id: int = Field(1, ge=1, le=247)
-    timeout: PositiveDuration = 1.0
-    retries: int = Field(2, ge=0, le=10)
-
-
 class ControllerConfig(InstrumentConfig):
-    """A temperature controller of the rig file."""
+    """A temperature controller of the rig file, whichever its driver."""
 
     kind: Literal["temperature_controller"] = "temperature_controller"
-    modbus: ModbusSettings | None = None
-    profile: str | None = None
-    time_constant: PositiveDuration | None = None
+    time_constant: PositiveDuration | None = None  # the chamber's, as the planner and the simulated world take it
 
 
 # ----------------------------------------------------------------------------- arguments
@@ -253,46 +240,57 @@ async def _read(ctl: Any) -> Any:
     return await ctl.read_process_value()
 
 
-# ----------------------------------------------------------------------------- wiring
-def make_driver(name: str, cfg: ControllerConfig, url: str, clock: Clock) -> ModbusTemperatureController:
-    # pymodbus is imported when a rig is opened, not when a plan is made
-    from drivers.modbus_controller import ModbusTemperatureController
+# ----------------------------------------------------------------------------- panel
+class ControllerPanel(InstrumentPanel):
+    """A controller shows its setpoint, its own probe, its output and whether it regulates."""
 
-    m = cfg.modbus
-    return ModbusTemperatureController(
-        name, url, serial_settings(cfg), clock, profile=cfg.profile or "eurotherm3200",
-        device_id=m.device_id if m else 1, timeout=m.timeout if m else 1.0, retries=m.retries if m else 2,
-    )
+    label = "controller"
+
+    def on_reading(self, quantity: str, value: float) -> None:
+        self.values["pv_c"] = value
+
+    def on_command(self, method: str, args: list[Any]) -> None:
+        if method == "set_setpoint" and args:
+            self.values["setpoint_c"] = float(args[0])
+
+    def on_safe_state(self, action: str) -> None:
+        self.values.update(output_pct=0.0, running=False)
+
+    async def poll(self, driver: Any) -> dict[str, Any]:
+        return {"setpoint_c": float(await driver.read_setpoint()), "output_pct": float(await driver.read_output())}
+
+    def line(self) -> str:
+        v = self.values
+        heater = {True: "running", False: "off", None: "-"}[v.get("running")]
+        return (f"setpoint {fmt(v.get('setpoint_c'), '.2f', 'degC')}  PV {fmt(v.get('pv_c'), '.2f', 'degC')}"
+                f"  output {fmt(v.get('output_pct'), '.1f', '%')}  heater {heater}")
+
+    def brief(self) -> str:
+        v = self.values
+        return (f"SP {fmt(v.get('setpoint_c'), '.1f', 'C')} PV {fmt(v.get('pv_c'), '.2f', 'C')}"
+                f" out {fmt(v.get('output_pct'), '.0f', '%')}")
 
 
-def sim_settings(cfg: ControllerConfig, rig: RigConfig, kw: dict[str, Any]) -> None:
-    if cfg.profile:
-        kw["controller_profile"] = cfg.profile
-    if cfg.modbus is not None:
-        kw["controller_device_id"] = cfg.modbus.device_id
-    if cfg.time_constant:
-        kw["chamber_tau_s"] = cfg.time_constant  # the simulated world's chamber (rig/sim_rig.py)
-
-
+# ----------------------------------------------------------------------------- the kind
 KIND = Kind(
     name="temperature_controller",
-    driver="modbus_rtu",
+    default_driver="modbus_rtu",
     config=ControllerConfig,
-    make_driver=make_driver,
     actions={
         "set": ActionDef(Set, PlannedSet, plan_set, run_set, summary="set the chamber setpoint"),
+        # the soak judges the chamber by the thermometers too: it relies on their calibrations
         "wait_stable": ActionDef(WaitStable, PlannedWaitStable, plan_wait_stable, run_wait_stable,
-                                 ("multimeter",), "wait for a stable temperature"),
+                                 lambda rig, cfg: thermometer_references(rig), "wait for a stable temperature"),
         "off": ActionDef(NoArgs, NoPlannedArgs, plan_off, run_off, summary="heater off"),
     },
-    sim_role="temperature",
-    sim_settings=sim_settings,
     initial_state=lambda rig, cfg: ControllerState(chamber=rig.site.ambient),
     state_model=ControllerState,
     legacy_state=legacy_state,
     restore=restore,
     resoak_needed=resoak_needed,
-    safe_state=SafeState(action="heater_off", unknown=HEATER_UNKNOWN, confirm=safe_state, keep_trying=True),
+    safe_state=SafeState(action="heater_off", label="heater off", unknown=HEATER_UNKNOWN, confirm=safe_state,
+                         keep_trying=True),
     temperature=("controller", _read),
     on_over_temperature=heater_off,
+    panel=ControllerPanel,
 )

@@ -1,8 +1,10 @@
-"""The reference thermometer (METRAHIT multimeter with a probe): settings, its read action, driver, simulator."""
+"""The reference thermometer: a probe at the sensor whose readings judge the chamber and go on the
+certificate. Its read action, its entry's link to the reference equipment, and its panel; its drivers
+are in rig/kinds/drivers/ (the METRAHIT multimeter by default)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 from rig.config import InstrumentConfig, RigConfig
 from rig.kinds.base import (
@@ -14,21 +16,19 @@ from rig.kinds.base import (
     Planned,
     PlanStep,
     RunContext,
-    serial_settings,
 )
-
-if TYPE_CHECKING:
-    from drivers.clock import Clock
-    from drivers.metrahit import Metrahit
+from rig.kinds.live import InstrumentPanel, fmt
 
 READ_SECONDS = 1.0
+#: the reference equipment (``references:`` of the rig file) a thermometer's entry names when it names none
+DEFAULT_REFERENCE = "multimeter"
 
 
 class ThermometerConfig(InstrumentConfig):
-    """A thermometer of the rig file."""
+    """A thermometer of the rig file, whichever its driver."""
 
     kind: Literal["thermometer"] = "thermometer"
-    codec: Literal["send_mode", "bd232"] | None = None
+    reference: str = DEFAULT_REFERENCE  # its calibration: the entry of the rig file's ``references``
 
 
 class Read(ActionArgs):
@@ -40,38 +40,41 @@ def plan_read(step: PlanStep, args: Read) -> Planned:
 
 
 async def run_read(ctx: RunContext, a: Action, args: NoPlannedArgs) -> None:
-    r = await ctx.call(a.instrument or "multimeter", "read_temperature")
-    ctx.journal.write("reading", instrument=a.instrument, quantity="temperature", value=r.celsius, unit="degC")
+    name = a.instrument or next(iter(ctx.rig.names_of_kind("thermometer")), "thermometer")
+    r = await ctx.call(name, "read_temperature")
+    ctx.journal.write("reading", instrument=name, quantity="temperature", value=r.celsius, unit="degC")
 
 
-def make_driver(name: str, cfg: ThermometerConfig, url: str, clock: Clock) -> Metrahit:
-    from drivers.metrahit import Metrahit
+def references_of(rig: RigConfig, cfg: Any) -> list[str]:
+    """The reference equipment a thermometer's reading relies on: its own calibration."""
+    return [cfg.reference] if isinstance(cfg, ThermometerConfig) else [DEFAULT_REFERENCE]
 
-    return Metrahit(name, url, serial_settings(cfg), clock, codec=cfg.codec or "send_mode", timeout=cfg.timeout)
 
-
-def sim_settings(cfg: ThermometerConfig, rig: RigConfig, kw: dict[str, Any]) -> None:
-    if cfg.codec:
-        kw["multimeter_mode"] = cfg.codec
-    if cfg.timeout:
-        # the meter's send interval (set on its front panel) as the operator would choose it: a fresh
-        # reading for every one the engine takes, well inside the read timeout
-        kw["multimeter_interval_s"] = min(rig.recording.reading_interval, cfg.timeout / 2.5)
+def thermometer_references(rig: RigConfig) -> list[str]:
+    """The calibrations of the rig's thermometers (what a step judging the chamber by them relies on)."""
+    return list(dict.fromkeys(cfg.reference for cfg in rig.instruments.values() if isinstance(cfg, ThermometerConfig)))
 
 
 async def _read(drv: Any) -> Any:
     return await drv.read_temperature()
 
 
+class ThermometerPanel(InstrumentPanel):
+    """A thermometer shows its last reading."""
+
+    label = "thermometer"
+
+    def line(self) -> str:
+        return fmt(self.values.get("temperature"), ".3f", "degC")
+
+
 KIND = Kind(
     name="thermometer",
-    driver="metrahit",
+    default_driver="metrahit",
     config=ThermometerConfig,
-    make_driver=make_driver,
     actions={
-        "read": ActionDef(Read, NoPlannedArgs, plan_read, run_read, references=("multimeter",), summary="read"),
+        "read": ActionDef(Read, NoPlannedArgs, plan_read, run_read, references=references_of, summary="read"),
     },
-    sim_role="multimeter",
-    sim_settings=sim_settings,
     temperature=("thermometer", _read),
+    panel=ThermometerPanel,
 )

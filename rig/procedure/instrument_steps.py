@@ -45,7 +45,7 @@ class InstrumentSteps(Parameters, References):
         args = self.validate_args(spec.args, doc, bloc, body if body is not None else {})
         if args is None:
             return
-        for ref in spec.references:
+        for ref in spec.references_of(self.rig, cfg):
             self.use_reference(ref, doc.mark(kloc, key=True))
         if inst not in self.states and kind.initial_state is not None:
             self.states[inst] = kind.initial_state(self.rig, cfg)

@@ -61,6 +61,7 @@ from rig.engine.events import (
 )
 from rig.engine.runstore import IndexUnavailable, RunIndex
 from rig.engine.session import RunOutcome
+from rig.kinds.registry import panels, safe_state_label
 from rig.procedure import Plan
 from rig.result_text import shown_results
 from rig.run_files import check_resumable
@@ -125,8 +126,7 @@ def describe(ev: JournalEvent) -> Text:
         case Abort():
             msg, style = f"ABORTED: {ev.reason}", "bold red"
         case SafeState():
-            what = {"heater_off": "heater off", "stop": "table stopped"}.get(ev.action, ev.action)
-            msg, style = f"safe state: {what} (confirmed)", "green"
+            msg, style = f"safe state: {safe_state_label(ev.action)} (confirmed)", "green"
         case RunEnd():
             msg = f"run {ev.status}" + (f": {ev.message}" if ev.message else "")
             style = "bold green" if ev.status == "completed" else "bold red"
@@ -216,7 +216,8 @@ class SixcalApp(App[int]):
         super().__init__()
         self.cfg = config
         self.catalog = Catalog(config.procedures_dir, config.rig_path, config.sensors_path)
-        self.instruments = list(load_rig(config.rig_path).instruments)
+        rig = load_rig(config.rig_path)
+        self.instruments = list(rig.instruments)
         self.entries: list[ProcedureEntry] = []
         self.selected: ProcedureEntry | None = None
         self.plan: Plan | None = None
@@ -230,7 +231,7 @@ class SixcalApp(App[int]):
         self.prompt_open = False
         self.quitting = False
         self.bridge = RunBridge(post=self._post, on_event=self._on_event, on_outcome=self._on_outcome,
-                                show_prompt=self._show_prompt, on_started=self._on_started)
+                                show_prompt=self._show_prompt, on_started=self._on_started, instruments=panels(rig))
         self._last_step = 0
         self.end_reason = ""
         self._shown: dict[str, Any] = {}  # what each live widget shows now
@@ -591,28 +592,19 @@ class SixcalApp(App[int]):
 
     def _summary(self) -> str:
         live = self.bridge.live
-        busy = {True: "BUSY", False: "IDLE", None: "-"}[live.table_busy]
-        table = "-" if live.table_um is None else f"{live.table_um / 1000:.3f} mm {busy}"
-        return (f"table {table}"
-                f" | SP {self._fmt(live.setpoint_c, '.1f', 'C')} PV {self._fmt(live.pv_c, '.2f', 'C')}"
-                f" out {self._fmt(live.output_pct, '.0f', '%')} | IMU {self._fmt(live.frame_rate, '.0f', 'Hz')}"
-                f" drop {live.dropped}")
+        briefs = [brief for panel in live.instruments.values() if (brief := panel.brief())]
+        return " | ".join([*briefs, f"IMU {self._fmt(live.frame_rate, '.0f', 'Hz')} drop {live.dropped}"])
 
     def _readings(self) -> str:
         live, b = self.bridge.live, self.bridge
         state = "run active" if b.active else "no run (last known values)"
         states = {name: "not connected" for name in self.instruments} | live.connected
         conn = ", ".join(f"{k}: {v}" for k, v in states.items()) or "none configured"
-        busy = {True: "BUSY", False: "IDLE", None: "-"}[live.table_busy]
-        heater = {True: "running", False: "off", None: "-"}[live.heater_running]
         return "\n".join([
             f"[b]{state}[/b]",
             f"instruments   {conn}",
-            "step table    " + ("-" if live.table_um is None else f"position {live.table_um / 1000:.3f} mm  {busy}"),
-            f"controller    setpoint {self._fmt(live.setpoint_c, '.2f', 'degC')}  PV {self._fmt(live.pv_c, '.2f', 'degC')}"
-            f"  output {self._fmt(live.output_pct, '.1f', '%')}  heater {heater}",
-            f"multimeter    {self._fmt(live.multimeter_c, '.3f', 'degC')}   IMU internal {self._fmt(live.imu_c, '.2f', 'degC')}",
-            f"IMU           {self._fmt(live.frame_rate, '.1f', 'frames/s')}  frames {live.frames}  dropped {live.dropped}",
+            *(f"{panel.label:<13} {panel.line()}" for panel in live.instruments.values()),
+            f"recording     {self._fmt(live.frame_rate, '.1f', 'frames/s')}  frames {live.frames}  dropped {live.dropped}",
             "channel traces (physical units, mean of each batch):",
         ])
 

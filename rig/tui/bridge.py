@@ -5,7 +5,8 @@ for a simulated rig, so a run repeats as ``rig run --sim`` does; a plain loop fo
 go to the app through ``post`` (the app's ``call_from_thread``); commands (pause, continue, abort) go
 to the engine with ``loop.call_soon_threadsafe``. Live readings are not pushed one by one: the engine
 thread keeps a :class:`LiveState` up to date and the app samples it a few times a second, so a fast
-simulated clock cannot flood the UI.
+simulated clock cannot flood the UI. Each instrument's part of it is its kind's panel
+(:mod:`rig.kinds.live`), which keeps and renders its own state.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from drivers.virtual_time import VirtualTimeLoop, run_virtual
 from rig.engine.engine import Engine, Progress, RunAborted
 from rig.engine.events import Command, JournalEvent, Reading, SafeState
 from rig.engine.session import RunOutcome
+from rig.kinds.live import InstrumentPanel
+from rig.kinds.registry import panels
 from rig.procedure import Plan
 from rig.sessions import resume_run, start_run
 
@@ -35,14 +38,7 @@ TRACE_POINTS = 60  # samples kept per channel trace
 class LiveState:
     """The rig as last seen (written by the engine thread, read by the app)."""
 
-    table_um: int | None = None
-    table_busy: bool | None = None
-    setpoint_c: float | None = None
-    pv_c: float | None = None
-    output_pct: float | None = None
-    heater_running: bool | None = None
-    multimeter_c: float | None = None
-    imu_c: float | None = None
+    instruments: dict[str, InstrumentPanel] = field(default_factory=dict)  # each one's state, kept by its kind
     frame_rate: float | None = None
     frames: int = 0
     dropped: int = 0
@@ -94,13 +90,14 @@ class RunBridge:
                  on_outcome: Callable[[RunOutcome | None, str], None],
                  show_prompt: Callable[[str, list[str], concurrent.futures.Future[str]], None],
                  on_started: Callable[[str, Path], None] | None = None,
-                 scales: dict[str, float | None] | None = None) -> None:
+                 scales: dict[str, float | None] | None = None,
+                 instruments: dict[str, InstrumentPanel] | None = None) -> None:
         self._post = post
         self._on_event = on_event
         self._on_outcome = on_outcome
         self._on_started = on_started
         self.operator = TuiOperator(lambda m, c, f: self._post(show_prompt, m, c, f))
-        self.live = LiveState()
+        self.live = LiveState(instruments=instruments or {})
         self.progress: Progress | None = None  # latest report, sampled by the app
         self.engine: Engine | None = None
         self.loop: asyncio.AbstractEventLoop | None = None
@@ -131,7 +128,8 @@ class RunBridge:
         if self.active:
             raise RuntimeError("a run is already in progress")
         self.engine, self.progress, self._frame_mark = None, None, None
-        self.live = LiveState()  # nothing from the last run passes for this one's
+        # nothing from the last run passes for this one's
+        self.live = LiveState(instruments={n: type(p)(n) for n, p in self.live.instruments.items()})
 
         async def main() -> RunOutcome:
             self.loop = asyncio.get_running_loop()
@@ -167,6 +165,7 @@ class RunBridge:
 
     def _engine_ready(self, engine: Engine) -> None:
         self.engine = engine
+        self.live.instruments = panels(engine.rig)
         self.live.connected = {name: "connected" for name in engine.conn.drivers}
         asyncio.get_running_loop().create_task(self._monitor(engine), name="tui-monitor")
 
@@ -175,65 +174,40 @@ class RunBridge:
         if isinstance(ev, Reading):
             self._take_reading(ev)
             return  # readings reach the app through LiveState, not one message each
-        if isinstance(ev, Command) and ev.method == "set_setpoint" and ev.args:
-            self.live.setpoint_c = float(ev.args[0])
-        elif isinstance(ev, SafeState) and ev.action == "heater_off":
-            self.live.output_pct, self.live.heater_running = 0.0, False
-        elif isinstance(ev, SafeState) and ev.action == "stop":
-            self.live.table_busy = False
+        panel = self.live.instruments.get(getattr(ev, "instrument", None) or "")
+        if isinstance(ev, Command) and panel is not None:
+            panel.on_command(ev.method, list(ev.args))
+        elif isinstance(ev, SafeState) and panel is not None:
+            panel.on_safe_state(ev.action)
         self._post(self._on_event, ev)
 
     def _take_reading(self, ev: Reading) -> None:
-        value = ev.value
-        if value is None:
-            return
-        # by kind: the rig file names its instruments as it likes
-        kinds = self.engine.conn.kinds if self.engine is not None else {}
-        kind = kinds.get(ev.instrument, ev.instrument)
-        if kind == "temperature_controller":
-            self.live.pv_c = float(value)
-        elif kind == "thermometer":
-            self.live.multimeter_c = float(value)
-        elif kind == "imu":
-            self.live.imu_c = float(value)
+        panel = self.live.instruments.get(ev.instrument)
+        if panel is not None and ev.value is not None:
+            panel.on_reading(ev.quantity, float(ev.value))
 
     async def _monitor(self, engine: Engine) -> None:
-        # On the simulated rig the panel reads the simulated world (no extra bus traffic, so the run
-        # repeats to the bit as with `rig run --sim`); on a real rig it asks the drivers.
-        clock, world = engine.clock, engine.conn.world
+        # On the simulated rig the panel takes each simulator's own account (no extra bus traffic, so the
+        # run repeats to the bit as with `rig run --sim`); on a real rig each kind's panel asks its driver.
+        clock, conn = engine.clock, engine.conn
         while engine.status == "running":
             now = clock.now()
             self.live.sim_time = now
-            try:
-                if world is not None:
-                    self._sample_world(engine, world, now)
-                else:
-                    await self._sample_drivers(engine)
-            except Exception:  # noqa: BLE001 - a panel reading must never disturb the run
-                pass
+            # only the instruments this run connected: the others are not "live"
+            for name, panel in list(self.live.instruments.items()):
+                if name not in conn.drivers:
+                    continue
+                try:
+                    values = conn.simulated_state(name) if conn.simulated else await panel.poll(conn.drivers[name])
+                    if values:
+                        panel.update(values)
+                except Exception:  # noqa: BLE001 - a panel reading must never disturb the run
+                    pass
             self._sample_recorder(engine, now)
-            # the engine marks an instrument lost until it answers again (its interlock clears with it)
-            lost = getattr(engine, "_lost", {})
-            self.live.connected = {name: ("LOST" if name in lost else "connected") for name in engine.conn.drivers}
+            # the engine counts an instrument lost until it answers again (its interlock clears with it)
+            lost = engine.lost_instruments()
+            self.live.connected = {name: ("LOST" if name in lost else "connected") for name in conn.drivers}
             await clock.sleep(self.MONITOR_INTERVAL)
-
-    def _sample_world(self, engine: Engine, world: Any, now: float) -> None:
-        # only the instruments this run connected: the others are not "live"
-        if engine.conn.controller is not None:
-            c = world.controller
-            self.live.setpoint_c, self.live.output_pct, self.live.heater_running = c.setpoint_c, c.output_pct, c.running
-        if engine.conn.table is not None:
-            self.live.table_um = int(world.table_position_um(now))
-            self.live.table_busy = bool(world.table_busy(now))
-
-    async def _sample_drivers(self, engine: Engine) -> None:
-        table, ctl = engine.conn.table, engine.conn.controller
-        if table is not None:
-            self.live.table_um = int(await table.position())
-            self.live.table_busy = bool(await table.is_busy())
-        if ctl is not None:
-            self.live.setpoint_c = float(await ctl.read_setpoint())
-            self.live.output_pct = float(await ctl.read_output())
 
     def _sample_recorder(self, engine: Engine, now: float) -> None:
         rec = engine.recorder
