@@ -170,10 +170,13 @@ def _by_kind(value: Any, handler: Any) -> Any:
     """Validate a rig file's instrument entry with the config model of the kind and driver it names."""
     kinds = instrument_kinds()
     if isinstance(value, dict) and isinstance(value.get("kind"), str) and value["kind"] in kinds.kind_names():
-        driver = value.get("driver", kinds.default_driver(value["kind"]))
-        model = kinds.config_model(value["kind"], driver) if isinstance(driver, str) else None
+        kind = value["kind"]
+        driver = value.get("driver", kinds.default_driver(kind))
+        model = kinds.config_model(kind, driver) if isinstance(driver, str) else None
         if model is not None:
             return model.model_validate(value)
+        if isinstance(driver, str):  # the settings of a driver nobody knows cannot be checked either
+            raise ValueError(f"a {kind} has no driver '{driver}' (its drivers: {', '.join(kinds.driver_names(kind))})")
     return handler(value)
 
 

@@ -130,9 +130,11 @@ async def test_run_prompt_pause_continue_abort_reaches_safe_state(tmp_path):
         assert not app.bridge.engine.paused
 
         # the rig panel shows live readings from the run
-        await wait_for(pilot, lambda: app.bridge.live.frames > 0 and app.bridge.live.pv_c is not None,
+        controller = app.bridge.live.instruments["temperature"]
+        await wait_for(pilot, lambda: app.bridge.live.frames > 0 and controller.values.get("pv_c") is not None,
                        "live readings")
-        assert app.bridge.live.setpoint_c == pytest.approx(32.0)
+        assert controller.values["setpoint_c"] == pytest.approx(32.0)
+        assert "setpoint 32.00 degC" in controller.line()
         assert len(app.bridge.live.traces["HJX"]) > 0
         # physical units: the vertical accelerometer reads gravity in m/s^2 (plus its bias, within the data
         # sheet's ±15 mg), a gyro about nothing
