@@ -13,7 +13,7 @@ from pydantic import TypeAdapter
 
 from drivers.clock import ManualClock
 from drivers.virtual_time import run_virtual
-from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig_doc, load_sensors
+from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, RigConfig, load_rig_doc, load_sensors
 from rig.engine.engine import Engine, Progress
 from rig.engine.events import (
     EVENTS,
@@ -33,6 +33,7 @@ from rig.engine.observer import Callbacks
 from rig.engine.operator import ScriptedOperator
 from rig.engine.progress import ProgressPrinter
 from rig.engine.session import last_completed
+from rig.kinds.registry import panels
 from rig.procedure import load_plan
 from rig.run_segments import journal_readings, load_segments
 from rig.run_summary import summary_lines
@@ -195,9 +196,9 @@ class _Printer(ProgressPrinter, _Recording):
 
 
 class _Bridge(RunBridge, _Recording):
-    def __init__(self, posted: list[JournalEvent]) -> None:
+    def __init__(self, posted: list[JournalEvent], rig: RigConfig) -> None:
         RunBridge.__init__(self, post=lambda fn, *a: fn(*a), on_event=posted.append,
-                           on_outcome=lambda *a: None, show_prompt=lambda *a: None)
+                           on_outcome=lambda *a: None, show_prompt=lambda *a: None, instruments=panels(rig))
         _Recording.__init__(self)
 
     def know_engine(self, engine: Engine) -> None:
@@ -217,7 +218,7 @@ def test_the_tui_the_progress_printer_and_the_journal_receive_the_same_events(tm
     plan = load_plan(write("proc.yaml", PROCEDURE), cfg, rig_doc=doc, sensor=load_sensors(DEFAULT_SENSORS).get("0083"))
     out = io.StringIO()
     printer, posted = _Printer(out), []
-    bridge = _Bridge(posted)
+    bridge = _Bridge(posted, cfg)
     seen = Callbacks()
     outcome = run_virtual(start_run(plan, rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS, sensor_serial="0083",
                                     runs_dir=tmp_path / "runs", operator=ScriptedOperator(), unattended=True,
@@ -231,7 +232,8 @@ def test_the_tui_the_progress_printer_and_the_journal_receive_the_same_events(tm
     assert bridge.got_events == journal
     # the TUI takes readings into its live panel and posts the rest to the app
     assert posted == [e for e in journal if not isinstance(e, Reading)]
-    assert bridge.live.multimeter_c is None and bridge.live.pv_c is not None
+    panel = bridge.live.instruments
+    assert "temperature" not in panel["multimeter"].values and panel["temperature"].values["pv_c"] is not None
     # progress: the same reports to both, the printer drew them, the TUI keeps the latest
     assert printer.got_progress and printer.got_progress == bridge.got_progress
     assert bridge.progress is printer.got_progress[-1]
