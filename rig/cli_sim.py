@@ -1,8 +1,9 @@
 """``rig sim``: run the whole simulated rig on loopback ports until interrupted.
 
 Prints one line per instrument, ``NAME URL`` (with ``--json`` one JSON object on one line), then
-serves. The rig file (``config/rig.sim.yaml``) chooses the controller profile, the multimeter codec,
-the IMU rate, the geometry and the site; a URL ``socket://127.0.0.1:0`` means "any free port",
+serves. The rig file (``config/rig.sim.yaml``) says which simulators run (the one each instrument's
+driver brings) and chooses the controller profile, the multimeter codec, the IMU rate, the geometry
+and the site; a URL ``socket://127.0.0.1:0`` means "any free port",
 a fixed port is kept. SIGINT/SIGTERM stop every simulator cleanly.
 """
 
@@ -83,7 +84,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sim",
         help="run the simulated rig on loopback ports until interrupted",
-        description="Serve the four wire-level simulators on loopback TCP for clients in other processes "
+        description="Serve the wire-level simulators of the rig file's instruments on loopback TCP for clients in "
+        "other processes "
         "(rig run --rig FILE, mbpoll, a Zaber library). Unlike rig run --sim, which runs the simulators in "
         "process on virtual time, rig sim runs on scaled real time: its clients live outside this process, "
         "so it cannot stop the clock while they think, and --speed multiplies the wall clock.",
