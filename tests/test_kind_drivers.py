@@ -12,9 +12,17 @@ import pytest
 
 from rig.certificate.compose import Issue, compose
 from rig.certificate.limits import default_limits_path, load_limits
-from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig, load_rig_doc, load_sensors
+from rig.config import (
+    DEFAULT_SENSORS,
+    DEFAULT_SIM_RIG,
+    InstrumentConfig,
+    load_rig,
+    load_rig_doc,
+    load_sensors,
+)
 from rig.engine.journal import read_journal
 from rig.kinds import registry
+from rig.kinds.base import Driver
 from rig.kinds.drivers.metrahit import MetrahitConfig
 from rig.kinds.registry import panels
 from rig.kinds.thermometer import ThermometerPanel
@@ -137,6 +145,16 @@ def test_a_second_thermometer_driver_from_its_own_module_runs_and_reaches_the_pa
     assert env.source == "pt100 probe at the sensor" and env.n_readings == len(readings)
     assert env.mean == pytest.approx(sum(e.value for e in readings) / len(readings))
     assert {"pt100_probe"} <= {r.name for r in cert.references}
+
+
+def test_every_kind_has_its_default_driver_and_every_driver_extends_its_kinds_entry():
+    for kind in registry.KINDS.values():
+        own = registry.drivers_of(kind.name)
+        assert kind.default_driver in own
+        assert all(issubclass(d.config, kind.config) for d in own.values())
+    stray = Driver(name="stray", kind="thermometer", config=InstrumentConfig, make=lambda *a: None)
+    with pytest.raises(TypeError, match="must extend the thermometer's"), registry.registered(None, stray):
+        pass
 
 
 def test_the_panel_of_each_kind_renders_its_own_state():

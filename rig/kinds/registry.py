@@ -38,12 +38,20 @@ KINDS: dict[str, Kind] = {}
 _PLUGGED: list[Driver] = []  # drivers registered by a block of code (tests, plug-ins), not by a module line
 
 
+def _checked(driver: Driver) -> Driver:
+    """``driver``, once its entry is known to carry what every entry of its kind has."""
+    kind = KINDS.get(driver.kind)
+    if kind is not None and not issubclass(driver.config, kind.config):
+        raise TypeError(f"the config of driver '{driver.name}' must extend the {kind.name}'s ({kind.config.__name__})")
+    return driver
+
+
 @cache
 def _driver_of_module(module: str) -> Driver:
     driver = import_module(module).DRIVER
     if not isinstance(driver, Driver):
         raise TypeError(f"{module}.DRIVER is not a Driver")
-    return driver
+    return _checked(driver)
 
 
 def drivers() -> list[Driver]:
@@ -79,6 +87,7 @@ def registered(kind: Kind | None = None, *plugged: Driver) -> Iterator[Kind | No
     for d in plugged:
         if (d.kind, d.name) in known:
             raise ValueError(f"a {d.kind} driver '{d.name}' is registered already")
+        _checked(d)
     _PLUGGED.extend(plugged)
     try:
         yield kind
