@@ -1,8 +1,9 @@
 """``rig sim``: run the whole simulated rig on loopback ports until interrupted.
 
 Prints one line per instrument, ``NAME URL`` (with ``--json`` one JSON object on one line), then
-serves. The rig file (``config/rig.sim.yaml``) chooses the controller profile, the multimeter codec,
-the IMU rate, the geometry and the site; a URL ``socket://127.0.0.1:0`` means "any free port",
+serves. The rig file (``config/rig.sim.yaml``) says which simulators run (the one each instrument's
+driver brings) and chooses the controller profile, the multimeter codec, the IMU rate, the geometry
+and the site; a URL ``socket://127.0.0.1:0`` means "any free port",
 a fixed port is kept. SIGINT/SIGTERM stop every simulator cleanly.
 
 Nobody turns the simulated sensor when a prompt of a run over TCP asks for it: ``rig sim`` takes the
@@ -38,12 +39,12 @@ async def serve(args: argparse.Namespace) -> int:
     import asyncio
 
     from drivers.clock import ScaledClock
-    from drivers.sim.rig_sim import SimulatedRig
     from rig.sim_control import control_url, serve_control
-    from rig.sim_rig import rig_kwargs, sensor_truth
+    from rig.sim_rig import rig_of, sensor_truth, simulated_rig
 
     clock = ScaledClock(speed=args.speed)
-    rig = SimulatedRig(clock, sensor_truth(args.sensor, args.sensors), **rig_kwargs(args.rig))
+    config = rig_of(args.rig)
+    rig = simulated_rig(config, clock, sensor_truth(args.sensor, args.sensors))
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -54,9 +55,10 @@ async def serve(args: argparse.Namespace) -> int:
         control = await serve_control(rig, "127.0.0.1", args.control_port)
         print(format_urls(urls, args.json), flush=True)
         print(f"rig sim: operator actions (rig sim-mount) at {control_url(control)}", file=sys.stderr, flush=True)
-        tcp_url = getattr(rig.sims["temperature"], "tcp_url", None)
-        if tcp_url:  # for Modbus/TCP tools such as ``mbpoll -m tcp``; the driver URL is the RTU one
-            print(f"rig sim: temperature also as Modbus TCP at {tcp_url}", file=sys.stderr, flush=True)
+        for name, sim in rig.sims.items():
+            tcp_url = getattr(sim, "tcp_url", None)
+            if tcp_url:  # for Modbus/TCP tools such as ``mbpoll -m tcp``; the driver URL is the RTU one
+                print(f"rig sim: {name} also as Modbus TCP at {tcp_url}", file=sys.stderr, flush=True)
         print(f"rig sim: sensor {args.sensor}, clock x{clock.speed:g} from {clock.now():.3f}; "
               "Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
         await stop.wait()
@@ -93,7 +95,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sim",
         help="run the simulated rig on loopback ports until interrupted",
-        description="Serve the four wire-level simulators on loopback TCP for clients in other processes "
+        description="Serve the wire-level simulators of the rig file's instruments on loopback TCP for clients in "
+        "other processes "
         "(rig run --rig FILE, mbpoll, a Zaber library). Unlike rig run --sim, which runs the simulators in "
         "process on virtual time, rig sim runs on scaled real time: its clients live outside this process, "
         "so it cannot stop the clock while they think, and --speed multiplies the wall clock.",
