@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict
 from analysis.geometry import TiltGeometry
 from rig.config import DEFAULT_RIG, RigConfig, load_rig
 from rig.kinds import registry as _kinds  # noqa: F401 - registers the instrument kinds a rig file may name
-from rig.run_input import inside
+from rig.run_dir import RunDir
 
 #: latitude tolerance of surveyed site coordinates, degrees (rectangular)
 DEFAULT_LATITUDE_TOL_DEG = 0.01
@@ -102,15 +102,17 @@ class CalibrationContext(BaseModel):
         return cls.from_rig(load_rig(path), path)
 
     @classmethod
-    def of_run(cls, run_dir: str | Path) -> CalibrationContext:
-        """The context of record of a run: its own ``rig.yaml`` (a regular file inside the run)."""
-        return cls.from_file(inside(Path(run_dir), "rig.yaml"))
+    def of_run(cls, run_dir: str | Path | RunDir) -> CalibrationContext:
+        """The context of record of a run: its own ``rig.yaml`` (a regular file inside the run, read once
+        per :class:`~rig.run_dir.RunDir`)."""
+        run = run_dir if isinstance(run_dir, RunDir) else RunDir(run_dir)
+        return cls.from_rig(run.rig(), run.rig_file)
 
     @classmethod
     def for_sources(cls, sources: list[str] | list[Path]) -> CalibrationContext:
         """The first run directory's context among ``sources``, else the lab's default rig file."""
         for s in sources:
-            if (Path(s) / "rig.yaml").is_file() and (Path(s) / "journal.jsonl").is_file():
+            if RunDir(s).rig_file.is_file() and RunDir(s).is_run():
                 return cls.of_run(s)
         return cls.from_file(DEFAULT_RIG)
 

@@ -16,45 +16,48 @@ import sys
 import time
 from collections import defaultdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rig.certificate.issue import DEFAULT_TEMPLATE, issue_certificate
 from rig.diagnostics import DiagnosticError
+
+if TYPE_CHECKING:
+    from rig.run_dir import RunDir
 
 # the certificate machinery and the models the index and the run files are read with are imported
 # when a command needs them, not whenever the `rig` command line starts
 
 
-def _runs_by_sensor(runs_dir: Path) -> dict[str, list[Path]]:
-    from rig.run_input import load_meta
-    from rig.run_segments import is_run_dir
+def _runs_by_sensor(runs_dir: Path) -> dict[str, list[RunDir]]:
+    from rig.run_dir import RunDir
 
-    out: dict[str, list[Path]] = defaultdict(list)
+    out: dict[str, list[RunDir]] = defaultdict(list)
     for d in sorted(p for p in runs_dir.iterdir() if p.is_dir()):
-        if is_run_dir(d) and (d / "run.json").is_file():
+        run = RunDir(d)
+        if run.has_meta():
             try:
-                out[load_meta(d).sensor].append(d)
+                out[run.meta().sensor].append(run)
             except ValueError as exc:  # a damaged run.json: the other runs are certified all the same
                 print(f"rig certificate: {d} left out: {str(exc).splitlines()[0]}", file=sys.stderr)
     return out
 
 
-def _complete(run: Path) -> bool:
+def _complete(run: RunDir) -> bool:
     """``--all`` leaves out a run that is still running or was interrupted, and says so."""
-    from rig.engine.run_state import run_state
-
-    why = run_state(run).why_not_complete()
+    why = run.state().why_not_complete()
     if why is not None:
-        print(f"rig certificate: {run} left out: {why} (--provisional takes it in)", file=sys.stderr)
+        print(f"rig certificate: {run.path} left out: {why} (--provisional takes it in)", file=sys.stderr)
     return why is None
 
 
-def _has_calibration(run: Path) -> bool:
-    from rig.certificate.compose import CALIBRATION_METHODS, load_run
+def _has_calibration(run: RunDir) -> bool:
+    from rig.certificate.methods import CALIBRATION_METHODS
+    from rig.certificate.runs import certified_analyses, load_run
 
     try:
-        return any(m in CALIBRATION_METHODS for m, _ in load_run(run).analyses())
+        return any(a.method in CALIBRATION_METHODS for a in certified_analyses(load_run(run)))
     except ValueError as exc:  # a damaged file of the run (named): the other runs are certified all the same
-        print(f"rig certificate: {run} left out: {str(exc).splitlines()[0]}", file=sys.stderr)
+        print(f"rig certificate: {run.path} left out: {str(exc).splitlines()[0]}", file=sys.stderr)
         return False
 
 

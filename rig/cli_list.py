@@ -156,23 +156,24 @@ def _statuses(text: str) -> list[str]:
 
 # ---------------------------------------------------------------- show
 def _find(run: str, runs_dir: Path) -> Path | None:
+    from rig.run_dir import RunDir
+
     for p in (Path(run), runs_dir / run):
-        if (p / "run.json").is_file():
+        if RunDir(p).meta_file.is_file():
             return p
     return None
 
 
 def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
-    """One run: its plan, how it ended and why, and its results."""
-    from rig.engine.run_state import run_status
+    """One run: its plan, how it ended and why, and its results (each of its files read once)."""
     from rig.run_files import check_resumable
 
     files = check_resumable(run_dir)  # every file the run needs, read as untrusted input
-    meta, plan = files.meta, files.plan
+    run, meta, plan = files.run, files.meta, files.plan
     index = _index(run_dir.parent) or _index(runs_dir)
     row = index.run(meta.run_id) if index is not None else None
     results = index.results(meta.run_id) if index is not None else []
-    status, reason = run_status(run_dir)
+    status, reason = run.status()
     return {
         "run_id": meta.run_id, "directory": str(run_dir), "sensor": meta.sensor,
         "status": status, "reason": reason,
@@ -180,7 +181,7 @@ def show_data(run_dir: Path, runs_dir: Path) -> dict[str, Any]:
         "plan": {"procedure": plan.procedure, "title": plan.title, "parameters": plan.parameters,
                  "steps": plan.last_index, "duration_s": plan.total_duration},
         "results": _results(run_dir, results),
-        "result_files": sorted(p.name for p in (run_dir / "results").glob("*.json")),
+        "result_files": run.result_names(),
     }
 
 

@@ -15,12 +15,12 @@ from rig.engine.events import Reading, Resume, RunStart
 from rig.engine.journal import JournalTail
 from rig.engine.segment_windows import SegmentWindows
 from rig.kinds import registry as _kinds  # noqa: F401 - registers the instrument kinds a rig file may name
-from rig.run_input import inside
+from rig.run_dir import RunDir
 
 
 def is_run_dir(path: str | Path) -> bool:
     """True when ``path`` is a run directory (it holds a journal)."""
-    return (Path(path) / "journal.jsonl").is_file()
+    return RunDir(path).is_run()
 
 
 class _Digest:
@@ -55,7 +55,7 @@ _digest_lock = threading.Lock()
 
 
 def _digest(run_dir: str | Path) -> _Digest:
-    path = Path(run_dir) / "journal.jsonl"
+    path = RunDir(run_dir).journal_file
     key = str(path.resolve())
     with _digest_lock:
         d = _digests.get(key)
@@ -66,7 +66,7 @@ def _digest(run_dir: str | Path) -> _Digest:
         return d.update()
 
 
-def load_segments(run_dir: str | Path) -> list[Segment]:
+def load_segments(run_dir: str | Path | RunDir) -> list[Segment]:
     """Closed segments of a run, from ``segment_start``/``segment_end`` journal events.
 
     A segment still open when the journal ends (a crash) is dropped; ``rig resume`` closes it where
@@ -74,6 +74,8 @@ def load_segments(run_dir: str | Path) -> list[Segment]:
     window holds whole steps), and it drops the windows of steps it runs again (``segment_cut``), so
     a step's label gives one window (:mod:`rig.engine.segment_windows`).
     """
+    if isinstance(run_dir, RunDir):  # a run read whole: its events, read once
+        return run_dir.segments()
     return sorted((s.model_copy() for s in _digest(run_dir).windows.closed), key=lambda s: s.start)
 
 
@@ -84,22 +86,25 @@ def power_on_before(run_dir: str | Path, t: float) -> float | None:
     return max(earlier) if earlier else None
 
 
-def journal_readings(run_dir: str | Path, instrument: str, quantity: str = "temperature") -> list[tuple[float, float]]:
+def journal_readings(run_dir: str | Path | RunDir, instrument: str,
+                     quantity: str = "temperature") -> list[tuple[float, float]]:
     """(ts, value) of the journal's reading lines of one instrument."""
+    if isinstance(run_dir, RunDir):
+        return run_dir.readings(instrument, quantity)
     return list(_digest(run_dir).readings.get((instrument, quantity), []))
 
 
-def instruments_of_kind(run_dir: str | Path, kind: str) -> list[str]:
+def instruments_of_kind(run_dir: str | Path | RunDir, kind: str) -> list[str]:
     """The names the run's own rig file gives its instruments of ``kind`` (``thermometer``, ...): a lab's
     rig file names them as it likes, and the journal's readings go by those names. A directory without
     its rig file (made by another program) is read with the lab's default rig file, as for the
     calibration context."""
-    own = Path(run_dir) / "rig.yaml"
-    return load_rig(inside(Path(run_dir), "rig.yaml") if own.is_file() else DEFAULT_RIG).names_of_kind(kind)
+    run = run_dir if isinstance(run_dir, RunDir) else RunDir(run_dir)
+    return (run.rig() if run.rig_file.is_file() else load_rig(DEFAULT_RIG)).names_of_kind(kind)
 
 
 def segment_temperature(
-    run_dir: str | Path, label: str, start: float, end: float, note: Callable[[str], None] | None = None
+    run_dir: str | Path | RunDir, label: str, start: float, end: float, note: Callable[[str], None] | None = None
 ) -> tuple[float, float | None]:
     """Mean and std of the reference thermometers inside a segment (else the temperature controllers'
     PV, else the label's '45C')."""

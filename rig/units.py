@@ -191,3 +191,26 @@ def format_duration(seconds: float) -> str:
     h, rem = divmod(rem, 3600)
     m, s = divmod(rem, 60)
     return f"{d}d {h:02d}:{m:02d}:{s:02d}" if d else f"{h}:{m:02d}:{s:02d}"
+
+
+# ------------------------------------------------------------------ the certificate's units
+#: degrees in a radian (the certificate shows angles and rates in degrees)
+RAD_TO_DEG = 180.0 / math.pi
+#: 1 rad/s in deg/h
+RAD_S_TO_DEG_H = RAD_TO_DEG * 3600.0
+#: a scale factor's unit, gyro and accelerometer
+GYRO_SCALE_UNIT = "counts/(rad/s)"
+ACC_SCALE_UNIT = "counts/(m/s²)"
+
+
+def input_quantity(gyro: bool) -> tuple[str, str]:
+    """The input of a channel's scale factor: (quantity, unit as StationXML writes it)."""
+    return ("rotation rate", "rad/s") if gyro else ("acceleration", "m/s**2")
+
+
+def noise_factors(gyro: bool) -> tuple[tuple[float, float, float], tuple[str, str, str]]:
+    """The factors from the analysis' SI noise terms (N, B, K) to the certificate's units, and those units:
+    rad/√s → deg/√h, rad/s → deg/h, rad/s/√s → deg/h/√h; m/s/√s → m/s/√h, m/s² stays, m/s²/√s → m/s²/√h."""
+    if gyro:
+        return (RAD_TO_DEG * 60.0, RAD_TO_DEG * 3600.0, RAD_TO_DEG * 3600.0 * 60.0), ("deg/√h", "deg/h", "deg/h/√h")
+    return (60.0, 1.0, 60.0), ("m/s/√h", "m/s²", "m/s²/√h")

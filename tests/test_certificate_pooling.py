@@ -10,7 +10,7 @@ import pytest
 
 from analysis.calibration_step import step_scale_factor
 from analysis.io import Piece
-from rig.certificate.compose import combine_steps
+from rig.certificate.pooled import combine_steps
 
 try:
     from tests import calib_synth as cs
@@ -28,7 +28,8 @@ def _position(seed: int, sf: float):
 def test_both_step_table_positions_pool_into_one_set_of_steps():
     # position 2 reads 1 % high (a misaligned mounting): pooling averages it out, as in the paper
     p1, p2 = _position(11, 413_184.0), _position(12, 413_184.0 * 1.01)
-    m = combine_steps("HNZ", [("r/results/step-HNZ-step_HNZ_pos1.json", p1), ("r/results/step-HNZ-step_HNZ_pos2.json", p2)])
+    # given in the other order: shown in position order (the labels come from the plan's mounts)
+    m = combine_steps("HNZ", [("r/results/b.json", "pos2", p2), ("r/results/a.json", "pos1", p1)])
     values = [s.scale_factor for r in (p1, p2) for s in r.steps if s.accepted]
     assert m.method == "step table"
     assert m.n == p1.n_steps + p2.n_steps == len(values)
@@ -49,7 +50,7 @@ def test_both_step_table_positions_pool_into_one_set_of_steps():
 def test_a_list_parameter_left_at_its_default_is_no_deviation(tmp_path):
     """The demo's certificate named 'temperatures' a deviation: the plan records a list as '20 degC,25 degC',
     the procedure file's default was compared as "['20 degC', '25 degC']"."""
-    from rig.certificate.compose import _as_text, _defaults, _same
+    from rig.certificate.deviations import _as_text, _defaults, _same
 
     proc = tmp_path / "p.yaml"
     proc.write_text("procedure: p\nparameters:\n  temperatures: {type: 'list[temperature]', default: [20 degC, 25 degC]}\n"
@@ -65,20 +66,22 @@ def test_a_list_parameter_left_at_its_default_is_no_deviation(tmp_path):
 def test_two_results_of_the_same_data_are_refused_not_pooled():
     """Two step-table runs of one simulated seed, positions=1 and positions=2, gave the same steps;
     pooled, their U shrank from 21558 to 16949 and MARGINAL became PASS."""
-    from rig.certificate.compose import CertificateInputError
+    from rig.certificate.runs import CertificateInputError
 
     p1 = _position(11, 413_184.0)
     twin = p1.model_copy(deep=True)
     with pytest.raises(CertificateInputError, match=r"HNZ: .*pos1.json and .*pos2.json hold the same 18 step values"):
-        combine_steps("HNZ", [("a/results/step-HNZ-step_HNZ_pos1.json", p1), ("b/results/step-HNZ-step_HNZ_pos2.json", twin)])
+        combine_steps("HNZ", [("a/results/step-HNZ-step_HNZ_pos1.json", "pos1", p1),
+                              ("b/results/step-HNZ-step_HNZ_pos2.json", "pos2", twin)])
     # one step measured differently is another recording: pooled as before
     twin.steps[0].scale_factor = (twin.steps[0].scale_factor or 0.0) * (1 + 1e-9)
-    assert combine_steps("HNZ", [("a/p_pos1.json", p1), ("b/p_pos2.json", twin)]).n == 2 * p1.n_steps
+    assert combine_steps("HNZ", [("a/p_pos1.json", "pos1", p1), ("b/p_pos2.json", "pos2", twin)]).n == 2 * p1.n_steps
 
 
 def test_two_streams_of_the_same_data_are_refused_not_pooled():
     from analysis.results import SectionScaleFactor
-    from rig.certificate.compose import CertificateInputError, combine_sections
+    from rig.certificate.pooled import combine_sections
+    from rig.certificate.runs import CertificateInputError
 
     s = SectionScaleFactor(scale_factor=2.0, std=0.1, n_sections=3, reference=1.0, reference_unit="m/s**2",
                            values=[1.9, 2.0, 2.1], uncertainty=None, indicative="no bias limits")
@@ -88,17 +91,25 @@ def test_two_streams_of_the_same_data_are_refused_not_pooled():
 
 def test_a_value_other_than_the_reference_methods_is_a_deviation(tmp_path):
     """The demo's certificate said "Deviations: none" for 6 h earth streams against the paper's 59 h."""
-    from types import SimpleNamespace
-
-    from rig.certificate.compose import _procedure
+    from rig.certificate.deviations import procedure_run
 
     proc = tmp_path / "p.yaml"
     proc.write_text("procedure: p\nparameters:\n  earth: {type: duration, default: 6 h, reference: 59 h}\n"
                     "  steps: {type: int, default: 16}\nsteps: []\n")
-    (tmp_path / "procedure.yaml").write_text("x")
-    run = SimpleNamespace(meta=SimpleNamespace(procedure_file=str(proc)), run_id="r", path=tmp_path,
-                          plan=SimpleNamespace(parameters={"earth": "6 h", "steps": 16}, procedure="p", title="t",
-                                               revision="1"))
-    assert _procedure(run, tmp_path, "completed").deviations == ["earth = 6 h (reference method: 59 h)"]
-    run.plan.parameters = {"earth": "59 h", "steps": 4}
-    assert _procedure(run, tmp_path, "completed").deviations == ["earth = 59 h (default 6 h)", "steps = 4 (default 16)"]
+    run = _written_run(tmp_path / "r", str(proc), {"earth": "6 h", "steps": "16"})
+    assert procedure_run(run, tmp_path, "completed").deviations == ["earth = 6 h (reference method: 59 h)"]
+    run = _written_run(tmp_path / "r2", str(proc), {"earth": "59 h", "steps": "4"})
+    assert procedure_run(run, tmp_path, "completed").deviations == ["earth = 59 h (default 6 h)", "steps = 4 (default 16)"]
+
+
+def _written_run(path, procedure_file: str, parameters: dict[str, str]):
+    """A run directory with its run.json and plan, as the engine writes them."""
+    from rig.procedure.plan import Plan
+    from rig.run_dir import RunDir
+
+    run = RunDir(path)
+    run.create()
+    run.write_plan(Plan(procedure="p", title="t", source=procedure_file, rig="r", parameters=parameters, actions=[]))
+    run.write_meta(run_id=path.name, sensor="0083", speed=None, rig_file="", procedure_file=procedure_file,
+                   parameters=parameters, seed=0)
+    return run

@@ -312,8 +312,8 @@ def test_record_needs_an_instrument_of_kind_imu_whatever_the_rig_file_calls_it(t
 def test_temperatures_are_read_from_the_thermometer_whatever_the_rig_file_calls_it(tmp_path):
     # a lab's rig file calls its multimeter 'dmm': the segment temperature and the certificate's
     # environmental conditions come from it, not from the controller's PV or from nothing
-    from rig.certificate.compose import _environment, _Run
-    from rig.engine.journal import read_journal
+    from rig.certificate.runs import environment
+    from rig.run_dir import RunDir
     from rig.run_segments import journal_readings, load_segments, segment_temperature
 
     text = DEFAULT_SIM_RIG.read_text()
@@ -337,5 +337,5 @@ def test_temperatures_are_read_from_the_thermometer_whatever_the_rig_file_calls_
     assert len(dmm) >= 5 and pv and abs(sum(pv) / len(pv) - sum(dmm) / len(dmm)) > 0.05  # they differ
     mean, _ = segment_temperature(out.run_dir, seg.label, seg.start, seg.end)
     assert mean == pytest.approx(sum(dmm) / len(dmm))  # before: the controller's PV
-    env = _environment([_Run(path=out.run_dir, meta={}, events=list(read_journal(out.run_dir)), plan={})])
+    env = environment([RunDir(out.run_dir)])
     assert env.n_readings >= len(dmm) and env.source == "dmm probe at the sensor"  # before: no readings

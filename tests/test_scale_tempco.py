@@ -45,7 +45,7 @@ def test_fewer_than_three_temperatures_are_refused():
 
 
 def test_the_sweep_of_a_run_gives_the_certificate_its_coefficient(tmp_path):
-    from rig.certificate.compose import load_run
+    from rig.certificate.runs import load_run
     from rig.certificate.sweep import sweep_tempcos
 
     rig, doc = load_rig_doc(DEFAULT_SIM_RIG)

@@ -7,9 +7,6 @@ model; None when the runs hold none of them.
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Protocol
-
 from analysis.cross_axis import AccelTiltResult, SensitivityMatrixResult
 from analysis.earth_multiposition import EarthMultipositionResult
 from analysis.gravity_multiposition import GravityMultipositionResult
@@ -23,18 +20,10 @@ from rig.certificate.model import (
     MisalignmentValue,
     SensitivityMatrix,
 )
-from rig.run_input import load_run_json, validated
-
-RAD_TO_DEG_H = 180.0 / 3.141592653589793 * 3600.0
-
-
-class _RunLike(Protocol):
-    path: Path
-
-    @property
-    def run_id(self) -> str: ...
-
-    def analyses(self) -> list[tuple[str, Path]]: ...
+from rig.certificate.runs import certified_analyses
+from rig.run_dir import RunDir
+from rig.run_input import validated
+from rig.units import RAD_S_TO_DEG_H
 
 
 def _matrix(res: SensitivityMatrixResult, src: str) -> SensitivityMatrix:
@@ -62,7 +51,7 @@ BEYOND_RESULTS = ("accelerometer-tilt", "cross-axis", "earth-multiposition", "gr
                   "tilt-crosscheck")
 
 
-def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
+def collect_beyond(runs: list[RunDir]) -> BeyondSection | None:
     """The section from every run's beyond-the-reference results; later runs replace earlier ones of the same kind."""
     accel: dict[str, BeyondScale] = {}
     matrices: dict[str, SensitivityMatrix] = {}
@@ -70,10 +59,11 @@ def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
     accel_biases: dict[str, AccelBias] = {}
     checks: dict[str, CrossCheck] = {}
     for run in runs:
-        for method, path in run.analyses():
+        for found in certified_analyses(run):
+            method, path = found.method, found.file
             if method not in BEYOND_RESULTS:
                 continue
-            data = load_run_json(run.path, path.relative_to(run.path), folder="results")
+            data = run.result(path)
             src = f"{run.run_id}/{path.relative_to(run.path)}"
             if method == "accelerometer-tilt":
                 a = validated(AccelTiltResult, data, path)
@@ -99,7 +89,7 @@ def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:
                 for ch, g in e.gyros.items():
                     biases[ch] = GyroBias(channel=ch, method=e.method, scale_factor=g.scale_factor,
                                           scale_factor_expanded=g.uncertainty.expanded, bias_deg_h=g.bias_deg_h,
-                                          bias_expanded_deg_h=g.bias_uncertainty.expanded * RAD_TO_DEG_H,
+                                          bias_expanded_deg_h=g.bias_uncertainty.expanded * RAD_S_TO_DEG_H,
                                           single_position_scale_factor=g.single_position_scale_factor,
                                           n_positions=g.n_positions, sources=[src])
             else:

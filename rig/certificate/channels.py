@@ -10,26 +10,26 @@ orientation the mounting the runs recorded (:mod:`rig.certificate.orientation`).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 
 from analysis.io import AnalysisInputError
 from rig.calibration_context import CalibrationContext
 from rig.certificate.model import AxisResult, ChannelMetadata, MethodResult
 from rig.certificate.orientation import certificate_orientation
-from rig.config import GYRO_CHANNELS, ModelResponse, SensorInventory, SensorSpec, load_rig
+from rig.config import GYRO_CHANNELS, ModelResponse, SensorInventory, SensorSpec
 from rig.engine.events import JournalEvent
 from rig.kinds.imu import ImuConfig
+from rig.run_dir import RunDir
 
 
-def imu_sample_rate(rig_files: Sequence[Path]) -> float:
+def imu_sample_rate(runs: Sequence[RunDir]) -> float:
     """The IMU sample rate (Hz) the runs' own rig files set; one for all of them."""
     rates: dict[float, list[str]] = {}
-    for path in rig_files:
-        rig = load_rig(path)
+    for run in runs:
+        rig = run.rig()
         for name in rig.names_of_kind("imu"):
             cfg = rig.instruments[name]
             assert isinstance(cfg, ImuConfig)
-            rates.setdefault(cfg.output_rate, []).append(str(path))
+            rates.setdefault(cfg.output_rate, []).append(str(run.rig_file))
     if len(rates) != 1:
         found = "; ".join(f"{rate:g} Hz in {', '.join(files)}" for rate, files in rates.items()) or "no IMU"
         raise AnalysisInputError(f"the runs' rig files do not agree on one IMU sample rate ({found}): a "

@@ -5,36 +5,27 @@ peak rate or acceleration of the movements)."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
 from analysis.io import AnalysisInputError, Segment
 from analysis.results import StepCalibrationResult
 from analysis.selection import select_segments
-from rig.engine.events import Analysis, JournalEvent
+from rig.run_dir import RunDir
 from rig.run_segments import segment_temperature
 
 
-class _RunLike(Protocol):
-    path: Path
-    events: list[JournalEvent]
-
-
-def result_temperature(run: _RunLike, result_file: Path, segments: list[Segment]) -> tuple[float, float] | None:
-    """(mean, std or 0) of the reference thermometer over the segments the result was made of; None
-    where the journal names none or holds no reading there. ``segments``: the run's (read once per run)."""
-    name = result_file.name
-    label = next((str((ev.result or {}).get("segments") or "") for ev in run.events
-                  if isinstance(ev, Analysis) and str((ev.result or {}).get("file") or "").endswith(name)), "")
+def result_temperature(run: RunDir, label: str, segments: list[Segment]) -> tuple[float, float] | None:
+    """(mean, std or 0) of the reference thermometer over the segments ``label`` (the pattern the result
+    was made of) selects; None where the journal names none or holds no reading there. ``segments``: the
+    run's (read once per run)."""
     if not label:
         return None
     segs = select_segments(segments, label)
     if not segs:
         return None
     try:
-        mean, std = segment_temperature(run.path, label, min(s.start for s in segs), max(s.end for s in segs))
+        mean, std = segment_temperature(run, label, min(s.start for s in segs), max(s.end for s in segs))
     except AnalysisInputError:
         return None
     return mean, std or 0.0

@@ -20,9 +20,9 @@ from matplotlib.axes import Axes  # noqa: E402
 
 from analysis.psd import PAPER_LOWPASS_HZ  # noqa: E402
 from rig.certificate.model import Certificate, Curve  # noqa: E402
+from rig.units import RAD_S_TO_DEG_H  # noqa: E402
 
 COLOURS = {"X": "#1f77b4", "Y": "#d62728", "Z": "#2ca02c"}
-DEG = 180.0 / math.pi
 plt.rcParams.update({"svg.hashsalt": "sixcal", "font.size": 8, "axes.titlesize": 9, "axes.grid": True,
                      "grid.alpha": 0.3, "legend.fontsize": 7, "figure.dpi": 100})
 
@@ -84,7 +84,7 @@ def allan_figure(cert: Certificate, path: Path) -> Path:
     """ADEV (solid, with its 68 % confidence band) and MDEV (dashed) of every channel."""
     fig, ag, aa = _panels("gyros: Allan deviation (deg/h)", "accelerometers: Allan deviation (m/s²)", 3.0)
     gyros, accs = _by_kind(cert.noise.allan)
-    for ax, curves, f in ((ag, gyros, DEG * 3600.0), (aa, accs, 1.0)):
+    for ax, curves, f in ((ag, gyros, RAD_S_TO_DEG_H), (aa, accs, 1.0)):
         if not curves:
             _empty(ax, "not measured")
             continue

@@ -12,16 +12,17 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from rig.certificate.model import Certificate
+    from rig.run_dir import RunDir
 
 DEFAULT_TEMPLATE = Path(__file__).resolve().parent / "templates" / "certificate.typ"
 
 
-def index_path(run_dirs: list[Path]) -> Path:
+def index_path(run_dirs: list[Path] | list[RunDir]) -> Path:
     """The run index the runs belong to: ``index.sqlite`` beside the (first) run directory."""
-    return run_dirs[0].resolve().parent / "index.sqlite"
+    return Path(run_dirs[0]).resolve().parent / "index.sqlite"
 
 
-def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_dir: Path | None = None,
+def issue_certificate(run_dirs: list[Path] | list[RunDir], *, serial: str | None = None, out_dir: Path | None = None,
                       limits_path: Path | None = None, template: Path = DEFAULT_TEMPLATE,
                       index: Path | None = None, provisional: bool = False, own_run: Path | None = None,
                       index_wait: float | None = None, lab_path: Path | None = None,
@@ -38,20 +39,18 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     from rig.certificate.compose import Issue, compose, history_entries, issue_date
     from rig.certificate.limits import default_limits_path, load_limits
     from rig.certificate.render import write_certificate
+    from rig.certificate.runs import load_run
     from rig.history import History
-    from rig.run_input import inside
 
     wait = {} if index_wait is None else {"timeout": index_wait}
     history = History(index or index_path(run_dirs), **wait)
+    # each run's files are read once, here and by compose
+    runs = [load_run(p) for p in run_dirs]
     if limits_path is None:
-        from rig.certificate.compose import load_run
-        from rig.config import load_sensors
-
-        model = load_sensors(inside(load_run(run_dirs[0]).path, "sensors.yaml")).model
-        limits_path = default_limits_path(model)
+        limits_path = default_limits_path(runs[0].sensors().model)
     limits = load_limits(limits_path)
     # compose before drawing a number, so bad input does not use one up
-    draft = compose(run_dirs, limits=limits, limits_path=limits_path, history=history,
+    draft = compose(runs, limits=limits, limits_path=limits_path, history=history,
                     issue=Issue(number="DRAFT", issued=""), serial=serial, own_run=own_run, provisional=provisional,
                     lab_path=lab_path)
     reissue = None if provisional else history.same_runs(draft.item.serial, [p.run_id for p in draft.procedures])
@@ -59,7 +58,7 @@ def issue_certificate(run_dirs: list[Path], *, serial: str | None = None, out_di
     number = history.next_number(draft.item.serial, now)
     cert = draft.model_copy(update={"number": number, "reissue_of": reissue,
                                     "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
-    paths = write_certificate(cert, out_dir or run_dirs[-1], template)
+    paths = write_certificate(cert, out_dir or Path(run_dirs[-1]), template)
     if cert.provisional is None:  # a provisional one is no calibration a later one drifts from
         history.record(history_entries(cert))
     return cert, paths

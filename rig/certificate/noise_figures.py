@@ -7,14 +7,12 @@ here, so a figure and its verdict read the same in all of them.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from rig.certificate.limits import Limits, verdict
 from rig.certificate.model import ConformityItem, NoiseFigure, NoiseValue
 from rig.config import GYRO_CHANNELS
-
-DEG = 180.0 / math.pi
+from rig.units import noise_factors
 
 
 def noise_figure(nt: dict[str, Any], term: str, read_off_key: str, factor: float) -> NoiseFigure | None:
@@ -36,9 +34,7 @@ def noise_value(channel: str, nt: dict[str, Any]) -> NoiseValue:
 
     def conv(v: float | None, f: float) -> float | None:
         return None if v is None else float(v) * f
-    # rad/√s → deg/√h, rad/s → deg/h, rad/s/√s → deg/h/√h; m/s/√s → m/s/√h, m/s²/√s → m/s²/√h
-    f_n, f_b, f_k = (DEG * 60.0, DEG * 3600.0, DEG * 3600.0 * 60.0) if gyro else (60.0, 1.0, 60.0)
-    units = ("deg/√h", "deg/h", "deg/h/√h") if gyro else ("m/s/√h", "m/s²", "m/s²/√h")
+    (f_n, f_b, f_k), units = noise_factors(gyro)
     return NoiseValue(channel=channel, arw=noise_figure(nt, "N", "arw", f_n), arw_unit=units[0],
                       bias_instability=noise_figure(nt, "B", "bias_instability", f_b), bias_unit=units[1],
                       rrw=noise_figure(nt, "K", "rrw", f_k), rrw_unit=units[2],

@@ -6,48 +6,33 @@ mean temperature of each, and the temperature coefficient fitted through them
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from typing import Protocol
 
 from analysis.results import StepCalibrationResult
 from analysis.scale_tempco import ScaleTempco, TempcoPoint, scale_tempco
-from rig.engine.events import Analysis, JournalEvent
-from rig.run_input import inside, load_run_json, validated
+from rig.certificate.runs import SWEEP_PREFIX
+from rig.run_dir import RunDir
+from rig.run_input import validated
 from rig.run_segments import load_segments, segment_temperature
 
-SWEEP_PREFIX = "temperature/"
 
-
-class _RunLike(Protocol):
-    path: Path
-    events: list[JournalEvent]
-
-    @property
-    def run_id(self) -> str: ...
-
-
-def sweep_tempcos(runs: list[_RunLike]) -> list[ScaleTempco]:
+def sweep_tempcos(runs: list[RunDir]) -> list[ScaleTempco]:
     """Each channel's temperature coefficient from the runs' sweep results (three temperatures or more)."""
     points: dict[str, list[TempcoPoint]] = {}
     units: dict[str, str] = {}
     common: dict[str, float] = {}
     for run in runs:
         segments = None
-        for ev in run.events:
-            res = ev.result or {} if isinstance(ev, Analysis) else {}
-            label = str(res.get("segments") or "")
-            if not (isinstance(ev, Analysis) and ev.status == "ok" and ev.method == "tilt"
-                    and label.startswith(SWEEP_PREFIX) and res.get("file")):
+        for found in run.analyses():
+            if found.method != "tilt" or not found.segments.startswith(SWEEP_PREFIX):
                 continue
-            path = inside(run.path, str(res["file"]), folder="results", role="result of the sweep's tilt analysis")
-            r = validated(StepCalibrationResult, load_run_json(run.path, path.relative_to(run.path), folder="results"),
-                          path)
+            label, path = found.segments, found.file
+            r = validated(StepCalibrationResult, run.result(path), path)
             if segments is None:
-                segments = {s.label: s for s in load_segments(run.path)}
+                segments = {s.label: s for s in load_segments(run)}
             seg = segments.get(label)
             if seg is None:
                 continue
-            temp, _ = segment_temperature(run.path, label, seg.start, seg.end)
+            temp, _ = segment_temperature(run, label, seg.start, seg.end)
             u_a = math.sqrt(sum(c.contribution**2 for c in r.uncertainty.components if c.type == "A"))
             points.setdefault(r.channel, []).append(TempcoPoint(temperature=temp, scale_factor=r.scale_factor,
                                                                 u_type_a=u_a, source=f"{run.run_id}/{path.name}"))

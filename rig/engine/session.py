@@ -1,15 +1,14 @@
 """A run from start to end: run directory, journal, index row, rig connection, engine.
 
 Used by ``rig run``, ``rig resume``, ``rig batch`` and the TUI. The run directory holds everything
-needed to resume it: ``procedure.yaml`` (the resolved plan as run), ``rig.yaml`` (the rig
-configuration used), ``run.json`` (sensor, speed, options) and the journal.
+needed to resume it (written and read through :class:`~rig.run_dir.RunDir`): ``procedure.yaml`` (the
+resolved plan as run, and its JSON ``plan.json``), ``rig.yaml`` (the rig configuration used),
+``run.json`` (sensor, speed, options) and the journal.
 """
 
 from __future__ import annotations
 
 import asyncio
-import json
-import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -39,6 +38,7 @@ from rig.engine.services import NO_SERVICES, RunServices
 from rig.engine.storage import NotEnoughSpace, Storage, restore_spilled, space_problem, spill_dir
 from rig.names import inside
 from rig.procedure.plan import AnalyzeArgs, Plan
+from rig.run_dir import RunDir
 
 
 @dataclass
@@ -50,22 +50,6 @@ class RunOutcome:
     status: str  # completed, aborted, failed, unsafe (the safe state could not be confirmed)
     message: str = ""  # the reason of any end but 'completed'
     aborted_by: str | None = None  # an aborted run: 'operator' or 'interlock'
-
-
-def _dump_yaml(data: Any, path: Path) -> None:
-    from ruamel.yaml import YAML
-
-    y = YAML(typ="safe")
-    y.default_flow_style = False
-    with open(path, "w", encoding="utf-8") as fh:
-        y.dump(data, fh)
-
-
-def _load_yaml(path: Path) -> Any:
-    from ruamel.yaml import YAML
-
-    with open(path, encoding="utf-8") as fh:
-        return YAML(typ="safe").load(fh)
 
 
 def make_clock(rig: RigConfig, start: float | None = None) -> Clock:
@@ -106,7 +90,7 @@ async def _execute(
 
     storage = Storage(run_dir, run_id)
     storage.make_reserve()
-    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers,
+    journal = Journal(RunDir(run_dir).journal_file, clock, fsync=rig.recording.fsync, observers=observers,
                       storage=storage)
     needed = sorted({a.instrument for a in plan.actions if a.instrument} | set(plan.requires))
     status, message, aborted_by = "failed", "", None
@@ -298,26 +282,24 @@ async def _start_locked(
     index_wait: float,
     services: RunServices,
 ) -> RunOutcome:
-    (run_dir / "data").mkdir()
-    (run_dir / "results").mkdir()
-    _dump_yaml(json.loads(plan.model_dump_json()), run_dir / "procedure.yaml")
-    shutil.copyfile(rig_path, run_dir / "rig.yaml")
-    shutil.copyfile(sensors_path, run_dir / "sensors.yaml")
-    (run_dir / "run.json").write_text(json.dumps(
-        {"run_id": run_id, "sensor": sensor.serial, "speed": speed, "rig_file": str(rig_path),
-         "procedure_file": plan.source, "parameters": plan.parameters, "seed": seed}, indent=2))
+    run = RunDir(run_dir)
+    run.create()
+    run.write_plan(plan)
+    run.copy_configuration(rig_path, sensors_path)
+    run.write_meta(run_id=run_id, sensor=sensor.serial, speed=speed, rig_file=str(rig_path),
+                   procedure_file=plan.source, parameters=plan.parameters, seed=seed)
     sync = IndexSync(RunIndex(runs_dir / "index.sqlite", timeout=index_wait), run_id, run_dir)
     refused = sync.attempt(lambda: sync.index.add_run(
         run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name, simulated=rig.simulated,
         started=started, directory=run_dir))
     if on_started is not None:
         on_started(run_id, run_dir)
-    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
+    journal = Journal(run.journal_file, clock, fsync=rig.recording.fsync, observers=observers)
     journal.write("run_start", run_id=run_id, procedure=plan.procedure, sensor=sensor.serial, rig=rig.name,
                   simulated=rig.simulated, speed=speed, parameters=plan.parameters, actions=plan.last_index)
     sync.report(journal, "run", refused)
     journal.close()
-    with run_log(run_dir / "run.log"):
+    with run_log(run.log_file):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
                               run_dir=run_dir, sync=sync, operator=operator, observers=observers,
                               start_after=0, unattended=unattended, on_engine=on_engine, seed=seed,
@@ -376,24 +358,25 @@ async def _resume_locked(
     index_wait: float,
     services: RunServices,
 ) -> RunOutcome:
-    meta = json.loads((run_dir / "run.json").read_text())
-    run_id = meta["run_id"]
-    rig = load_rig(run_dir / "rig.yaml")
+    run = RunDir(run_dir)
+    meta = run.meta()
+    run_id = meta.run_id
+    rig = run.rig()
     if (problem := space_problem(run_dir.parent, rig)) is not None:
         raise NotEnoughSpace(problem)
-    inventory = load_sensors(run_dir / "sensors.yaml")
-    sensor = inventory.get(meta["sensor"])
-    plan = Plan.model_validate(_load_yaml(run_dir / "procedure.yaml"))
+    inventory = run.sensors()
+    sensor = inventory.get(meta.sensor)
+    plan = run.plan()
     # what a full disk kept outside the run goes back first (it may complete the journal's torn last
     # line); then torn tails: what gets appended next must start on a whole line and a whole record
     restored = restore_spilled(run_dir, run_id)
-    repairs = [r for r in [repair_journal(run_dir / "journal.jsonl")] if r is not None]
+    repairs = [r for r in [repair_journal(run.journal_file)] if r is not None]
     done, last_ts, _ = last_completed(run_dir)
     if plan.next_after(done) is None:
         return RunOutcome(run_id, run_dir, "completed", "nothing left to run")
-    repairs += repair_archive(run_dir / "data", run_dir)
+    repairs += repair_archive(run.data_dir, run_dir)
     events = list(read_journal(run_dir))
-    point = resume_point(plan, events, archive_ends(run_dir / "data"), records=_recorded(events, rig))
+    point = resume_point(plan, events, archive_ends(run.data_dir), records=_recorded(events, rig))
     assert point is not None  # an action is left (above)
     # simulated time must continue after what the crashed run already recorded
     clock = make_clock(rig, start=max(last_ts + 1.0, datetime.now(UTC).timestamp()) if rig.simulated else None)
@@ -407,7 +390,7 @@ async def _resume_locked(
         sync.index.set_status(run_id, "running")
 
     refused = sync.attempt(running)
-    journal = Journal(run_dir / "journal.jsonl", clock, fsync=rig.recording.fsync, observers=observers)
+    journal = Journal(run.journal_file, clock, fsync=rig.recording.fsync, observers=observers)
     sync.report(journal, "status", refused)
     if restored is not None:
         journal.write("repair", what="spill_restored", file=str(spill_dir(run_id)),
@@ -416,12 +399,12 @@ async def _resume_locked(
         journal.write("repair", **r)
     _journal_resume(journal, point, speed)
     journal.close()
-    with run_log(run_dir / "run.log"):
+    with run_log(run.log_file):
         return await _execute(plan=plan, rig=rig, inventory=inventory, sensor=sensor, clock=clock, run_id=run_id,
                               run_dir=run_dir, sync=sync, operator=operator, observers=observers,
                               start_after=point.after, unattended=unattended, on_engine=on_engine,
                               # new noise, the same rig and unit (a crash does not change them)
-                              seed=int(meta.get("seed", 0)) + 1, constants_seed=int(meta.get("seed", 0)),
+                              seed=meta.seed + 1, constants_seed=meta.seed,
                               # opened again once the rig is restored: its movements lie outside them
                               reopen=point.reopen, lead_in=point.lead_in, services=services)
 
