@@ -85,16 +85,15 @@ def run_scale(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Na
     the engine's analysis step uses it), so results are in SI and agree with the run's."""
 
     def handler(args: argparse.Namespace) -> int:
-        from rig.config import load_sensors
-        from rig.run_segments import is_run_dir
+        from rig.run_dir import RunDir
 
         if getattr(args, "scale", None) is None and getattr(args, "channel", None):
-            runs = [f for f in args.files if is_run_dir(f) and (Path(f) / "run.json").is_file()]
+            runs = [RunDir(f) for f in args.files if RunDir(f).has_meta()]
             if runs:
-                meta = json.loads((Path(runs[0]) / "run.json").read_text())
-                inventory = load_sensors(Path(runs[0]) / "sensors.yaml")
-                args.scale = inventory.scale_factor(inventory.get(meta["sensor"]), args.channel)
-                note(f"--scale {args.scale:g} from {runs[0]}/sensors.yaml (sensor {meta['sensor']})")
+                sensor = runs[0].meta().sensor
+                inventory = runs[0].sensors()
+                args.scale = inventory.scale_factor(inventory.get(sensor), args.channel)
+                note(f"--scale {args.scale:g} from {runs[0].sensors_file} (sensor {sensor})")
         return run(args)
 
     return handler

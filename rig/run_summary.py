@@ -13,7 +13,6 @@ the files again rather than trusting the process's memory, so it shows what a la
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -38,10 +37,9 @@ from rig.engine.events import (
     RunStart,
     utc_text,
 )
-from rig.engine.journal import read_journal
-from rig.engine.run_state import run_status
 from rig.noise_text import noise_texts, run_limits
 from rig.result_text import shown_results
+from rig.run_dir import RESULTS, RunDir
 from rig.run_segments import describe_labels
 
 RECORDING_FIELDS = ("frames", "dropped", "corrupted", "gaps")
@@ -64,13 +62,13 @@ class _Journal:
     recording: dict[str, int] = field(default_factory=dict)
 
 
-def _read(run_dir: Path) -> _Journal:
+def _read(run: RunDir) -> _Journal:
     j = _Journal()
     choices: dict[str, list[str]] = {}
     down: dict[str, LinkLost] = {}  # instrument -> the outage not yet over
     blind: dict[str, InterlockBlind] = {}
     last = 0.0
-    for ev in read_journal(run_dir):
+    for ev in run.events():
         when = ev.utc[:19]
         last = max(last, ev.ts)
         match ev:
@@ -141,16 +139,17 @@ def _verdict(limits: Any, channel: str, value: float, expanded: float | None) ->
     return verdict(value, lim.nominal - half, lim.nominal + half, w).upper()
 
 
-def _payload(run_dir: Path, res: dict[str, Any]) -> dict[str, Any] | None:
-    """The content of the result file the journal names, None if it cannot be read."""
+def _payload(run: RunDir, res: dict[str, Any]) -> dict[str, Any] | None:
+    """The content of the result file the journal names (a regular file inside ``results/``), None if
+    it cannot be read."""
     try:
-        data = json.loads((run_dir / str(res.get("file"))).read_text())
+        data = run.result(run.inside(str(res.get("file")), folder=RESULTS))
     except (OSError, TypeError, ValueError):
         return None
     return data if isinstance(data, dict) else None
 
 
-def _result_lines(run_dir: Path, ev: Analysis, limits: Any) -> list[str]:
+def _result_lines(run: RunDir, ev: Analysis, limits: Any) -> list[str]:
     res = ev.result or {}
     name = str(res.get("name") or ev.method)
     if ev.status != "ok":
@@ -159,7 +158,7 @@ def _result_lines(run_dir: Path, ev: Analysis, limits: Any) -> list[str]:
         v = res.get("verdicts") or {}
         return [f"  {'certificate':<34} {res.get('number')}: {v.get('pass', 0)} PASS, {v.get('marginal', 0)} "
                 f"MARGINAL, {v.get('fail', 0)} FAIL"]
-    payload = _payload(run_dir, res)
+    payload = _payload(run, res)
     channel = str(res.get("channels", ""))
     shown = shown_results(payload, channel) if payload is not None else shown_results(res, channel)
     noise = noise_texts(payload, limits) if payload is not None and not shown else []
@@ -192,7 +191,7 @@ def _clock(ts: float) -> str:
     return datetime.fromtimestamp(round(ts, 2), tz=UTC).strftime("%H:%M:%S.%f")[:11]
 
 
-def _resume_line(run_dir: Path, ev: Resume, following: Resume | None) -> tuple[str, bool]:
+def _resume_line(run: RunDir, ev: Resume, following: Resume | None) -> tuple[str, bool]:
     """What one resume left: each channel's gap from the end of the data to where they begin again
     (the archive says), and the steps run again or lost; and whether it left a gap of its own (a
     resumed process that died before it wrote anything leaves the next resume the same gap)."""
@@ -200,7 +199,7 @@ def _resume_line(run_dir: Path, ev: Resume, following: Resume | None) -> tuple[s
     if not ev.data_end:
         return f"{head}: no account of the data (a resume before they were kept)", False
     same_gap = following is not None and following.data_end == ev.data_end
-    again = {cha: data_after(run_dir / "data", cha, end) for cha, end in ev.data_end.items()}
+    again = {cha: data_after(run.data_dir, cha, end) for cha, end in ev.data_end.items()}
     gaps = {cha: t - ev.data_end[cha] for cha, t in again.items() if t is not None}
     ends = sorted(ev.data_end.values())
     text = f"{head}: the data end at {_clock(ends[0])}" + (f"-{_clock(ends[-1])}" if ends[-1] - ends[0] >= 0.01 else "")
@@ -223,23 +222,24 @@ def _resume_line(run_dir: Path, ev: Resume, following: Resume | None) -> tuple[s
 
 def summary_lines(run_dir: str | Path) -> tuple[list[str], Path | None]:
     """The summary of a run (lines for the terminal) and its certificate PDF, if one was made."""
-    run_dir = Path(run_dir)
-    j = _read(run_dir)
+    run = RunDir(run_dir)
+    run_dir = run.path
+    j = _read(run)
     limits = run_limits(run_dir)
     took = _duration(j.end - j.start) if j.start is not None and j.end is not None else "unknown (no run_end)"
     clock = "simulated clock" if j.simulated else "rig clock"
-    status, reason = run_status(run_dir)
+    status, reason = run.status()
     lines = [f"run {run_dir.name}: {status}" + (f" ({reason})" if reason else ""),
              f"  procedure {j.procedure}, sensor {j.sensor}, took {took} ({clock})"]
     following: list[Resume | None] = [*j.resumes[1:], None]
-    resumed = [_resume_line(run_dir, ev, following[i]) for i, ev in enumerate(j.resumes)]
+    resumed = [_resume_line(run, ev, following[i]) for i, ev in enumerate(j.resumes)]
     lines.append(_recording_line(j.recording, sum(1 for _, gap in resumed if gap)))
     if resumed:
         lines.append(f"resumes: {len(resumed)}")
         lines += [text for text, _ in resumed]
     lines.append(f"results ({len(j.analyses)}; U expanded with the coverage factor k shown; verdict by guarded acceptance):"
                  if j.analyses else "results: none")
-    lines += [line for ev in j.analyses for line in _result_lines(run_dir, ev, limits)]
+    lines += [line for ev in j.analyses for line in _result_lines(run, ev, limits)]
     lines.append(f"interlock trips: {len(j.trips)}")
     lines += [f"  {t}" for t in j.trips]
     lines.append(f"link outages: {len(j.outages)}")
