@@ -287,10 +287,12 @@ class RunDir:
         otherwise pass another run's result as this one's."""
         out = []
         for ev in self.events():
-            if not isinstance(ev, Analysis) or ev.status != "ok" or not (ev.result or {}).get("file"):
+            if not isinstance(ev, Analysis) or ev.status != "ok":
                 continue
-            role = f"result of the {ev.method} analysis named in the journal"
-            out.append(RunAnalysis(ev.method, ev, self.inside(str(ev.result["file"]), folder=RESULTS, role=role)))
+            file = (ev.result or {}).get("file")
+            if file:
+                role = f"result of the {ev.method} analysis named in the journal"
+                out.append(RunAnalysis(ev.method, ev, self.inside(str(file), folder=RESULTS, role=role)))
         return out
 
     def result(self, file: Path) -> Any:
@@ -300,6 +302,11 @@ class RunDir:
     def result_names(self) -> list[str]:
         """The names of the files in ``results/``, sorted."""
         return sorted(p.name for p in self.results_dir.glob("*.json"))
+
+    def certificate_files(self) -> list[Path]:
+        """The JSON of each certificate written into the run directory (``certificate-<serial>-<number>.json``),
+        sorted; read them with :func:`rig.run_input.load_run_json` (as untrusted input)."""
+        return sorted(self.path.glob("certificate-*.json"))
 
     def data_files(self) -> list[Path]:
         """Every file of the SDS archive (:func:`rig.run_input.data_files`)."""
