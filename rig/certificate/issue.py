@@ -42,10 +42,10 @@ def issue_certificate(run_dirs: list[Path] | list[RunDir], *, serial: str | None
     from rig.certificate.runs import load_run
     from rig.lab_register import Registration, open_register
 
-    wait = {} if index_wait is None else {"timeout": index_wait}
-    history = open_register(index or index_path(run_dirs), lab_store_of(run_dirs[0], lab_path), **wait)
     # each run's files are read once, here and by compose
     runs = [load_run(p) for p in run_dirs]
+    wait = {} if index_wait is None else {"timeout": index_wait}
+    history = open_register(index or index_path(run_dirs), lab_store_of(runs[0].path, lab_path), **wait)
     if limits_path is None:
         limits_path = default_limits_path(runs[0].sensors().model)
     limits = load_limits(limits_path)
@@ -60,7 +60,7 @@ def issue_certificate(run_dirs: list[Path] | list[RunDir], *, serial: str | None
     def write(number: str) -> Registration:
         cert = draft.model_copy(update={"number": number, "reissue_of": reissue,
                                         "dates": draft.dates.model_copy(update={"issued": issue_date(now, draft)})})
-        folder = out_dir or run_dirs[-1]
+        folder = out_dir or runs[-1].path
         before = set(folder.iterdir()) if folder.is_dir() else set()
         try:
             made["cert"], made["paths"] = cert, write_certificate(cert, folder, template)
