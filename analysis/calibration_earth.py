@@ -318,7 +318,7 @@ def analyze_earth_rotation(
     *,
     channels: tuple[str, str, str] = ("HJX", "HJY", "HJZ"),
     segments: Sequence[Segment] | None = None,
-    pattern: str = "earth/*",
+    pattern: str = "*",
     section_s: float = 60.0,
     points: int | None = None,
     latitude_tol_deg: float = 0.01,
@@ -330,7 +330,8 @@ def analyze_earth_rotation(
     with_figure: bool = True,
 ) -> EarthRotationResult:
     """Read the gyro channels (horizontal, horizontal, vertical) from ``sources``, keep the windows of
-    the ``segments`` matching ``pattern`` and run :func:`earth_rotation_scale_factors`."""
+    the ``segments`` matching ``pattern`` (every segment's by default: the caller chooses which) and run
+    :func:`earth_rotation_scale_factors`."""
     x, y, z = (_read(sources, ch, segments, pattern) for ch in channels)
     return earth_rotation_scale_factors(
         x, y, z, latitude_deg, section_s=section_s, points=points, latitude_tol_deg=latitude_tol_deg,
@@ -345,7 +346,7 @@ def analyze_gravity(
     g: float = 9.80782,
     *,
     segments: Sequence[Segment] | None = None,
-    pattern: str = "earth/*",
+    pattern: str = "*",
     section_s: float = 60.0,
     points: int | None = None,
     g_tol: float = 0.001,

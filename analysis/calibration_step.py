@@ -200,8 +200,8 @@ def analyze_step(
     with_figure: bool = True,
 ) -> StepCalibrationResult:
     """Read ``channel`` from ``sources``, keep the windows of the ``segments`` matching ``pattern``
-    (default ``step/<channel>/*`` when segments are given) and run :func:`step_scale_factor`."""
-    pattern = pattern or f"step/{channel}/*"
+    (every segment's without one: the caller chooses which) and run :func:`step_scale_factor`."""
+    pattern = pattern or "*"
     pieces = read_channel(sources, channel, span(segments, pattern))
     if segments is not None:
         pieces = select_pieces(pieces, segments, pattern)

@@ -222,9 +222,9 @@ def analyze_tilt(
     with_figure: bool = True,
 ) -> StepCalibrationResult:
     """Read ``channel`` from ``sources`` (miniSEED files, folders, run directories), keep the windows of
-    the ``segments`` matching ``pattern`` (default ``tilt/<channel>/*`` when segments are given) and run
+    the ``segments`` matching ``pattern`` (every segment's without one: the caller chooses which) and run
     :func:`tilt_scale_factor`."""
-    pattern = pattern or f"tilt/{channel}/*"
+    pattern = pattern or "*"
     pieces = read_channel(sources, channel, span(segments, pattern))
     if segments is not None:
         pieces = select_pieces(pieces, segments, pattern)

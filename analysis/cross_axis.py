@@ -159,6 +159,14 @@ class SensitivityMatrixResult(BaseModel):
     notes: list[str] = Field(default_factory=list)
 
 
+
+class CrossAxisResult(BaseModel):
+    """Both triads' sensitivity matrices from one run."""
+
+    gyro: SensitivityMatrixResult
+    accelerometer: SensitivityMatrixResult
+
+
 def _entry(row: str, column: str, ratios: np.ndarray, s_row: float, s_col: float, source: str,
            sf_rel_u: float, mount_tol_rad: float) -> MatrixEntry:
     """m = mean(h_i/h_j)·S_jj/S_ii with Type A of the ratios, the scale-factor ratio and the mount."""

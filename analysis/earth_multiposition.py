@@ -35,6 +35,7 @@ from analysis.cross_axis import BEYOND
 from analysis.io import AnalysisInputError, Piece, Segment
 from analysis.orientations import Orientation, in_sensor_frame, orientation_of
 from analysis.section_stats import section_type_a
+from analysis.selection import select_segments
 from analysis.uncertainty import UncertaintyBudget, UncertaintyComponent, combine, component
 
 GYROS = ("HJX", "HJY", "HJZ")
@@ -265,12 +266,8 @@ def _budget(name: str, value: float, unit: str, sens: dict[str, float], dof: int
 
 def group_positions(segments: Sequence[Segment], pattern: str) -> list[tuple[Orientation, list[Segment]]]:
     """Segments matching ``pattern`` grouped by the orientation their labels carry, in time order."""
-    from fnmatch import fnmatchcase
-
     groups: dict[tuple[float, float, float], tuple[Orientation, list[Segment]]] = {}
-    for s in sorted(segments, key=lambda s: s.start):
-        if not fnmatchcase(s.label, pattern):
-            continue
+    for s in select_segments(segments, pattern):
         o = orientation_of(s.label)
         groups.setdefault(o.key, (o, []))[1].append(s)
     return list(groups.values())

@@ -17,52 +17,14 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from analysis.io import Piece, Segment
 
-# the patterns and the segment choice are imported by the command line to build its parser; the data
-# side (numpy, and ObsPy through analysis.io) is imported by the functions that cut samples
+# the segment choice is imported by the command line to build its parser; the data side (numpy, and
+# ObsPy through analysis.io) is imported by the functions that cut samples. Which segments each method
+# reads by default is the method registry's (rig/methods/registry.py)
 
 
 def select_segments(segments: Iterable[Segment], pattern: str) -> list[Segment]:
     """Segments whose label matches the shell-style ``pattern`` (``tilt/HJY/*``), in time order."""
     return sorted((s for s in segments if fnmatch.fnmatchcase(s.label, pattern)), key=lambda s: s.start)
-
-
-#: the self-noise recordings at the lab's ambient temperature, most preferred first: the campaign's own
-#: (``self_noise.yaml``'s default label) and the temperature sweep's baseline before the lamps go on
-AMBIENT_PATTERNS = ("noise/ambient", "noise/baseline")
-
-#: the segments each analysis reads when none are named, in order of preference ({channel} is the
-#: analysed channel): the first pattern that matches a segment of the run is used, by the engine's
-#: analysis steps and by ``rig analyze`` alike, so re-analysing a run repeats the run. A campaign holds
-#: self-noise at nine temperatures (15-50 °C) and the noise changes with temperature (that is what
-#: the sweep measures), so the one-recording analyses take the ambient recording first
-DEFAULT_PATTERNS: dict[str, tuple[str, ...]] = {
-    "tilt": ("tilt/{channel}/*",),
-    "step": ("step/{channel}/*",),
-    "earth-rotation": ("earth/*",),
-    "gravity": ("gravity/*", "earth/*"),
-    "allan": (*AMBIENT_PATTERNS, "noise/*"),
-    "psd": (*AMBIENT_PATTERNS, "noise/*"),
-    "ord": (*AMBIENT_PATTERNS, "noise/*"),
-    "temperature": ("noise/*",),
-}
-
-#: the analyses of one recording's self-noise: segments of different labels (different temperatures
-#: or conditions) are analysed apart unless pooling is asked for
-ONE_RECORDING_METHODS = ("allan", "psd", "ord")
-
-
-def default_patterns(method: str, channel: str | None = None) -> list[str]:
-    """The patterns ``method`` looks for when no segments are named, most preferred first."""
-    return [p.format(channel=channel or "*") for p in DEFAULT_PATTERNS[method]]
-
-
-def choose_pattern(segments: Sequence[Segment], explicit: str | None, method: str, channel: str | None = None) -> str:
-    """``explicit``, else the first default pattern of ``method`` that matches one of ``segments``, else
-    the first default (whose empty selection the analysis then refuses, naming the run's labels)."""
-    if explicit:
-        return explicit
-    patterns = default_patterns(method, channel)
-    return next((p for p in patterns if select_segments(segments, p)), patterns[0])
 
 
 def recordings(segments: Sequence[Segment]) -> list[tuple[str, list[Segment]]]:
@@ -74,14 +36,14 @@ def recordings(segments: Sequence[Segment]) -> list[tuple[str, list[Segment]]]:
     return list(groups.items())
 
 
-def split_recordings(segments: Sequence[Segment], pattern: str, method: str,
+def split_recordings(segments: Sequence[Segment], pattern: str, one_recording: bool,
                      pool: bool = False) -> list[tuple[str, list[Segment]]]:
-    """What ``method`` analyses of the segments matching ``pattern``: for the one-recording methods
-    (``ONE_RECORDING_METHODS``) each recording apart, unless ``pool``; otherwise (or pooled) all
-    matching segments as one selection named by the pattern."""
+    """What a method analyses of the segments matching ``pattern``: for a method of one recording
+    (``one_recording``) each recording apart, unless ``pool``; otherwise (or pooled) all matching
+    segments as one selection named by the pattern."""
     chosen = select_segments(segments, pattern)
     groups = recordings(chosen)
-    if pool or method not in ONE_RECORDING_METHODS or len(groups) <= 1:
+    if pool or not one_recording or len(groups) <= 1:
         return [(groups[0][0] if len(groups) == 1 else pattern, chosen)]
     return groups
 

@@ -7,8 +7,8 @@ import sys
 from collections.abc import Sequence
 
 from rig import (
-    cli_analyze_beyond,
     cli_analyze_calibration,
+    cli_analyze_methods,
     cli_analyze_noise,
     cli_certificate,
     cli_list,
@@ -35,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     analyze_sub = analyze.add_subparsers(dest="analysis", required=True, metavar="ANALYSIS")
     cli_analyze_calibration.register(analyze_sub)
     cli_analyze_noise.register(analyze_sub)
-    cli_analyze_beyond.register(analyze_sub)
+    cli_analyze_methods.register(analyze_sub)  # every other method of the registry
     return parser
 
 

@@ -13,13 +13,13 @@ import argparse
 import json
 import math
 from collections.abc import Callable
-from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rig.cli_analyze_common import add_inputs, note, print_json
 from rig.cli_guard import guarded
 from rig.cli_types import accelerometer_channel, gyro_channel
+from rig.methods.registry import METHODS
 
 if TYPE_CHECKING:
     from pydantic import BaseModel
@@ -93,13 +93,12 @@ def _run_tilt(args: argparse.Namespace) -> int:
     from analysis.calibration_tilt import analyze_tilt
     from analysis.io import AnalysisInputError
     from analysis.motion import DetectionOptions
-    from analysis.selection import default_patterns
     from rig.cli_analyze_common import select_run_segments
 
     geo_given = any(v is not None for v in (args.lever, args.height_mm, args.length_mm))
     if args.angle is not None and geo_given:
         raise AnalysisInputError("give either --angle or --lever/--height-mm/--length-mm, not both")
-    sel = select_run_segments(args.files, args.segment, default_patterns("tilt", args.channel))
+    sel = select_run_segments(args.files, args.segment, METHODS["tilt"].default_patterns(args.channel))
     ctx = _context(args)
     geometry = None
     if args.angle is None:
@@ -122,10 +121,9 @@ def _run_tilt(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------------ step
 def _run_step(args: argparse.Namespace) -> int:
     from analysis.calibration_step import StepTableOptions, analyze_step
-    from analysis.selection import default_patterns
     from rig.cli_analyze_common import select_run_segments
 
-    sel = select_run_segments(args.files, args.segment, default_patterns("step", args.channel))
+    sel = select_run_segments(args.files, args.segment, METHODS["step"].default_patterns(args.channel))
     ctx = _context(args)
     height_mm = _given(args.height_mm, ctx.accelerometer_step * 1e3)
     opts = StepTableOptions(guard_s=args.guard_s, window_s=args.window_s, trend_order=args.trend_order,
@@ -164,11 +162,12 @@ def _bias(args: argparse.Namespace, triad: str, override: float | None) -> BiasL
 
 def _since(args: argparse.Namespace, pattern: str) -> float | None:
     """When the run last (re)started before the selected data: the power-on the drift line counts from."""
+    from analysis.selection import select_segments
     from rig.run_segments import is_run_dir, load_segments, power_on_before
 
     for f in args.files:
         if is_run_dir(f):
-            segs = [s for s in load_segments(f) if fnmatchcase(s.label, pattern)]
+            segs = select_segments(load_segments(f), pattern)
             if segs:
                 return power_on_before(f, min(s.start for s in segs))
     return None
@@ -184,16 +183,15 @@ def _section_line(name: str, v: SectionScaleFactor, unit: str) -> str:
 def _run_earth(args: argparse.Namespace) -> int:
     from analysis.calibration_earth import analyze_earth_rotation
     from analysis.io import AnalysisInputError
-    from analysis.selection import default_patterns
     from rig.cli_analyze_common import select_run_segments
 
     chans = tuple(c.strip() for c in args.channels.split(","))
     if len(chans) != 3 or not all(chans):
         raise AnalysisInputError(f"--channels needs three names (horizontal, horizontal, vertical), got {args.channels!r}")
-    sel = select_run_segments(args.files, args.segment, default_patterns("earth-rotation"))
+    sel = select_run_segments(args.files, args.segment, METHODS["earth-rotation"].default_patterns())
     ctx = _context(args)
     ds = _datasheet(args)
-    pattern = sel.pattern or "earth/*"
+    pattern = sel.pattern or "*"  # no run directory: no segments to choose from
     r = analyze_earth_rotation(
         args.files, _given(args.latitude, ctx.latitude_deg), channels=(chans[0], chans[1], chans[2]),
         segments=sel.segments, pattern=pattern, section_s=args.section_s, points=args.points,
@@ -218,13 +216,12 @@ def _run_earth(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------------ gravity
 def _run_gravity(args: argparse.Namespace) -> int:
     from analysis.calibration_earth import analyze_gravity
-    from analysis.selection import default_patterns
     from rig.cli_analyze_common import select_run_segments
 
-    sel = select_run_segments(args.files, args.segment, default_patterns("gravity", args.channel))
+    sel = select_run_segments(args.files, args.segment, METHODS["gravity"].default_patterns(args.channel))
     ctx = _context(args)
     ds = _datasheet(args)
-    pattern = sel.pattern or "earth/*"
+    pattern = sel.pattern or "*"  # no run directory: no segments to choose from
     r = analyze_gravity(args.files, args.channel, _given(args.g, ctx.gravity), segments=sel.segments,
                         pattern=pattern, section_s=args.section_s, points=args.points,
                         g_tol=_given(args.g_tol, ctx.gravity_uncertainty),
@@ -280,7 +277,7 @@ def _one_orientation(p: argparse.ArgumentParser, bias_flag: str, bias_what: str)
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's subcommands to ``rig analyze``."""
-    p = sub.add_parser("tilt", help="FOG scale factor from tilt-table steps (counts per rad/s)")
+    p = sub.add_parser("tilt", help=METHODS["tilt"].help)
     _common(p)
     _detection(p, 8.0)
     p.add_argument("--channel", default="HJY", type=gyro_channel, help="gyro channel (default HJY)")
@@ -300,7 +297,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--bias-order", type=int, default=1, help="polynomial order of the removed bias (default 1)")
     p.set_defaults(func=guarded("tilt", _run_tilt))
 
-    p = sub.add_parser("step", help="accelerometer scale factor from step-table steps (counts per m/s²)")
+    p = sub.add_parser("step", help=METHODS["step"].help)
     _common(p)
     _detection(p, 12.0)
     p.add_argument("--channel", default="HNZ", type=accelerometer_channel,
@@ -311,7 +308,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trend-order", type=int, default=1, help="velocity trend removed per step (default 1)")
     p.set_defaults(func=guarded("step", _run_step))
 
-    p = sub.add_parser("earth-rotation", help="FOG scale factors against the earth's rotation")
+    p = sub.add_parser("earth-rotation", help=METHODS["earth-rotation"].help)
     _common(p)
     p.add_argument("--latitude", type=float, default=None, help="site latitude in degrees (default: rig file)")
     p.add_argument("--channels", default="HJX,HJY,HJZ", help="horizontal,horizontal,vertical (default HJX,HJY,HJZ)")
@@ -319,7 +316,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _one_orientation(p, "--bias-tol-deg-h", "gyro turn-on bias limit in deg/h")
     p.set_defaults(func=guarded("earth-rotation", _run_earth))
 
-    p = sub.add_parser("gravity", help="vertical accelerometer scale factor against local gravity")
+    p = sub.add_parser("gravity", help=METHODS["gravity"].help)
     _common(p)
     p.add_argument("--channel", default="HNZ", type=accelerometer_channel,
                    help="vertical accelerometer channel (default HNZ)")

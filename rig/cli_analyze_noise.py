@@ -26,7 +26,7 @@ from analysis.paper_settings import (
     PAPER_SEGMENT_SECONDS,
     TEMPERATURE_SEGMENT_SECONDS,
 )
-from analysis.selection import default_patterns, pieces_in, split_recordings
+from analysis.selection import pieces_in, split_recordings
 from rig.cli_analyze_common import (
     add_inputs,
     note,
@@ -40,6 +40,7 @@ from rig.cli_analyze_common import (
 )
 from rig.cli_guard import guarded
 from rig.cli_types import positive_number
+from rig.methods.registry import METHODS
 
 if TYPE_CHECKING:
     from analysis.allan import AllanResult
@@ -50,8 +51,8 @@ if TYPE_CHECKING:
 # the analyses (numpy, scipy, ObsPy) are imported by the functions that run them, so that building the
 # parser, and every other command, starts without them
 
-ONE_RECORDING_DEFAULTS = default_patterns("allan")  # as the engine: the ambient recording first
-DEFAULT_PATTERN = default_patterns("temperature")[0]  # noise/*: every temperature
+ONE_RECORDING_DEFAULTS = METHODS["allan"].default_patterns()  # as the engine: the ambient recording first
+DEFAULT_PATTERN = METHODS["temperature"].default_patterns()[0]  # noise/*: every temperature
 INT32_FULL_SCALE = 2**31 - 1  # the recorder's clip level in counts
 
 
@@ -67,7 +68,7 @@ def _by_recording(args: argparse.Namespace, method: str) -> list[tuple[str, list
     runs = [str(f) for f in args.files if is_run_dir(f)]
     groups: list[tuple[str, list[Segment]]] = []
     for r in runs:
-        for label, segs in split_recordings(load_segments(r), sel.pattern, method):
+        for label, segs in split_recordings(load_segments(r), sel.pattern, METHODS[method].one_recording):
             if segs:
                 groups.append((f"{Path(r).name}:{label}" if len(runs) > 1 else label, segs))
     if getattr(args, "pool", False) or len(groups) <= 1:
@@ -354,20 +355,20 @@ def _psd_options(p: argparse.ArgumentParser, segment_seconds: float) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's subcommands to ``rig analyze``."""
-    p = sub.add_parser("allan", help="overlapping/modified Allan deviation, noise types, IEEE 952 terms")
+    p = sub.add_parser("allan", help=METHODS["allan"].help)
     _common(p)
     p.add_argument("--taus", default="octave", help="octave, log, or seconds like 1,10,100")
     p.add_argument("--data-type", choices=["rate", "angle"], default="rate",
                    help="rate (default) or angle (integrated) samples")
     p.set_defaults(func=guarded("allan", run_scale(_run_allan)))
 
-    p = sub.add_parser("psd", help="Welch PSD with peaks and the ramp-peak comb")
+    p = sub.add_parser("psd", help=METHODS["psd"].help)
     _common(p)
     _psd_options(p, PAPER_SEGMENT_SECONDS)
     p.add_argument("--min-prominence", type=float, default=3.0, help="peak prominence threshold, dB")
     p.set_defaults(func=guarded("psd", run_scale(_run_psd)))
 
-    p = sub.add_parser("temperature", help="self-noise per half-octave against temperature")
+    p = sub.add_parser("temperature", help=METHODS["temperature"].help)
     _common(p, one_recording=False)
     _psd_options(p, TEMPERATURE_SEGMENT_SECONDS)
     p.add_argument("--temperatures", default=None, help="°C of the plain files, in order, e.g. 15,25,45 "
@@ -378,7 +379,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="cut every recording to this many seconds (default: the shortest)")
     p.set_defaults(func=guarded("temperature", run_scale(_run_temperature)))
 
-    p = sub.add_parser("ord", help="operating range diagram (Evans et al. 2010)")
+    p = sub.add_parser("ord", help=METHODS["ord"].help)
     _common(p)
     _psd_options(p, PAPER_SEGMENT_SECONDS)
     p.add_argument("--full-scale", type=positive_number, default=None, metavar="PEAK",

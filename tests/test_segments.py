@@ -13,8 +13,9 @@ from analysis.io import AnalysisInputError, Piece, Segment
 from analysis.selection import merge_windows, select_pieces
 from rig.cli import main
 from rig.config import load_sensors
-from rig.engine.analysis_steps import _noise
-from rig.procedure.plan import Action
+from rig.engine.method_call import run_method
+from rig.methods.registry import METHODS
+from rig.procedure.plan import AnalyzeArgs
 from rig.run_segments import load_segments
 
 FS = 100.0
@@ -74,9 +75,8 @@ def run_dir(tmp_path_factory):
 
 def test_engine_and_rig_analyze_choose_the_same_samples(run_dir, capsys):
     inventory = load_sensors()
-    action = Action(index=1, kind="analyze", source="test:1:1",
-                    args={"method": "allan", "channel": "HJX", "segments": "noise/*", "pool": True})
-    engine, _ = _noise("allan", inventory, inventory.get("0083"))(action, run_dir, None, load_segments(run_dir))
+    args = AnalyzeArgs(method="allan", channel="HJX", segments="noise/*", pool=True)
+    engine, _ = run_method(METHODS["allan"], args, run_dir, None, inventory, inventory.get("0083"), load_segments(run_dir))
     allan = engine.results["HJX"].allan
     # [100, 1300) s merged from three segments, and [2000, 2600) s apart: every sample once
     assert (allan.n_samples, allan.n_pieces) == (180_000, 2)
@@ -89,7 +89,8 @@ def test_engine_and_rig_analyze_choose_the_same_samples(run_dir, capsys):
 
 
 def test_the_default_pattern_is_the_first_that_matches_the_run():
-    from analysis.selection import choose_pattern
+    def choose_pattern(segments, explicit, method, channel=None):
+        return METHODS[method].choose_pattern(segments, explicit, channel)
 
     earth_only = [Segment(label="earth/pos1", start=T0, end=T0 + 10)]
     both = [*earth_only, Segment(label="gravity/up", start=T0 + 20, end=T0 + 30)]
@@ -101,7 +102,8 @@ def test_the_default_pattern_is_the_first_that_matches_the_run():
 
 
 def test_the_one_recording_analyses_take_the_ambient_recording_first():
-    from analysis.selection import choose_pattern
+    def choose_pattern(segments, explicit, method):
+        return METHODS[method].choose_pattern(segments, explicit)
 
     def segs(*labels):
         return [Segment(label=lab, start=T0 + 100 * i, end=T0 + 100 * i + 50) for i, lab in enumerate(labels)]
@@ -118,18 +120,18 @@ def test_recordings_of_different_labels_are_analysed_apart_unless_pooled():
 
     resumed = [Segment(label="noise/30C", start=T0, end=T0 + 50), Segment(label="noise/20C", start=T0 + 60, end=T0 + 90),
                Segment(label="noise/30C", start=T0 + 50, end=T0 + 55)]
-    groups = split_recordings(resumed, "noise/*", "allan")
+    groups = split_recordings(resumed, "noise/*", METHODS["allan"].one_recording)
     # one label is one recording, also where a resume split it in two
     assert [(lab, len(s)) for lab, s in groups] == [("noise/30C", 2), ("noise/20C", 1)]
-    assert [(lab, len(s)) for lab, s in split_recordings(resumed, "noise/*", "allan", pool=True)] == [("noise/*", 3)]
-    assert [lab for lab, _ in split_recordings(resumed, "noise/*", "temperature")] == ["noise/*"]
-    assert [lab for lab, _ in split_recordings(resumed, "noise/20C", "psd")] == ["noise/20C"]
+    assert [(lab, len(s)) for lab, s in split_recordings(resumed, "noise/*", METHODS["allan"].one_recording, pool=True)] == [("noise/*", 3)]
+    assert [lab for lab, _ in split_recordings(resumed, "noise/*", METHODS["temperature"].one_recording)] == ["noise/*"]
+    assert [lab for lab, _ in split_recordings(resumed, "noise/20C", METHODS["psd"].one_recording)] == ["noise/20C"]
 
 
 def test_the_engines_noise_step_analyses_each_recording_apart_by_default(run_dir):
     inventory = load_sensors()
-    action = Action(index=1, kind="analyze", source="test:1:1", args={"method": "allan", "channel": "HJX"})
-    res, _ = _noise("allan", inventory, inventory.get("0083"))(action, run_dir, None, load_segments(run_dir))
+    args = AnalyzeArgs(method="allan", channel="HJX")
+    res, _ = run_method(METHODS["allan"], args, run_dir, None, inventory, inventory.get("0083"), load_segments(run_dir))
     assert res.results == {} and list(res.recordings) == ["noise/a", "noise/a/more", "noise/b", "noise/c"]
     assert res.recordings["noise/b"]["HJX"].allan.n_samples == 30_000  # its own 300 s, nothing pooled
     assert "each analysed apart" in res.selection

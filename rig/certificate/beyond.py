@@ -23,6 +23,7 @@ from rig.certificate.model import (
     MisalignmentValue,
     SensitivityMatrix,
 )
+from rig.methods.registry import contributing
 from rig.run_input import load_run_json, validated
 
 RAD_TO_DEG_H = 180.0 / 3.141592653589793 * 3600.0
@@ -58,8 +59,7 @@ def _faces_matrix(gm: GravityMultipositionResult, src: str) -> SensitivityMatrix
 
 
 #: the methods whose results this section shows
-BEYOND_RESULTS = ("accelerometer-tilt", "cross-axis", "earth-multiposition", "gravity-multiposition",
-                  "tilt-crosscheck")
+BEYOND_RESULTS = contributing("beyond")
 
 
 def collect_beyond(runs: list[_RunLike]) -> BeyondSection | None:

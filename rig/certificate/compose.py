@@ -31,7 +31,6 @@ from analysis.io import AnalysisInputError, Segment
 from analysis.ord import OperatingRange
 from analysis.results import EarthRotationResult, GravityResult, SectionScaleFactor, StepCalibrationResult
 from analysis.section_stats import section_type_a
-from analysis.selection import AMBIENT_PATTERNS
 from analysis.self_noise import AllanAnalysis, PsdAnalysis
 from analysis.temperature_dependence import TemperatureDependence
 from analysis.uncertainty import (
@@ -77,6 +76,7 @@ from rig.engine.journal import read_journal
 from rig.engine.recorder import station_code
 from rig.engine.run_state import run_state
 from rig.history import History, HistoryEntry, drift_values
+from rig.methods.registry import AMBIENT_PATTERNS, contributing, orientation_names
 from rig.procedure.plan import Plan
 from rig.result_text import value_text
 from rig.run_files import load_run_plan
@@ -250,10 +250,10 @@ class _ChannelResults(BaseModel):
 
 
 #: the methods whose results a certificate is made of (besides the noise analyses)
-CALIBRATION_METHODS = ("tilt", "step", "earth-rotation", "gravity", "earth-multiposition", "gravity-multiposition")
+CALIBRATION_METHODS = contributing("scale_factor")
 
 #: the methods that give scale factors from several orientations, and the name the results table gives them
-_MULTIPOSITION = {"earth-multiposition": "multi-position (earth rate)", "gravity-multiposition": "multi-position (gravity)"}
+_MULTIPOSITION = orientation_names()
 
 
 def _multiposition(method: str, data: Any, path: Path, src: str) -> dict[str, MethodResult]:

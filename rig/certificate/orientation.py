@@ -21,13 +21,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from rig.engine.events import Analysis, JournalEvent, SegmentStart, Setup
+from rig.methods.registry import contributing
 
 AXES = ("X", "Y", "Z")
 CONVENTION = ("right-handed sensor frame (Z = X × Y; level: X at the heading, Y 90° anticlockwise of it, Z up); "
               "azimuth clockwise from north, dip down from the horizontal (up: −90°); a rotation-rate channel "
               "points along its axis of positive rotation (right-hand rule)")
 #: the analyses whose recordings are the earth reference (one orientation, level on the pier)
-EARTH_METHODS = ("earth-rotation", "gravity")
+EARTH_METHODS = contributing("earth_reference")
 
 
 @dataclass(frozen=True)

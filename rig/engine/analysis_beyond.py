@@ -13,25 +13,19 @@ a multi-position recording is the segments ``.../h<heading>/r<roll>`` or ``.../h
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
 from pathlib import Path
 
 from pydantic import BaseModel
 
-from analysis.cross_axis import SensitivityMatrixResult
 from analysis.io import AnalysisInputError, Segment, read_channel
 from analysis.selection import select_pieces, select_segments
 from analysis.tilt_responses import ACCELS, GYROS, TiltRunResponses, measure_tilt_run
 from rig.calibration_context import CalibrationContext
-from rig.config import SensorInventory, SensorSpec
-from rig.procedure.plan import Action
+from rig.engine.method_call import MethodCall
 
-METHODS = ("accelerometer-tilt", "tilt-crosscheck", "cross-axis", "earth-multiposition", "gravity-multiposition")
 _RUN = re.compile(r"^(tilt|step)/(H[JN][XYZ])/pos([12])$")
 #: relative standard uncertainty given to inventory scale factors used as the cross-check's references
 INVENTORY_REL_U = 1e-3
-
-Method = Callable[[Action, Path, CalibrationContext, list, SensorInventory], tuple[BaseModel, str]]
 
 
 def _position_segments(segments: list[Segment], pattern: str, kind: str) -> list[tuple[str, int, Segment]]:
@@ -56,101 +50,97 @@ def tilt_runs(run_dir: Path, segments: list[Segment], pattern: str, ctx: Calibra
     return runs
 
 
-def make_method(name: str, inventory: SensorInventory, sensor: SensorSpec) -> Method:
-    """The engine function of method ``name``, with the unit's inventory scale factors as the nominal ones."""
-    nominal = {c: inventory.scale_factor(sensor, c) for c in (*GYROS, *ACCELS) if sensor.is_connected(c)}
+def _nominal(call: MethodCall) -> dict[str, float]:
+    """The unit's inventory scale factors of its connected channels, as the nominal ones."""
+    return {c: call.scale_factor(c) for c in (*GYROS, *ACCELS) if call.sensor.is_connected(c)}
 
-    def accel_tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-                   _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
-        from analysis.cross_axis import accelerometer_tilt_scale_factor
 
-        channel = action.args.channel or "HNX"
-        axis = "HJY" if channel == "HNX" else "HJX"
-        runs = tilt_runs(run_dir, segments, action.args.segments or f"tilt/{axis}/*", ctx)
-        return accelerometer_tilt_scale_factor(runs, channel, ctx.gravity, g_tol=ctx.gravity_uncertainty,
-                                               geometry=ctx.tilt), channel
+def accelerometer_tilt(call: MethodCall) -> tuple[BaseModel, str]:
+    """HNX or HNY from the tilt steps of the perpendicular gyro's runs."""
+    from analysis.cross_axis import accelerometer_tilt_scale_factor
 
-    def crosscheck(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-                   _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
-        from analysis.cross_axis import PERPENDICULAR
-        from analysis.tilt_crosscheck import tilt_crosscheck
+    channel = call.channel or "HNX"
+    ctx = call.ctx
+    runs = tilt_runs(call.run_dir, call.segments, call.pattern, ctx)
+    return accelerometer_tilt_scale_factor(runs, channel, ctx.gravity, g_tol=ctx.gravity_uncertainty,
+                                           geometry=ctx.tilt), channel
 
-        axis = action.args.channel or "HJY"
-        if axis not in PERPENDICULAR:
-            raise AnalysisInputError(f"tilt-crosscheck: channel must be HJX or HJY, got {axis}")
-        runs = tilt_runs(run_dir, segments, action.args.segments or f"tilt/{axis}/*", ctx)
-        acc = PERPENDICULAR[axis][0]
-        res = tilt_crosscheck(runs, nominal[axis], nominal[acc], ctx.gravity, gyro_sf_rel_u=INVENTORY_REL_U,
-                              accel_sf_rel_u=INVENTORY_REL_U, g_rel_u=ctx.gravity_uncertainty / ctx.gravity / 3**0.5)
-        res.notes.append(f"scale factors from the sensor inventory, taken as ±{INVENTORY_REL_U:.1%} (1σ)")
-        return res, f"{axis},{acc}"
 
-    def cross_axis(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-                   _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
-        from analysis.cross_axis import (
-            accelerometer_sensitivity_matrix,
-            accelerometer_tilt_scale_factor,
-            gyro_sensitivity_matrix,
-            measure_step_run,
-        )
+def tilt_crosscheck(call: MethodCall) -> tuple[BaseModel, str]:
+    """Per tilt step, the gyro's angle against asin(Δa/g) of the perpendicular accelerometer."""
+    from analysis.cross_axis import PERPENDICULAR
+    from analysis.tilt_crosscheck import tilt_crosscheck as crosscheck
 
-        runs = tilt_runs(run_dir, segments, action.args.segments or "tilt/*", ctx)
-        gyro = gyro_sensitivity_matrix(runs, nominal, mount_tol_rad=ctx.tilt.alignment_tol_rad)
-        measured: dict[str, float] = {}
-        for ch in ("HNX", "HNY"):
-            try:
-                measured[ch] = accelerometer_tilt_scale_factor(runs, ch, ctx.gravity, geometry=ctx.tilt).scale_factor
-            except AnalysisInputError:
-                pass
-        steps = []
+    axis = call.channel or "HJY"
+    if axis not in PERPENDICULAR:
+        raise AnalysisInputError(f"tilt-crosscheck: channel must be HJX or HJY, got {axis}")
+    ctx = call.ctx
+    runs = tilt_runs(call.run_dir, call.segments, call.pattern, ctx)
+    acc = PERPENDICULAR[axis][0]
+    nominal = _nominal(call)
+    res = crosscheck(runs, nominal[axis], nominal[acc], ctx.gravity, gyro_sf_rel_u=INVENTORY_REL_U,
+                     accel_sf_rel_u=INVENTORY_REL_U, g_rel_u=ctx.gravity_uncertainty / ctx.gravity / 3**0.5)
+    res.notes.append(f"scale factors from the sensor inventory, taken as ±{INVENTORY_REL_U:.1%} (1σ)")
+    return res, f"{axis},{acc}"
+
+
+def cross_axis(call: MethodCall) -> tuple[BaseModel, str]:
+    """Both triads' sensitivity matrices from every tilt run (and the HNZ step runs)."""
+    from analysis.cross_axis import (
+        CrossAxisResult,
+        accelerometer_sensitivity_matrix,
+        accelerometer_tilt_scale_factor,
+        gyro_sensitivity_matrix,
+        measure_step_run,
+    )
+
+    ctx, segments, nominal = call.ctx, call.segments, _nominal(call)
+    runs = tilt_runs(call.run_dir, segments, call.pattern, ctx)
+    gyro = gyro_sensitivity_matrix(runs, nominal, mount_tol_rad=ctx.tilt.alignment_tol_rad)
+    measured: dict[str, float] = {}
+    for ch in ("HNX", "HNY"):
         try:
-            step_segs = _position_segments(segments, "step/HNZ/*", "step")
+            measured[ch] = accelerometer_tilt_scale_factor(runs, ch, ctx.gravity, geometry=ctx.tilt).scale_factor
         except AnalysisInputError:
-            step_segs = []
-        if step_segs:
-            data = {ch: read_channel([run_dir], ch) for ch in ACCELS}
-            for axis, _pos, seg in step_segs:
-                steps.append(measure_step_run({ch: select_pieces(p, [seg], seg.label) for ch, p in data.items() if p}, axis))
-        acc = accelerometer_sensitivity_matrix(runs, ctx.gravity, nominal, step_runs=steps, measured=measured,
-                                               mount_tol_rad=ctx.tilt.alignment_tol_rad)
-        return CrossAxisResult(gyro=gyro, accelerometer=acc), "HJ*,HN*"
-
-    def multiposition(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-                      _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
-        from analysis.earth_multiposition import earth_multiposition, group_positions
-
-        pattern = action.args.segments or "earth-mp/*"
-        groups = group_positions(segments, pattern)
-        data = [read_channel([run_dir], ch) for ch in GYROS]
-        positions = [(o, [select_pieces(p, segs, pattern) for p in data]) for o, segs in groups]
-        ds = inventory.datasheet
-        return earth_multiposition(positions, ctx.latitude_deg, latitude_tol_deg=ctx.latitude_tol_deg,
-                                   heading_tol_deg=ctx.heading_tol_deg, level_tol_deg=ctx.level_tol_deg,
-                                   misalignment_tol_rad=ds.gyro_misalignment or 1e-3,
-                                   placement_tol_deg=ctx.placement_tol_deg,
-                                   bias_drift_tol=ds.gyro_bias_drift or 0.0), "HJ*"
-
-    def gravity_multi(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-                      _inventory: SensorInventory | None = None) -> tuple[BaseModel, str]:
-        from analysis.earth_multiposition import group_positions
-        from analysis.gravity_multiposition import gravity_multiposition
-
-        pattern = action.args.segments or "earth-mp/*"
-        groups = group_positions(segments, pattern)
-        data = [read_channel([run_dir], ch) for ch in ACCELS]
-        positions = [(o, [select_pieces(p, segs, pattern) for p in data]) for o, segs in groups]
-        return gravity_multiposition(positions, ctx.gravity, g_tol=ctx.gravity_uncertainty,
-                                     level_tol_deg=ctx.level_tol_deg,
-                                     bias_drift_tol=inventory.datasheet.accelerometer_bias_drift or 0.0), "HN*"
-
-    table: dict[str, Method] = {"accelerometer-tilt": accel_tilt, "tilt-crosscheck": crosscheck,
-                                "cross-axis": cross_axis, "earth-multiposition": multiposition,
-                                "gravity-multiposition": gravity_multi}
-    return table[name]
+            pass
+    steps = []
+    try:
+        step_segs = _position_segments(segments, "step/HNZ/*", "step")
+    except AnalysisInputError:
+        step_segs = []
+    if step_segs:
+        data = {ch: read_channel([call.run_dir], ch) for ch in ACCELS}
+        for axis, _pos, seg in step_segs:
+            steps.append(measure_step_run({ch: select_pieces(p, [seg], seg.label) for ch, p in data.items() if p}, axis))
+    acc = accelerometer_sensitivity_matrix(runs, ctx.gravity, nominal, step_runs=steps, measured=measured,
+                                           mount_tol_rad=ctx.tilt.alignment_tol_rad)
+    return CrossAxisResult(gyro=gyro, accelerometer=acc), "HJ*,HN*"
 
 
-class CrossAxisResult(BaseModel):
-    """Both triads' sensitivity matrices from one run."""
+def earth_multiposition(call: MethodCall) -> tuple[BaseModel, str]:
+    """Each gyro's earth-rate scale factor and bias from several orientations."""
+    from analysis.earth_multiposition import earth_multiposition as fit
+    from analysis.earth_multiposition import group_positions
 
-    gyro: SensitivityMatrixResult
-    accelerometer: SensitivityMatrixResult
+    pattern, ctx = call.pattern, call.ctx
+    groups = group_positions(call.segments, pattern)
+    data = [read_channel([call.run_dir], ch) for ch in GYROS]
+    positions = [(o, [select_pieces(p, segs, pattern) for p in data]) for o, segs in groups]
+    ds = call.inventory.datasheet
+    return fit(positions, ctx.latitude_deg, latitude_tol_deg=ctx.latitude_tol_deg,
+               heading_tol_deg=ctx.heading_tol_deg, level_tol_deg=ctx.level_tol_deg,
+               misalignment_tol_rad=ds.gyro_misalignment or 1e-3, placement_tol_deg=ctx.placement_tol_deg,
+               bias_drift_tol=ds.gyro_bias_drift or 0.0), "HJ*"
+
+
+def gravity_multiposition(call: MethodCall) -> tuple[BaseModel, str]:
+    """Each accelerometer's scale factor, bias and misalignment from several faces."""
+    from analysis.earth_multiposition import group_positions
+    from analysis.gravity_multiposition import gravity_multiposition as fit
+
+    pattern, ctx = call.pattern, call.ctx
+    groups = group_positions(call.segments, pattern)
+    data = [read_channel([call.run_dir], ch) for ch in ACCELS]
+    positions = [(o, [select_pieces(p, segs, pattern) for p in data]) for o, segs in groups]
+    return fit(positions, ctx.gravity, g_tol=ctx.gravity_uncertainty, level_tol_deg=ctx.level_tol_deg,
+               bias_drift_tol=call.inventory.datasheet.accelerometer_bias_drift or 0.0), "HN*"

@@ -1,10 +1,14 @@
 """The engine's ``analyze`` steps: run an analysis on the run's own data and segments, save the result.
 
-Each method reads the run directory (SDS archive + journal segments) through the same functions
-``rig analyze`` uses, writes ``results/<name>.json`` and a row in the run index, and returns a short
-summary for the journal. The result file is the record: a row the index refuses is said in the
-summary (``index``) and written at the end of the run (:mod:`rig.engine.index_sync`). Methods whose
-analysis is not available yet are recorded as skipped.
+Each method of the registry (rig/methods/registry.py) reads the run directory (SDS archive + journal
+segments) through the same functions ``rig analyze`` uses, writes ``results/<name>.json`` and a row
+in the run index, and returns a short summary for the journal. The result file is the record: a row
+the index refuses is said in the summary (``index``) and written at the end of the run
+(:mod:`rig.engine.index_sync`). A method the registry does not know (a plan of an older version) is
+recorded as skipped.
+
+The runners of the reference method's analyses are here; the others' in
+:mod:`rig.engine.analysis_beyond`.
 """
 
 from __future__ import annotations
@@ -17,44 +21,40 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from analysis.selection import choose_pattern
 from rig.calibration_context import CalibrationContext
 from rig.config import CHANNELS, GYRO_CHANNELS, RigConfig, SensorInventory, SensorSpec
-from rig.engine.analysis_beyond import METHODS as BEYOND_METHODS
-from rig.engine.analysis_beyond import make_method as make_beyond_method
 from rig.engine.channel_pool import map_channels
 from rig.engine.errors import EngineError
 from rig.engine.index_sync import CATCH_UP, IndexSync, result_row
+from rig.engine.method_call import MethodCall, run_method
 from rig.engine.services import Certifier
+from rig.methods.registry import CERTIFICATE_STEP, METHODS
 from rig.names import inside
 from rig.procedure.plan import Action, AnalyzeArgs
-from rig.run_segments import load_segments, no_segments, power_on_before, segment_temperature
+from rig.run_segments import no_segments, power_on_before, segment_temperature
 
 
-def _tilt(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-          inventory: SensorInventory) -> tuple[BaseModel, str]:
+def tilt(call: MethodCall) -> tuple[BaseModel, str]:
+    """The FOG scale factor from the tilt steps (section 2.1)."""
     from analysis.calibration_tilt import analyze_tilt
 
-    channel = action.args.channel or "HJY"
-    # as written: 'tilt/HJY/pos1' selects the whole position
-    pattern = choose_pattern(segments, action.args.segments, "tilt", channel)
+    channel = call.channel or "HJY"
     # the set-up's angle from the geometry (an explicit angle_rad is the procedure's own, taken as exact)
-    res = analyze_tilt([run_dir], channel, segments=segments, pattern=pattern,
-                       geometry=ctx.geometry_of(action.args.setup or "lever"), angle_rad=action.args.angle_rad,
-                       time_base_ppm=ctx.time_base_ppm, with_figure=False)
+    res = analyze_tilt([call.run_dir], channel, segments=call.segments, pattern=call.pattern,
+                       geometry=call.ctx.geometry_of(call.args.setup or "lever"), angle_rad=call.args.angle_rad,
+                       time_base_ppm=call.ctx.time_base_ppm, with_figure=False)
     return res, channel
 
 
-def _step(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-          inventory: SensorInventory) -> tuple[BaseModel, str]:
+def step(call: MethodCall) -> tuple[BaseModel, str]:
+    """The accelerometer scale factor from the step-table steps (section 2.2)."""
     from analysis.calibration_step import analyze_step
 
-    channel = action.args.channel or "HNZ"
-    height = action.args.height or ctx.accelerometer_step
-    pattern = choose_pattern(segments, action.args.segments, "step", channel)
-    res = analyze_step([run_dir], channel, segments=segments, pattern=pattern, height_mm=height * 1e3,
-                       height_tol_mm=ctx.gauge_tolerance * 1e3, time_base_ppm=ctx.time_base_ppm,
-                       with_figure=False)
+    channel = call.channel or "HNZ"
+    ctx = call.ctx
+    height = call.args.height or ctx.accelerometer_step
+    res = analyze_step([call.run_dir], channel, segments=call.segments, pattern=call.pattern, height_mm=height * 1e3,
+                       height_tol_mm=ctx.gauge_tolerance * 1e3, time_base_ppm=ctx.time_base_ppm, with_figure=False)
     return res, channel
 
 
@@ -65,89 +65,77 @@ def _power_on(run_dir: Path, segments: list, pattern: str) -> float | None:
     return power_on_before(run_dir, min(s.start for s in chosen)) if chosen else None
 
 
-def _earth(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-           inventory: SensorInventory) -> tuple[BaseModel, str]:
+def earth_rotation(call: MethodCall) -> tuple[BaseModel, str]:
+    """The FOG scale factors against the earth's rotation (section 2.3)."""
     from analysis.calibration_earth import analyze_earth_rotation
 
-    pattern = choose_pattern(segments, action.args.segments, "earth-rotation")
-    ds = inventory.datasheet
-    res = analyze_earth_rotation([run_dir], ctx.latitude_deg, segments=segments, pattern=pattern,
+    pattern, ctx = call.pattern, call.ctx
+    ds = call.inventory.datasheet
+    res = analyze_earth_rotation([call.run_dir], ctx.latitude_deg, segments=call.segments, pattern=pattern,
                                  latitude_tol_deg=ctx.latitude_tol_deg, level_tol_deg=ctx.level_tol_deg,
                                  bias_limits=ds.bias_limits("gyro"), misalignment_tol_rad=ds.gyro_misalignment or 0.0,
-                                 power_on=_power_on(run_dir, segments, pattern), with_figure=False)
+                                 power_on=_power_on(call.run_dir, call.segments, pattern), with_figure=False)
     return res, "HJ*"
 
 
-def _gravity(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-             inventory: SensorInventory) -> tuple[BaseModel, str]:
+def gravity(call: MethodCall) -> tuple[BaseModel, str]:
+    """The vertical accelerometer's scale factor against local gravity."""
     from analysis.calibration_earth import analyze_gravity
 
-    channel = action.args.channel or "HNZ"
-    pattern = choose_pattern(segments, action.args.segments, "gravity", channel)
-    ds = inventory.datasheet
-    res = analyze_gravity([run_dir], channel, ctx.gravity, segments=segments, pattern=pattern,
+    channel = call.channel or "HNZ"
+    pattern, ctx = call.pattern, call.ctx
+    ds = call.inventory.datasheet
+    res = analyze_gravity([call.run_dir], channel, ctx.gravity, segments=call.segments, pattern=pattern,
                           g_tol=ctx.gravity_uncertainty, level_tol_deg=ctx.level_tol_deg,
                           bias_limits=ds.bias_limits("accelerometer"),
                           misalignment_tol_rad=ds.accelerometer_misalignment or 0.0,
-                          power_on=_power_on(run_dir, segments, pattern), with_figure=False)
+                          power_on=_power_on(call.run_dir, call.segments, pattern), with_figure=False)
     return res, channel
 
 
-def _noise(kind: str, inventory: SensorInventory, sensor: SensorSpec) -> Callable[..., tuple[BaseModel, str]]:
+def noise(call: MethodCall) -> tuple[BaseModel, str]:
     """Allan deviation, PSD, ORD or temperature dependence of every connected channel (or the one
-    named), in SI units with the inventory's scale factors. Allan, PSD and ORD analyse one recording:
-    several recordings (labels) that match are analysed each apart unless the step says ``pool: true``
-    (the same rule as ``rig analyze``, :func:`analysis.selection.split_recordings`)."""
+    named), in SI units with the inventory's scale factors, each channel a job of the worker pool. A
+    method of one recording analyses several recordings (labels) that match each apart unless the step
+    says ``pool: true`` (the same rule as ``rig analyze``, :func:`analysis.selection.split_recordings`)."""
+    from analysis.selection import select_segments, split_recordings
+    from analysis.self_noise import TemperatureSegment
+    from rig.engine.channel_jobs import noise_of_channel
 
-    def run(action: Action, run_dir: Path, ctx: CalibrationContext, segments: list,
-            inventory: SensorInventory = inventory) -> tuple[BaseModel, str]:
-        from analysis.selection import select_segments, split_recordings
-        from analysis.self_noise import TemperatureSegment
-        from rig.engine.channel_jobs import noise_of_channel
+    kind, run_dir, segments, sensor = call.spec.name, call.run_dir, call.segments, call.sensor
+    # the same default as `rig analyze` (noise/ambient, noise/baseline, noise/*): an empty selection
+    # must not mean "all data"
+    pattern = call.pattern
+    chosen = select_segments(segments, pattern)
+    if not chosen:
+        raise no_segments([run_dir], [pattern], segments)
+    channels = [call.args.channel] if call.args.channel else [c for c in CHANNELS if sensor.is_connected(c)]
+    recordings = [
+        TemperatureSegment(segment=s, temperature=t, temperature_std=sd)
+        for s in chosen
+        for t, sd in [segment_temperature(run_dir, s.label, s.start, s.end)]
+    ] if kind == "temperature" else []
 
-        # the same default as `rig analyze` (noise/ambient, noise/baseline, noise/*): an empty selection
-        # must not mean "all data"
-        pattern = choose_pattern(segments, action.args.segments, kind, action.args.channel)
-        chosen = select_segments(segments, pattern)
-        if not chosen:
-            raise no_segments([run_dir], [pattern], segments)
-        channels = [action.args.channel] if action.args.channel else [
-            c for c in CHANNELS if sensor.is_connected(c)]
-        recordings = [
-            TemperatureSegment(segment=s, temperature=t, temperature_std=sd)
-            for s in chosen
-            for t, sd in [segment_temperature(run_dir, s.label, s.start, s.end)]
-        ] if kind == "temperature" else []
+    groups = split_recordings(segments, pattern, call.spec.one_recording, pool=bool(getattr(call.params, "pool", False)))
+    jobs = [(kind, run_dir, c, segs, call.scale_factor(c), recordings, call.inventory.datasheet.measuring_range(c))
+            for _, segs in groups for c in channels]
+    done = iter(map_channels(noise_of_channel, jobs))
+    per_group = {label: {c: next(done) for c in channels} for label, _ in groups}
+    if len(groups) == 1:
+        return _ChannelResults(results=per_group[groups[0][0]], selection=groups[0][0]), ",".join(channels)
+    return _ChannelResults(results={}, recordings=per_group,
+                           selection=f"{len(groups)} recordings matching {pattern!r}, each analysed apart "
+                                     "(pool: true pools them)"), ",".join(channels)
 
-        groups = split_recordings(segments, pattern, kind, pool=bool(action.args.pool))
-        jobs = [(kind, run_dir, c, segs, inventory.scale_factor(sensor, c), recordings,
-                 inventory.datasheet.measuring_range(c)) for _, segs in groups for c in channels]
-        done = iter(map_channels(noise_of_channel, jobs))
-        per_group = {label: {c: next(done) for c in channels} for label, _ in groups}
-        if len(groups) == 1:
-            return _ChannelResults(results=per_group[groups[0][0]], selection=groups[0][0]), ",".join(channels)
-        return _ChannelResults(results={}, recordings=per_group,
-                               selection=f"{len(groups)} recordings matching {pattern!r}, each analysed apart "
-                                         "(pool: true pools them)"), ",".join(channels)
-
-    return run
 
 #: the analyses run channel by channel (on the worker processes of ``channel_pool``)
-NOISE_METHODS = ("allan", "psd", "ord", "temperature")
+NOISE_METHODS = tuple(m.name for m in METHODS.values() if m.channel_job)
 
 
 class _ChannelResults(BaseModel):
     results: dict[str, Any]  # channel → result, of the one recording (or the pooled selection)
     recordings: dict[str, dict[str, Any]] | None = None  # label → channel → result, where analysed apart
     selection: str | None = None  # the recording (label) or the pooled pattern, or what was analysed apart
-
-
-METHODS: dict[str, Callable[[Action, Path, CalibrationContext, list, SensorInventory], tuple[BaseModel, str]]] = {
-    "tilt": _tilt,
-    "step": _step,
-    "earth-rotation": _earth,
-    "gravity": _gravity,
-}
 
 
 def make_runner(
@@ -163,7 +151,7 @@ def make_runner(
         name = action.args.result_name
         out_dir = run_dir / "results"
         out_dir.mkdir(exist_ok=True)
-        if method == "certificate":
+        if method == CERTIFICATE_STEP:
             if certify is None:
                 raise EngineError("this run was given no certificate service (rig.sessions starts runs with it)")
             # this process holds the run's lock and run_end comes after this step: the certificate
@@ -172,15 +160,11 @@ def make_runner(
         # checked when the plan was made; this is for a plan that was not (an older run's, a hand
         # edit), before the analysis takes its time
         out_file = inside(out_dir, name, "analysis result name", ".json")
-        fn = METHODS.get(method)
-        if method in NOISE_METHODS:
-            fn = _noise(method, inventory, sensor)
-        if method in BEYOND_METHODS:
-            fn = make_beyond_method(method, inventory, sensor)
-        if fn is None:
-            return {"name": name, "status": "skipped", "reason": f"analysis '{method}' is not available in the engine yet"}
+        spec = METHODS.get(method)
+        if spec is None:
+            return {"name": name, "status": "skipped", "reason": f"analysis '{method}' is not available in the engine"}
         # the run's own rig file is the context of record, as for `rig analyze RUN_DIR`
-        result, channel = fn(action, run_dir, CalibrationContext.of_run(run_dir), load_segments(run_dir), inventory)
+        result, channel = run_method(spec, action.args, run_dir, CalibrationContext.of_run(run_dir), inventory, sensor)
         payload = result.model_dump(mode="json", exclude={"figure"})
         out_file.write_text(json.dumps(payload, indent=2))
         row = result_row(name, payload, sensor=sensor.serial, channel=channel, created=datetime.now(UTC).isoformat())
@@ -198,4 +182,3 @@ def make_runner(
         return summary
 
     return run
-

@@ -9,7 +9,7 @@ from rig.kinds.base import fmt_s
 from rig.names import name_problem
 from rig.procedure.parameters import Parameters
 from rig.procedure.plan import AnalyzeArgs, MountArgs, PromptArgs, RecordArgs, WaitArgs
-from rig.procedure.schema import Analyze, Prompt, Record, Wait
+from rig.procedure.schema import ANALYZE_COMMON, Analyze, Prompt, Record, Wait
 from rig.yaml_source import Loc, SourceDoc
 
 ANALYZE_SECONDS = 10.0
@@ -57,11 +57,15 @@ class PlainSteps(Parameters):
         args = self.validate_args(Analyze, doc, loc, body if isinstance(body, dict) else {"method": body})
         if not isinstance(args, Analyze):
             return
+        # the method's own parameters, at their own keys
+        params = self.validate_args(args.parameter_model(), doc, loc, args.model_extra)
+        if params is None:
+            return
         self.check_channel(doc, (*loc, "channel"), args.channel)
         for j, ch in enumerate(args.channels or []):
             self.check_channel(doc, (*loc, "channels", j), ch)
         desc = args.method + (f" {args.channel}" if args.channel else "") + (f" on {args.segments}" if args.segments else "")
-        planned = AnalyzeArgs(**args.model_dump())
+        planned = AnalyzeArgs.of_step({k: getattr(args, k) for k in ANALYZE_COMMON}, params.model_dump())
         # a given name is checked by the schema; the one made of method, channel and segments here
         if args.name is None and args.method != "certificate" and (problem := name_problem(planned.result_name)):
             self.error(doc.mark((*loc, "segments") if args.segments else loc),

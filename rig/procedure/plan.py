@@ -71,6 +71,15 @@ class AnalyzeArgs(PlannedArgs):
     angle_rad: float | None = None
     height: float | None = None
     name: str | None = None
+    # a method's further parameters (its parameter model's fields that are not fields here), canonical
+    params: dict[str, Any] = {}
+
+    @classmethod
+    def of_step(cls, common: dict[str, Any], own: dict[str, Any]) -> AnalyzeArgs:
+        """From a step's common fields and its method's own parameters (validated, canonical): the
+        parameters that are fields here stay fields, a method's further ones go in ``params``."""
+        return cls(**common, **{k: v for k, v in own.items() if k in cls.model_fields},
+                   params={k: v for k, v in own.items() if k not in cls.model_fields})
 
     @property
     def result_name(self) -> str:

@@ -12,7 +12,9 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from analysis.faces import FACES
-from rig.config import ACCEL_CHANNELS, CHANNELS, GYRO_CHANNELS, PositiveDuration, PositiveLength, StepDuration
+from rig.config import CHANNELS, PositiveDuration, StepDuration
+from rig.methods.parameters import NoParameters
+from rig.methods.registry import CERTIFICATE_STEP, METHODS
 from rig.names import label_problem, name_problem
 from rig.units import Quantity, UnitError, parse_quantity
 
@@ -191,45 +193,42 @@ class Prompt(Strict):
     mount: Mount | None = None
 
 
-#: the channels an analysis method can calibrate, where it is not any channel: a gyro method run on an
-#: accelerometer would report a scale factor in the wrong unit
-ANALYSIS_CHANNELS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "tilt": ("a gyro channel", GYRO_CHANNELS),
-    "tilt-crosscheck": ("a horizontal gyro channel", ("HJX", "HJY")),
-    "step": ("an accelerometer channel", ACCEL_CHANNELS),
-    "gravity": ("an accelerometer channel", ACCEL_CHANNELS),
-    "accelerometer-tilt": ("a horizontal accelerometer channel", ("HNX", "HNY")),
-}
+#: the step fields every method shares; the rest of an ``analyze`` step is the method's own parameters
+ANALYZE_COMMON = ("method", "channel", "channels", "segments", "name")
 
 
 class Analyze(Strict):
-    """Run an analysis on the run's data (selected by segment label pattern)."""
+    """Run an analysis on the run's data (selected by segment label pattern): a method of the registry
+    (rig/methods/registry.py) or ``certificate``. The keys beyond the common ones are the method's own
+    parameters, validated by its parameter model (:meth:`parameters`)."""
 
-    method: Literal[
-        "tilt", "step", "earth-rotation", "gravity", "allan", "psd", "temperature", "ord", "certificate",
-        "accelerometer-tilt", "tilt-crosscheck", "cross-axis", "earth-multiposition", "gravity-multiposition",
-    ]
+    model_config = ConfigDict(extra="allow", allow_inf_nan=False)
+
+    method: str
     channel: str | None = None
     channels: list[str] | None = None
     segments: str | None = None
-    # allan, psd, ord: pool every recording the segments match (different labels: temperatures or
-    # conditions) into one analysis; without it each recording is analysed apart
-    pool: bool = False
-    # the tilt set-up: ``lever`` (the rolling lever, section 2.1; the default) or ``direct`` (the bridge on
-    # the table, the temperature set-up of section 2.4); its angle comes from the rig file's geometry
-    setup: Literal["lever", "direct"] | None = None
-    angle_rad: float | None = None
-    height: PositiveLength | None = None
     name: str | None = None
+
+    @field_validator("method")
+    @classmethod
+    def _method(cls, v: str) -> str:
+        if v != CERTIFICATE_STEP and v not in METHODS:
+            raise ValueError(f"unknown analysis method {v!r} (methods: {', '.join([*METHODS, CERTIFICATE_STEP])})")
+        return v
 
     @field_validator("channel")
     @classmethod
     def _channel(cls, v: str | None, info: ValidationInfo) -> str | None:
-        if v is not None and v not in CHANNELS:
+        if v is None:
+            return v
+        if v not in CHANNELS:
             raise ValueError(f"unknown channel {v!r} (channels: {', '.join(CHANNELS)})")
-        wanted = ANALYSIS_CHANNELS.get(info.data.get("method", ""))
-        if v is not None and wanted is not None and v not in wanted[1]:
-            raise ValueError(f"analysis {info.data['method']!r} needs {wanted[0]} ({', '.join(wanted[1])}), got {v}")
+        spec = METHODS.get(info.data.get("method", ""))
+        if spec is not None and not spec.channels:
+            raise ValueError(f"analysis {spec.name!r} takes no channel: it reads the channels it needs")
+        if spec is not None and not spec.takes_channel(v):
+            raise ValueError(f"analysis {spec.name!r} needs {spec.channels_what} ({', '.join(spec.channels)}), got {v}")
         return v
 
     @field_validator("channels")
@@ -246,6 +245,10 @@ class Analyze(Strict):
         if v is not None and (problem := name_problem(v)) is not None:
             raise ValueError(f"{problem} (it names the file results/<name>.json)")
         return v
+
+    def parameter_model(self) -> type[BaseModel]:
+        """The model of the step's own parameters (the keys beyond the common ones): its method's."""
+        return NoParameters if self.method == CERTIFICATE_STEP else METHODS[self.method].parameter_model()
 
 
 PLAIN_ACTIONS = ("wait", "record", "prompt", "segment", "repeat", "for_each", "analyze", "include")
