@@ -34,6 +34,8 @@ def _parameters(items: list[str]) -> dict[str, Any]:
 
 
 def _run(spec: MethodSpec, args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
     from rig.calibration_context import CalibrationContext
     from rig.cli_analyze_common import print_json
     from rig.config import DEFAULT_SENSORS, load_sensors
@@ -51,9 +53,13 @@ def _run(spec: MethodSpec, args: argparse.Namespace) -> int:
     sensor = inventory.get(load_meta(run_dir).sensor)
     ctx = CalibrationContext.from_file(args.rig) if args.rig else CalibrationContext.of_run(run_dir)
     # the step a procedure would write, validated as one
-    step = Analyze.model_validate({"method": spec.name, "channel": getattr(args, "channel", None),
-                                   "segments": args.segment, **_parameters(args.set)})
-    own = step.parameter_model().model_validate(step.model_extra or {})
+    try:
+        step = Analyze.model_validate({"method": spec.name, "channel": getattr(args, "channel", None),
+                                       "segments": args.segment, **_parameters(args.set)})
+        own = step.parameter_model().model_validate(step.model_extra or {})
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        raise ValueError(f"--set {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
     planned = AnalyzeArgs.of_step({k: getattr(step, k) for k in ANALYZE_COMMON}, own.model_dump())
     result, channels = run_method(spec, planned, run_dir, ctx, inventory, sensor)
     obj: dict[str, Any] = json.loads(result.model_dump_json(exclude={"figure"}))
