@@ -106,6 +106,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         if spec.name in sub.choices:
             continue
         patterns = " then ".join(repr(p) for p in spec.default_patterns())
+        if spec.segment_channel:  # the channel's data in another channel's segments
+            patterns = ", ".join(f"{' then '.join(map(repr, spec.default_patterns(c)))} for {c}"
+                                 for c in spec.segment_channel)
         p = sub.add_parser(spec.name, help=f"{spec.help} (a run directory)")
         p.add_argument("files", nargs=1, metavar="RUN_DIR", help="run directory")
         p.add_argument("--segment", default=None, metavar="PATTERN",
