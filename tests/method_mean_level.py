@@ -45,5 +45,6 @@ def run(call: MethodCall) -> tuple[BaseModel, str]:
 
 
 SPEC = MethodSpec("mean-level", "mean level of one channel over its segments (a test's method)",
-                  "tests.method_mean_level:run", "tests.method_mean_level:MeanLevel", ("level/*",), CHANNELS,
-                  "a channel", "HNZ", parameters="tests.method_mean_level:MeanLevelParameters")
+                  runner="tests.method_mean_level:run", result="tests.method_mean_level:MeanLevel",
+                  patterns=("level/*",), channels=CHANNELS, default_channel="HNZ",
+                  parameters="tests.method_mean_level:MeanLevelParameters")
