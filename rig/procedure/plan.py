@@ -11,7 +11,15 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, SerializeAsAny, ValidationInfo, WrapValidator, model_validator
+from pydantic import (
+    BaseModel,
+    SerializeAsAny,
+    SerializerFunctionWrapHandler,
+    ValidationInfo,
+    WrapValidator,
+    model_serializer,
+    model_validator,
+)
 
 from rig.kinds.base import InstrumentState, NoPlannedArgs, PlannedArgs
 from rig.kinds.registry import KINDS
@@ -73,6 +81,14 @@ class AnalyzeArgs(PlannedArgs):
     name: str | None = None
     # a method's further parameters (its parameter model's fields that are not fields here), canonical
     params: dict[str, Any] = {}
+
+    @model_serializer(mode="wrap")
+    def _without_empty_params(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # a plan whose methods take no further parameter is written as it always was
+        out: dict[str, Any] = handler(self)
+        if not out.get("params"):
+            out.pop("params", None)
+        return out
 
     @classmethod
     def of_step(cls, common: dict[str, Any], own: dict[str, Any]) -> AnalyzeArgs:
