@@ -21,6 +21,7 @@ from rig.certificate.model import (
     SensitivityMatrix,
 )
 from rig.certificate.runs import certified_analyses
+from rig.methods.registry import contributing
 from rig.run_dir import RunDir
 from rig.run_input import validated
 from rig.units import RAD_S_TO_DEG_H
@@ -47,8 +48,7 @@ def _faces_matrix(gm: GravityMultipositionResult, src: str) -> SensitivityMatrix
 
 
 #: the methods whose results this section shows
-BEYOND_RESULTS = ("accelerometer-tilt", "cross-axis", "earth-multiposition", "gravity-multiposition",
-                  "tilt-crosscheck")
+BEYOND_RESULTS = contributing("beyond")
 
 
 def collect_beyond(runs: list[RunDir]) -> BeyondSection | None:

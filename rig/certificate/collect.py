@@ -13,13 +13,13 @@ from analysis.earth_multiposition import EarthMultipositionResult
 from analysis.gravity_multiposition import GravityMultipositionResult
 from analysis.io import Segment
 from analysis.results import EarthRotationResult, GravityResult, StepCalibrationResult
-from analysis.selection import AMBIENT_PATTERNS
 from rig.certificate.collected import Collected
 from rig.certificate.conditions import result_temperature, step_excitation
 from rig.certificate.methods import CALIBRATION_METHODS, MULTIPOSITION, NOISE_MODELS
 from rig.certificate.model import MethodResult
 from rig.certificate.pooled import method_result
 from rig.certificate.runs import certified_analyses, position_label, source
+from rig.methods.registry import AMBIENT_PATTERNS
 from rig.run_dir import RunDir
 from rig.run_input import validated
 from rig.run_segments import load_segments

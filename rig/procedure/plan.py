@@ -11,7 +11,15 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, SerializeAsAny, ValidationInfo, WrapValidator, model_validator
+from pydantic import (
+    BaseModel,
+    SerializeAsAny,
+    SerializerFunctionWrapHandler,
+    ValidationInfo,
+    WrapValidator,
+    model_serializer,
+    model_validator,
+)
 
 from rig.kinds.base import InstrumentState, NoPlannedArgs, PlannedArgs
 from rig.kinds.registry import KINDS
@@ -71,6 +79,23 @@ class AnalyzeArgs(PlannedArgs):
     angle_rad: float | None = None
     height: float | None = None
     name: str | None = None
+    # a method's further parameters (its parameter model's fields that are not fields here), canonical
+    params: dict[str, Any] = {}
+
+    @model_serializer(mode="wrap")
+    def _without_empty_params(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # a plan whose methods take no further parameter is written as it always was
+        out: dict[str, Any] = handler(self)
+        if not out.get("params"):
+            out.pop("params", None)
+        return out
+
+    @classmethod
+    def of_step(cls, common: dict[str, Any], own: dict[str, Any]) -> AnalyzeArgs:
+        """From a step's common fields and its method's own parameters (validated, canonical): the
+        parameters that are fields here stay fields, a method's further ones go in ``params``."""
+        return cls(**common, **{k: v for k, v in own.items() if k in cls.model_fields},
+                   params={k: v for k, v in own.items() if k not in cls.model_fields})
 
     @property
     def result_name(self) -> str:
