@@ -13,7 +13,7 @@ from rig.cli import build_parser, main
 from rig.methods.parameters import Parameters
 from rig.methods.registry import CERTIFICATE_STEP, METHODS, contributing
 from rig.methods.spec import resolve
-from rig.run_files import load_run_plan
+from rig.run_dir import RunDir
 from rig.yaml_source import DiagnosticError
 from tests import method_mean_level
 from tests.engine_runs import plan_for, run
@@ -136,7 +136,7 @@ def test_a_method_added_by_one_module_and_one_registry_line_runs_from_a_procedur
     assert stored["selection"] == "level/*" and stored["channel"] == "HNZ"
     assert stored["n_samples"] == 2000  # the 20 s of level/a at 100 Hz, not the other recording
     # the run's own plan keeps the method's parameter (what a resume runs again)
-    assert load_run_plan(out.run_dir).actions[-1].args.params == {"offset": 2.5}
+    assert RunDir(out.run_dir).plan().actions[-1].args.params == {"offset": 2.5}
 
     capsys.readouterr()
     assert main(["analyze", "mean-level", str(out.run_dir), "--channel", "HNZ", "--set", "offset=2.5",
