@@ -17,7 +17,7 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple, cast
 
 from analysis.selection import select_segments
 
@@ -100,12 +100,12 @@ def run_scale(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Na
 
 
 # ----------------------------------------------------------------------------------------- options
-def parse_taus(text: str) -> str | list[float]:
+def parse_taus(text: str) -> Literal["octave", "log"] | list[float]:
     """``octave``, ``log`` or a list of τ in seconds."""
     from analysis.io import AnalysisInputError
 
     if text in ("octave", "log"):
-        return text
+        return cast(Literal["octave", "log"], text)
     try:
         taus = [float(t) for t in text.split(",") if t.strip()]
     except ValueError as exc:

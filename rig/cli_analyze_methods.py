@@ -11,6 +11,7 @@ Heavy modules are imported inside the handler, so ``rig --help`` does not pay fo
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
 from typing import Any
@@ -56,11 +57,11 @@ def _run(spec: MethodSpec, args: argparse.Namespace) -> int:
     try:
         step = Analyze.model_validate({"method": spec.name, "channel": getattr(args, "channel", None),
                                        "segments": args.segment, **_parameters(args.set)})
-        own = step.parameter_model().model_validate(step.model_extra or {})
+        params = step.parameter_model().model_validate(step.model_extra or {})
     except ValidationError as exc:
         first = exc.errors()[0]
         raise ValueError(f"--set {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
-    planned = AnalyzeArgs.of_step({k: getattr(step, k) for k in ANALYZE_COMMON}, own.model_dump())
+    planned = AnalyzeArgs.of_step({k: getattr(step, k) for k in ANALYZE_COMMON}, params.model_dump())
     result, channels = run_method(spec, planned, run_dir, ctx, inventory, sensor)
     obj: dict[str, Any] = json.loads(result.model_dump_json(exclude={"figure"}))
     if args.json:
@@ -122,4 +123,4 @@ def register(sub: argparse._SubParsersAction) -> None:
         if spec.channels:
             p.add_argument("--channel", default=None, choices=spec.channels,
                            help=f"{spec.channels_what} (default: {spec.default_channel or 'every connected one'})")
-        p.set_defaults(func=guarded(spec.name, lambda a, s=spec: _run(s, a)))
+        p.set_defaults(func=guarded(spec.name, functools.partial(_run, spec)))

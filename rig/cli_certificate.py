@@ -23,6 +23,8 @@ from rig.cli_db import EXIT_UNREACHABLE, add_store_options
 from rig.diagnostics import DiagnosticError
 
 if TYPE_CHECKING:
+    from rig.engine.store import RunStore
+    from rig.lab_register import Register
     from rig.run_dir import RunDir
 
 # the certificate machinery and the models the index and the run files are read with are imported
@@ -130,6 +132,8 @@ def _history(args: argparse.Namespace, lab_url: str | None) -> int:
     from rig.lab_register import LabRegister
 
     index = args.runs_dir / "index.sqlite"
+    store: RunStore
+    register: Register | History  # what is read of it: entries()
     if lab_url is not None:
         store, register, where = LabRunStore(lab_url), LabRegister(lab_url), LabRunStore(lab_url).server
     elif not index.is_file():

@@ -295,7 +295,9 @@ def cmd_batch(args: argparse.Namespace) -> int:
     except DiagnosticError as exc:
         print_diagnostics(exc)
         return 2
-    prepared, invalid = [], 0
+    # (entry, its options, rig file, plan, simulated, operator, why invalid): plan and operator None when invalid
+    prepared: list[tuple[dict[str, Any], argparse.Namespace, Path, Plan | None, bool, Operator | None, str]] = []
+    invalid = 0
     for e in entries:
         ns = argparse.Namespace(procedure=e["procedure"], sensors=args.sensors, sensor=e["sensor"],
                                 overrides=e["set"], rig=e["rig"] or args.rig, sim=args.sim,
@@ -311,7 +313,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
             print_diagnostics(exc)
             n = len(exc.diagnostics)
             prepared.append((e, ns, rig_path, None, False, None, f"invalid: {n} error{'s' if n != 1 else ''}"))
-    if invalid == 0 and (err := next((e for x in prepared if (e := _runs_dir_error(args.runs_dir, x[2]))), None)):
+    if invalid == 0 and (err := next((d for x in prepared if (d := _runs_dir_error(args.runs_dir, x[2]))), None)):
         print(err, file=sys.stderr)
         return 2
     if invalid:
@@ -321,7 +323,8 @@ def cmd_batch(args: argparse.Namespace) -> int:
         return 2
     rows: list[tuple[str, str, str]] = []
     codes: list[int] = []
-    for e, ns, rig_path, plan, simulated, operator, _ in prepared:
+    for e, ns, rig_path, entry_plan, simulated, entry_operator, _ in prepared:
+        assert entry_plan is not None and entry_operator is not None  # an invalid entry refused the batch above
         if EXIT["aborted"] in codes:  # the operator stopped the batch, not only this run
             rows.append((Path(e["procedure"]).name, e["sensor"], "not run (the batch was aborted)"))
             continue
@@ -329,9 +332,9 @@ def cmd_batch(args: argparse.Namespace) -> int:
         printer = ProgressPrinter()
         try:
             outcome = _run_on_loop(start_run(
-                plan, rig_path=rig_path, sensors_path=args.sensors, sensor_serial=e["sensor"],
-                runs_dir=args.runs_dir, operator=operator, speed=ns.speed, observers=[printer],
-                on_engine=_install_signals, unattended=isinstance(operator, ScriptedOperator),
+                entry_plan, rig_path=rig_path, sensors_path=args.sensors, sensor_serial=e["sensor"],
+                runs_dir=args.runs_dir, operator=entry_operator, speed=ns.speed, observers=[printer],
+                on_engine=_install_signals, unattended=isinstance(entry_operator, ScriptedOperator),
             ), simulated=simulated, speed=ns.speed)
         except KeyboardInterrupt:
             printer.done()

@@ -179,10 +179,11 @@ def drift_table(entries: list[HistoryEntry]) -> list[dict[str, Any]]:
     return out
 
 
-def drift_values(value: float, expanded: float, end: str, prev: HistoryEntry) -> dict[str, float | None]:
-    """Drift of ``value`` from ``prev``: difference, per year, and over √(U₁² + U₂²)."""
+def drift_values(value: float, expanded: float | None, end: str, prev: HistoryEntry) -> dict[str, float | None]:
+    """Drift of ``value`` from ``prev``: difference, per year, and over √(U₁² + U₂²) (None where a value
+    states no U: an indicative result)."""
     drift = value - prev.scale_factor
     days = (datetime.fromisoformat(end) - datetime.fromisoformat(prev.calibration_end)).total_seconds() / 86400.0
-    u = (expanded**2 + prev.expanded_uncertainty**2) ** 0.5
+    u = None if expanded is None else (expanded**2 + prev.expanded_uncertainty**2) ** 0.5
     return {"drift": drift, "drift_per_year": drift / (days / 365.25) if days > 1.0 else None,
-            "drift_en": drift / u if u > 0 else None}
+            "drift_en": drift / u if u else None}

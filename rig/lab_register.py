@@ -132,7 +132,7 @@ class LabRegister(LabDatabase):
     def _history(self, where: str, params: tuple[Any, ...], tail: str = "") -> list[HistoryEntry]:
         with self.connect() as conn:
             cur = conn.execute(f"SELECT {_HISTORY_COLUMNS} FROM calibration_history WHERE {where} {tail}",
-                               params)  # type: ignore[arg-type]  # our own statements
+                               params)  # our own statements
             names = [d.name for d in cur.description or ()]
             return [HistoryEntry(**dict(zip(names, r, strict=True))) for r in cur.fetchall()]
 

@@ -66,7 +66,8 @@ def _one(channel: str, part: dict[str, Any], unit: str) -> Shown | None:
     value = _number(part.get("scale_factor"))
     if value is None:
         return None
-    budget = part.get("uncertainty") if isinstance(part.get("uncertainty"), dict) else {}
+    raw_budget = part.get("uncertainty")
+    budget: dict[str, Any] = raw_budget if isinstance(raw_budget, dict) else {}
     expanded = _number(budget.get("expanded") if budget else part.get("expanded_uncertainty"))
     expanded = None if part.get("indicative") or expanded is None or expanded <= 0 else expanded
     return Shown(channel, value, expanded, str(budget.get("unit") or unit), _number(budget.get("k")))

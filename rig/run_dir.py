@@ -80,7 +80,7 @@ class RunDir:
     """One run directory (see the module's docstring); ``path`` as given (messages show it)."""
 
     def __init__(self, path: str | Path | RunDir) -> None:
-        self.path = path.path if isinstance(path, RunDir) else Path(path)
+        self.path: Path = path.path if isinstance(path, RunDir) else Path(path)
 
     def __repr__(self) -> str:
         return f"RunDir({str(self.path)!r})"
@@ -268,7 +268,7 @@ class RunDir:
         readings: dict[tuple[str, str], list[tuple[float, float]]] = {}
         for ev in self.events():
             windows.feed(ev)
-            if isinstance(ev, Reading) and ev.value is not None:
+            if isinstance(ev, Reading) and ev.value is not None and ev.instrument is not None:
                 readings.setdefault((ev.instrument, ev.quantity), []).append((ev.ts, ev.value))
         return sorted(windows.closed, key=lambda s: s.start), readings
 

@@ -42,7 +42,7 @@ class _Digest:
             self._clear()
         for ev in events:
             self.windows.feed(ev)
-            if isinstance(ev, Reading) and ev.value is not None:
+            if isinstance(ev, Reading) and ev.value is not None and ev.instrument is not None:
                 self.readings.setdefault((ev.instrument, ev.quantity), []).append((ev.ts, ev.value))
             elif isinstance(ev, RunStart | Resume):
                 self.starts.append(ev.ts)

@@ -77,12 +77,12 @@ def collect_beyond(runs: list[RunDir]) -> BeyondSection | None:
                     matrices[key] = _matrix(validated(SensitivityMatrixResult, part, path, f"{key}."), src)
             elif method == "gravity-multiposition":
                 gm = validated(GravityMultipositionResult, data, path)
-                for ch, a in gm.accelerometers.items():
+                for ch, face in gm.accelerometers.items():
                     accel_biases[ch] = AccelBias(
-                        channel=ch, method=gm.method, scale_factor=a.scale_factor,
-                        scale_factor_expanded=a.uncertainty.expanded, bias_mg=a.bias_mg,
-                        bias_expanded_mg=a.bias_uncertainty.expanded / gm.gravity * 1e3,
-                        n_positions=a.n_positions, sources=[src])
+                        channel=ch, method=gm.method, scale_factor=face.scale_factor,
+                        scale_factor_expanded=face.uncertainty.expanded, bias_mg=face.bias_mg,
+                        bias_expanded_mg=face.bias_uncertainty.expanded / gm.gravity * 1e3,
+                        n_positions=face.n_positions, sources=[src])
                 matrices["accelerometer (faces)"] = _faces_matrix(gm, src)
             elif method == "earth-multiposition":
                 e = validated(EarthMultipositionResult, data, path)

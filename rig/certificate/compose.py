@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Protocol
 
 from pydantic import BaseModel
 
@@ -51,7 +52,7 @@ from rig.certificate.statements import load_statements, statements, traceability
 from rig.certificate.sweep import sweep_tempcos
 from rig.config import CHANNELS
 from rig.engine.recorder import station_code
-from rig.history import History, HistoryEntry, drift_values
+from rig.history import HistoryEntry, drift_values
 from rig.run_dir import RunDir
 from rig.run_input import non_finite
 
@@ -76,7 +77,15 @@ def issue_date(now: datetime, cert: Certificate) -> str:
     return max(now.date().isoformat(), end)
 
 
-def compose(run_dirs: list[Path] | list[RunDir], *, limits: Limits, limits_path: Path, history: History | None,
+class PreviousCalibrations(Protocol):
+    """What a certificate reads of the calibration history (the run index's, or a laboratory register's)."""
+
+    def previous(self, serial: str, channel: str, before: str) -> HistoryEntry | None:
+        """The latest certified result of ``channel`` whose calibration ended before ``before``."""
+
+
+def compose(run_dirs: list[Path] | list[RunDir], *, limits: Limits, limits_path: Path,
+            history: PreviousCalibrations | None,
             issue: Issue, serial: str | None = None, own_run: Path | None = None,
             provisional: bool = False, lab_path: Path | None = None) -> Certificate:
     """The certificate of one sensor from ``run_dirs`` (all of that sensor).

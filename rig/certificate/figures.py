@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 
 from analysis.psd import PAPER_LOWPASS_HZ  # noqa: E402
-from rig.certificate.model import Certificate, Curve  # noqa: E402
+from rig.certificate.model import Certificate, Curve, TemperatureCurve  # noqa: E402
 from rig.units import RAD_S_TO_DEG_H  # noqa: E402
 
 COLOURS = {"X": "#1f77b4", "Y": "#d62728", "Z": "#2ca02c"}
@@ -122,7 +122,7 @@ def temperature_figure(cert: Certificate, path: Path) -> Path:
     """√PSD at 1 Hz (the fit band nearest 1 Hz) against the temperature, with the linear fit."""
     fig, ag, aa = _panels("gyros: noise at 1 Hz vs temperature", "accelerometers: noise at 1 Hz vs temperature")
     curves = cert.noise.temperature
-    chosen = {}
+    chosen: dict[str, TemperatureCurve] = {}
     for c in curves:
         best = chosen.get(c.channel)
         if best is None or abs(math.log(c.band_centre)) < abs(math.log(best.band_centre)):

@@ -54,7 +54,7 @@ def quantity_name(channel: str, quantity: str) -> str:
 
 def judged(v: NoiseValue, limits: Limits) -> list[tuple[str, ConformityItem]]:
     """Each figure of ``v`` that the limits file limits: its quantity (``arw``, ...) and verdict."""
-    out = []
+    out: list[tuple[str, ConformityItem]] = []
     for lim in limits.noise_limits(v.channel):
         fig: NoiseFigure | None = getattr(v, lim.quantity)
         if fig is None:

@@ -120,7 +120,8 @@ class IndexSync:
                     journal.write("index", write="catch-up", ok=True, message=(
                         f"the run's row and {len(results)} result(s) written from the run directory"))
                 return
-        journal.write("index", write="catch-up", ok=False, message=with_repair(self.behind))
+        journal.write("index", write="catch-up", ok=False,
+                      message=with_repair(self.behind or "the index refused the run's rows"))
 
 
 CATCH_UP = "written again from the run directory at the end of the run"

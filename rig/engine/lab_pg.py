@@ -117,7 +117,7 @@ class LabDatabase:
             applied = []
             for version, name, path in migrations():
                 if current < version <= up_to:
-                    conn.execute(path.read_text())  # type: ignore[arg-type]  # our own files, no parameters
+                    conn.execute(path.read_text())  # our own files, no parameters
                     conn.execute("INSERT INTO schema_version (version, name) VALUES (%s, %s)", (version, name))
                     applied.append(version)
         return applied
@@ -198,7 +198,7 @@ class LabRunStore(LabDatabase):
 
     def _select(self, sql: str, params: tuple[Any, ...] = ()) -> list[dict[str, Any]]:
         with self.connect() as conn:
-            cur = conn.execute(sql, params)  # type: ignore[arg-type]  # our own statements
+            cur = conn.execute(sql, params)  # our own statements
             return [_row(cur, r) for r in cur.fetchall()]
 
     def run(self, run_id: str) -> dict[str, Any] | None:

@@ -19,10 +19,13 @@ from rig.config import RigConfig, SensorInventory, SensorSpec
 class SimulatedInstruments(Protocol):
     """The simulators that stand in for a simulated rig's instruments, with the world they share."""
 
-    urls: dict[str, str]  # simulator role ('table', 'temperature', ...) -> the URL its driver opens
     world: Any
 
-    async def start(self) -> None:
+    @property
+    def urls(self) -> dict[str, str]:
+        """Instrument name -> the URL its driver opens."""
+
+    async def start(self) -> object:
         """Start serving (in this process on virtual time, else on loopback TCP)."""
 
     async def stop(self) -> None:

@@ -274,7 +274,7 @@ async def _start_locked(
     clock: Clock,
     runs_dir: Path,
     operator: Operator,
-    speed: float,
+    speed: float | None,
     observers: Sequence[RunObserver],
     on_started: Callable[[str, Path], None] | None,
     on_engine: Callable[[Engine], None] | None,

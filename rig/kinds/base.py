@@ -69,10 +69,13 @@ class Planned:
 class PlanStep(Protocol):
     """What a planner sees of the resolver for one instrument step."""
 
-    rig: RigConfig
     instrument: str
     config: InstrumentConfig
     state: InstrumentState | None  # the instrument's expected state before the step; the planner updates it
+
+    @property
+    def rig(self) -> RigConfig:
+        """The rig file the plan is made for."""
 
     def error(self, message: str, *at: str | int) -> None:
         """Report a problem at the step's arguments (``at``: a key below them, e.g. ``'setpoint'``)."""
