@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import asyncio
-import types
 
-from rig.engine.engine import Engine
+from rig.engine.teardown import stop_tasks
 
 
 def test_stop_tasks_gives_up_on_a_task_that_ignores_cancel():
     problems: list[str] = []
-    fake = types.SimpleNamespace()
 
     async def stubborn() -> None:
         try:
@@ -26,7 +24,7 @@ def test_stop_tasks_gives_up_on_a_task_that_ignores_cancel():
         a = asyncio.create_task(stubborn(), name="stubborn")
         b = asyncio.create_task(polite(), name="polite")
         await asyncio.sleep(0)
-        problems.extend(await Engine._stop_tasks(fake, [a, b], timeout=0.2))
+        problems.extend(await stop_tasks([a, b], timeout=0.2))
         assert b.cancelled() and not a.done()
         a.cancel()
 

@@ -37,6 +37,7 @@ from rig.kinds.base import (
     SafeState,
 )
 from rig.kinds.registry import KINDS, registered
+from rig.kinds.settle import ReadBack
 from rig.procedure import load_plan
 from rig.sessions import start_run
 from rig.yaml_source import DiagnosticError
@@ -101,9 +102,9 @@ class FakeChamber:
         self.calls.append("close")
 
 
-async def chamber_safe(drv: FakeChamber, clock: Clock) -> str | None:
+async def chamber_safe(drv: FakeChamber, clock: Clock) -> ReadBack:
     await drv.hold_ambient()
-    return None
+    return ReadBack(True, reading="holding ambient")
 
 
 CHAMBER = Kind(

@@ -1,10 +1,18 @@
 """The engine's control loop: executes a Plan on the rig, action by action, journalling everything.
 
-Background tasks (rig/engine/watchers.py) run for the whole plan: the recorder, the readings and
-the interlocks. Actions only wait through ``sleep``/``_checkpoint``, so a pause, an abort or an
-interlock takes effect within a second of clock time. Whatever ends the run (completion, abort,
-Ctrl-C, an error), ``run`` brings the rig to a safe state (rig/engine/teardown.py): every heater
-off, every table stopped, buffered samples written, journal closed.
+The engine is one state and its collaborators. The run's mutable state is one object
+(:class:`~rig.engine.engine_state.EngineState`); the collaborators each hold it and the ports they
+need: the run control (pause, continue, abort: :mod:`rig.engine.run_control`), the watchers (the
+recorder, the readings and the interlocks, for the whole plan: :mod:`rig.engine.watchers`), the safe
+states (the one path to a safe state, read back: :mod:`rig.engine.safe_state`), the teardown
+(:mod:`rig.engine.teardown`) and, on resume, the restorer (:mod:`rig.engine.resume`). What each
+instrument action does is in its kind's module (rig/kinds/), which sees the engine as a
+:class:`~rig.kinds.ports.RunContext`.
+
+Actions only wait through ``sleep``/``_checkpoint``, so a pause, an abort or an interlock takes
+effect within a second of clock time. Whatever ends the run (completion, abort, Ctrl-C, an error),
+``run`` brings the rig to a safe state: every heater off, every table stopped, each read back,
+buffered samples written, journal closed.
 """
 
 from __future__ import annotations
@@ -19,14 +27,16 @@ from drivers.base import InstrumentError
 from drivers.clock import Clock
 from drivers.virtual_time import VirtualTimeLoop, offload
 from rig.config import RigConfig, SensorSpec
-from rig.engine import interlocks
-from rig.engine.errors import EngineError, RunAborted, RunFailed
+from rig.engine.engine_state import EngineState
+from rig.engine.errors import EngineError, RunAborted
 from rig.engine.instruments import RigConnection
 from rig.engine.journal import Journal
 from rig.engine.operator import Operator
 from rig.engine.recorder import Recorder, station_code
-from rig.engine.resume import Resume
+from rig.engine.resume import Restorer
+from rig.engine.run_control import RunControl
 from rig.engine.run_progress import Progress
+from rig.engine.safe_state import SafeStates
 from rig.engine.storage import Storage, StorageFailure
 from rig.engine.teardown import Teardown
 from rig.engine.watchers import Watchers
@@ -39,12 +49,12 @@ __all__ = ["AnalysisRunner", "Engine", "EngineError", "Progress", "RunAborted"]
 AnalysisRunner = Callable[[Action, Path], dict[str, Any]]
 
 
-class Engine(Watchers, Teardown, Resume):
+class Engine:
     """Runs one plan; construct, then ``await run()``.
 
-    The control loop is here; the background tasks are in :mod:`rig.engine.watchers`, the
-    teardown in :mod:`rig.engine.teardown`, restoring the rig on resume in :mod:`rig.engine.resume`,
-    and what each instrument action does in its kind's module (rig/kinds/).
+    ``state`` is the run's state; ``control``, ``watchers``, ``safe``, ``teardown`` and ``restorer``
+    its collaborators. The attributes the callers read (``status``, ``error``, ``aborted_by``,
+    ``completed_index``, ``paused``, ``safe_summary``) are views of the state.
     """
 
     #: clock seconds between progress reports while a step waits; on uncapped virtual time a
@@ -73,11 +83,6 @@ class Engine(Watchers, Teardown, Resume):
         self.plan, self.rig, self.conn, self.clock = plan, rig, conn, clock
         self.run_dir, self.journal, self.operator, self.sensor = run_dir, journal, operator, sensor
         self.analysis = analysis
-        self.start_after = start_after
-        # a resumed run: the segments it opens again once the rig is restored, and the quiet time it
-        # records inside them before it goes on (rig.engine.resume_point)
-        self.reopen, self.lead_in = list(reopen), lead_in
-        self.unattended = unattended
         self.recorder: Recorder | None = None
         if conn.imu is not None:
             self.recorder = Recorder(
@@ -87,22 +92,22 @@ class Engine(Watchers, Teardown, Resume):
                 sample_rate=getattr(conn.imu, "sample_rate", 100.0), chunk_s=rig.recording.chunk,
                 fsync=rig.recording.fsync, storage=storage, tail_s=rig.recording.tail,
             )
-        self.conditions = interlocks.Conditions(now=clock.now())
-        self._sight = interlocks.ReadingWatch(rig.recording.reading_interval)
-        self._running = asyncio.Event()
-        self._running.set()
-        self._control = asyncio.Event()  # set by a pause or abort request: wakes a waiting step
+        self.state = EngineState.begin(clock.now(), reading_interval=rig.recording.reading_interval,
+                                       start_after=start_after)
+        self.control = RunControl(self.state, journal)
+        self.safe = SafeStates(self.state, conn, clock, journal)
+        self.watchers = Watchers(self.state, rig=rig, run_dir=run_dir, clock=clock, conn=conn, journal=journal,
+                                 recorder=self.recorder, control=self.control, safe=self.safe, unattended=unattended)
+        self.teardown = Teardown(self.state, journal, self.recorder, self.safe)
+        # a resumed run: the segments it opens again once the rig is restored, and the quiet time it
+        # records inside them before it goes on (rig.engine.resume_point)
+        self.restorer = Restorer(self.state, plan=plan, conn=conn, journal=journal, clock=clock, ctx=self,
+                                 execute=self._execute, start_after=start_after, reopen=list(reopen),
+                                 lead_in=lead_in)
+        self.start_after = start_after
         loop = asyncio.get_running_loop()
         uncapped = isinstance(loop, VirtualTimeLoop) and loop.speed is None
         self._progress_interval = self.PROGRESS_INTERVAL_UNCAPPED if uncapped else self.PROGRESS_INTERVAL
-        self._abort_reason: str | None = None
-        self._failure: str | None = None  # the disk refused the run's data: the run ends 'failed'
-        self.aborted_by: str | None = None  # who ended the run early: 'operator' or 'interlock'
-        self._aborted = asyncio.Event()  # wakes a prompt waiting for its answer
-        self._active_trips: set[str] = set()
-        self._lost: dict[str, str] = {}
-        self._tasks: list[asyncio.Task[None]] = []
-        self._t_start = clock.now()
         # machine seconds left after each step, summed once: a report must cost O(1) on a 100 000-step plan
         self._left_after: dict[int, float] = {}  # action index -> machine seconds after it
         left = 0.0
@@ -110,144 +115,159 @@ class Engine(Watchers, Teardown, Resume):
             self._left_after[a.index] = left
             left += a.duration
         self._planned = left
-        self._operator_s = 0.0
-        self._current: Action | None = None
-        self._action_started = self._t_start
-        self.status = "running"
-        self.completed_index = start_after
-        self._unsafe: dict[str, str] = {}  # instrument -> its safe state that could not be confirmed
-        self._confirmed: list[tuple[str, str]] = []  # (instrument, action) confirmed at the teardown
-        self._retries: dict[str, asyncio.Task[None]] = {}  # instrument -> retrying its safe state
-        self.temperatures: dict[str, tuple[str, float]] = {}  # instrument -> (role, latest degC)
-        self._ended_as = ("running", "")  # status and error of the procedure, before 'unsafe'
-        self.error = ""
-        self.storage = storage
         if storage is not None:
-            storage.on_failure(self._storage_failed)
+            storage.on_failure(self.control.storage_failed)
+
+    # ------------------------------------------------------------------ the state, as callers read it
+    @property
+    def status(self) -> str:
+        """running, then completed, aborted, failed or unsafe (safe state unconfirmed)."""
+        return self.state.status
+
+    @property
+    def error(self) -> str:
+        """Why the run did not complete ('' while running or when it completed)."""
+        return self.state.error
+
+    @property
+    def aborted_by(self) -> str | None:
+        """Who ended the run early: 'operator', 'interlock' or 'storage'; None otherwise."""
+        return self.state.aborted_by
+
+    @property
+    def completed_index(self) -> int:
+        """The last action done."""
+        return self.state.completed_index
+
+    @property
+    def lost(self) -> dict[str, str]:
+        """The instruments lost (name -> why) until they answer again."""
+        return self.state.lost
+
+    @property
+    def _lost(self) -> dict[str, str]:
+        # the name the TUI's bridge reads (rig/tui/bridge.py); kept until it reads ``lost``
+        return self.state.lost
+
+    @property
+    def safe_summary(self) -> str:
+        """How the rig was left, for the operator: what was confirmed by read-back, and what was not."""
+        return self.safe.summary
+
+    async def finish_retrying(self, grace: float) -> str:
+        """Give unconfirmed safe states (heaters off) up to ``grace`` more clock seconds of retries, then
+        stop them; returns the status (the procedure's own again when every one was confirmed).
+
+        Called as the run closes, while the links are still open."""
+        return await self.safe.finish_retrying(grace)
 
     # ------------------------------------------------------------------ control
     def request_pause(self, reason: str = "operator") -> None:
         """Hold the procedure at the next checkpoint (the recorder keeps recording)."""
-        if self._running.is_set():
-            self._running.clear()
-            self._control.set()
-            self.journal.write("pause", reason=reason)
+        self.control.request_pause(reason)
 
     def request_resume(self) -> None:
         """Continue after a pause."""
-        if not self._running.is_set():
-            self.journal.write("continue")
-            self._running.set()
+        self.control.request_resume()
 
     def request_abort(self, reason: str = "operator", *, by: str = "operator") -> None:
-        """Stop the run at the next checkpoint and bring the rig to a safe state.
-
-        ``by`` is who asked (``operator`` or ``interlock``): the exit status tells them apart.
-        """
-        if self._abort_reason is None:
-            self._abort_reason = reason
-            self.aborted_by = by
-            self._aborted.set()
-            self._running.set()
-            self._control.set()
-
-    def _storage_failed(self, message: str) -> None:
-        """The disk refused a write (journal or archive): end the run at the next checkpoint, 'failed'.
-
-        Nothing taken is lost (the journal and the recorder keep it), and the teardown's safe state
-        does not depend on the disk."""
-        if self._failure is None:
-            self._failure = message
-            self.request_abort(message, by="storage")
-            self._control.set()  # wakes a waiting step even when an abort was already on its way
+        """Stop the run at the next checkpoint and bring the rig to a safe state (``by``: who asked)."""
+        self.control.request_abort(reason, by=by)
 
     @property
     def paused(self) -> bool:
         """True while held."""
-        return not self._running.is_set()
+        return self.state.paused
 
     async def _checkpoint(self) -> None:
-        self._raise_if_ending()
-        if not self._running.is_set():
+        self.control.raise_if_ending()
+        s = self.state
+        if not s.running.is_set():
             self._report("paused")
             t0 = self.clock.now()
-            await self._running.wait()
-            self._operator_s += self.clock.now() - t0
-            self._raise_if_ending()
-
-    def _raise_if_ending(self) -> None:
-        if self._failure is not None:
-            raise RunFailed(self._failure)
-        if self._abort_reason is not None:
-            raise RunAborted(self._abort_reason)
+            await s.running.wait()
+            s.operator_s += self.clock.now() - t0
+            self.control.raise_if_ending()
 
     async def sleep(self, seconds: float) -> None:
         """Wait ``seconds`` of clock time; a pause or an abort takes effect at once."""
-        # Wakes at once for a pause or an abort (they set ``_control``), else at each progress
+        # Wakes at once for a pause or an abort (they set ``control``), else at each progress
         # interval to report: no polling.
         end = self.clock.now() + seconds
+        control = self.state.control
         while True:
             await self._checkpoint()
             left = end - self.clock.now()
             if left <= 0:
                 return
-            self._control.clear()
+            control.clear()
             with contextlib.suppress(TimeoutError):
                 async with asyncio.timeout(min(self._progress_interval, left)):
-                    await self._control.wait()
+                    await control.wait()
             self._report("running")
 
     def _report(self, status: str, note: str = "") -> None:
         # progress goes to the journal's observers (rig.engine.observer); none listening, none built
-        if not self.journal.observed or self._current is None:
+        s = self.state
+        if not self.journal.observed or s.current is None:
             return
         now = self.clock.now()
-        in_action = now - self._action_started
-        eta = max(0.0, self._current.duration - in_action) + self._left_after[self._current.index]
-        self.journal.progress(Progress(self._current.index, self.plan.last_index, self._current,
-                                       now - self._t_start, eta, status, note, self._planned, self._operator_s))
+        in_action = now - s.action_started
+        eta = max(0.0, s.current.duration - in_action) + self._left_after[s.current.index]
+        self.journal.progress(Progress(s.current.index, self.plan.last_index, s.current, now - s.started, eta,
+                                       status, note, self._planned, s.operator_s))
+
+    # ------------------------------------------------------------------ the watchers, for the kinds
+    async def read_temperatures(self) -> None:
+        """Read every instrument whose kind reads a temperature (controllers, thermometers), once."""
+        await self.watchers.read_temperatures()
+
+    def temperatures_for(self, instrument: str) -> list[float]:
+        """The latest readings that judge ``instrument``'s chamber: its own and every thermometer's."""
+        return self.watchers.temperatures_for(instrument)
 
     # ------------------------------------------------------------------ the run
     async def run(self) -> str:
         """Execute the plan; returns 'completed', 'aborted', 'failed', or 'unsafe' (safe state unconfirmed)."""
-        self._start_background()
+        s = self.state
+        self.watchers.start()
         try:
             if self.start_after:
-                await self._restore_state()
-            await self._reenter()
+                await self.restorer.restore_state()
+            await self.restorer.reenter()
             for action in self.plan.actions:
                 if action.index <= self.start_after:
                     continue
                 await self._checkpoint()
-                self._current = action
-                self._action_started = self.clock.now()
+                s.current = action
+                s.action_started = self.clock.now()
                 self.journal.write("action_start", index=action.index, kind=action.kind, source=action.source,
                                    description=action.description)
                 self._report("running")
                 await self._execute(action)
                 self.journal.write("action_end", index=action.index, kind=action.kind)
-                self.completed_index = action.index
+                s.completed_index = action.index
             if self.recorder is not None:
                 await self._data_until(self.clock.now())  # frames of the last seconds may still be on their way
             # an abort requested during the last step (an interlock trip while it analysed) still ends the run
             await self._checkpoint()
-            self.status = "completed"
+            s.status = "completed"
         except (RunAborted, asyncio.CancelledError) as exc:
-            self.status = "aborted"
+            s.status = "aborted"
             reason = str(exc) if isinstance(exc, RunAborted) else "interrupted (Ctrl-C)"
-            if self.aborted_by is None:
-                self.aborted_by = "operator"
-            self.error = reason
-            self.journal.write("abort", reason=reason, by=self.aborted_by,
-                               index=self._current.index if self._current else None)
+            if s.aborted_by is None:
+                s.aborted_by = "operator"
+            s.error = reason
+            self.journal.write("abort", reason=reason, by=s.aborted_by,
+                               index=s.current.index if s.current else None)
         except Exception as exc:  # noqa: BLE001 - any failure ends the run safely and is journalled
-            self.status = "failed"
-            self.journal.write("error", message=str(exc), index=self._current.index if self._current else None,
-                               source=self._current.source if self._current else None)
-            self.error = str(exc)
+            s.status = "failed"
+            self.journal.write("error", message=str(exc), index=s.current.index if s.current else None,
+                               source=s.current.source if s.current else None)
+            s.error = str(exc)
         finally:
-            await asyncio.shield(self._teardown())
-        return self.status
+            await asyncio.shield(self.teardown.run())
+        return s.status
 
     # ------------------------------------------------------------------ actions
     async def call(self, instrument: str, method: str, *args: Any) -> Any:
@@ -318,7 +338,7 @@ class Engine(Watchers, Teardown, Resume):
     async def _ask(self, message: str, choices: list[str]) -> str:
         # an abort (interlock, SIGTERM) must not wait for the operator to come back to the keyboard
         ask = asyncio.ensure_future(self.operator.ask(message, choices))
-        aborted = asyncio.ensure_future(self._aborted.wait())
+        aborted = asyncio.ensure_future(self.state.aborted.wait())
         t0 = self.clock.now()
         try:
             await asyncio.wait([ask, aborted], return_when=asyncio.FIRST_COMPLETED)
@@ -326,7 +346,7 @@ class Engine(Watchers, Teardown, Resume):
             aborted.cancel()
             if not ask.done():
                 ask.cancel()
-            self._operator_s += self.clock.now() - t0
+            self.state.operator_s += self.clock.now() - t0
         if not ask.done() or ask.cancelled():
             await self._checkpoint()
         return ask.result()

@@ -349,12 +349,14 @@ class InterlockSighted(JournalEvent):
 
 
 class SafeState(JournalEvent):
-    """An instrument was brought to its safe state (``confirmed``: read back)."""
+    """An instrument's safe command, read back: ``confirmed`` (None: a trip of an earlier version) or not."""
 
     event: Literal["safe_state"] = "safe_state"
     instrument: str
     action: str
     confirmed: bool | None = None
+    read_back: str | None = None  # what the read-back showed ('stopped, output 0 %'); absent: nothing read
+    problem: str | None = None  # why it is not confirmed (a read-back that failed, with its reason)
     reason: str | None = None  # the interlock that asked for it
     retry: int | None = None  # the retry that confirmed it
 
@@ -393,7 +395,6 @@ class IndexWrite(JournalEvent):
 
 class UnknownEvent(JournalEvent):
     """A line of an event type this version does not know (another version wrote it): kept, not used."""
-
 
 
 #: the one list of event types; a new event is a model above and a line here

@@ -9,6 +9,7 @@ interrupted opened again, so no movement of the restore lies inside a window the
 
 from __future__ import annotations
 
+from collections.abc import Awaitable, Callable
 from typing import TYPE_CHECKING, Any
 
 from rig.kinds.base import InstrumentState
@@ -17,26 +18,29 @@ from rig.procedure.plan import PromptArgs
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
+    from rig.engine.engine_state import EngineState
     from rig.engine.instruments import RigConnection
     from rig.engine.journal import Journal
+    from rig.kinds.ports import RunContext
     from rig.procedure.plan import Action, Plan
 
 
-class Resume:
-    """Restoring the rig on resume (a part of :class:`rig.engine.engine.Engine`)."""
+class Restorer:
+    """Brings the rig back, on resume, to the state the plan had reached after action ``start_after``.
 
-    plan: Plan
-    clock: Clock
-    conn: RigConnection
-    journal: Journal
-    start_after: int
-    reopen: list[str]
-    lead_in: float
-    _current: Action | None
-    _action_started: float
-    # and the control loop's call, read_temperatures, temperatures_for, sleep, _execute
+    ``ctx`` is what the kinds' restore steps use of the engine, ``execute`` runs a plan action (a
+    soak done again); ``reopen`` and ``lead_in`` are the segments opened again and the quiet time
+    recorded inside them (:mod:`rig.engine.resume_point`).
+    """
 
-    async def _restore_state(self) -> None:
+    def __init__(self, state: EngineState, *, plan: Plan, conn: RigConnection, journal: Journal, clock: Clock,
+                 ctx: RunContext, execute: Callable[[Action], Awaitable[None]], start_after: int,
+                 reopen: list[str], lead_in: float) -> None:
+        self.state, self.plan, self.conn, self.journal, self.clock = state, plan, conn, journal, clock
+        self.ctx, self.execute = ctx, execute
+        self.start_after, self.reopen, self.lead_in = start_after, reopen, lead_in
+
+    async def restore_state(self) -> None:
         """Bring the rig back to the state the plan had reached, with the steps' resume rules.
 
         Each instrument goes back to the state the planner recorded after the last step done
@@ -53,7 +57,7 @@ class Resume:
         for name, state in states.items():
             kind = KINDS.get(self.conn.kinds.get(name, ""))
             if kind is not None and kind.restore is not None and name in self.conn.drivers:
-                await kind.restore(self, name, state)
+                await kind.restore(self.ctx, name, state)
         if mount is not None:
             # the sensor is where the operator last set it: a simulated rig starts with its own default
             self.conn.declare_setup(mount.model_dump())
@@ -63,21 +67,21 @@ class Resume:
         kind = KINDS.get(self.conn.kinds.get(soak.instrument, ""))
         if kind is None or kind.resoak_needed is None:
             return
-        off_band = await kind.resoak_needed(self, soak.instrument, states[soak.instrument], soak)
+        off_band = await kind.resoak_needed(self.ctx, soak.instrument, states[soak.instrument], soak)
         if off_band is not None:
             temps, setpoint = off_band
             self.journal.write("resoak", index=soak.index, temperatures=temps, setpoint=setpoint)
-            self._current = soak
-            self._action_started = self.clock.now()
-            await self._execute(soak)
+            self.state.current = soak
+            self.state.action_started = self.clock.now()
+            await self.execute(soak)
 
-    async def _reenter(self) -> None:
+    async def reenter(self) -> None:
         """Open again the segments the crash interrupted, and record at rest inside them what the plan
         records before the step that comes next (its flat before the movement)."""
         for label in self.reopen:
             self.journal.write("segment_start", label=label, reopened=True)
         if self.lead_in > 0:
-            await self.sleep(self.lead_in)
+            await self.ctx.sleep(self.lead_in)
 
 
 def expected_states(done: list[Action]) -> dict[str, InstrumentState]:

@@ -18,38 +18,42 @@ from rig.kinds.registry import KINDS
 if TYPE_CHECKING:
     from drivers.clock import Clock
     from rig.config import RigConfig
+    from rig.engine.engine_state import EngineState
     from rig.engine.instruments import RigConnection
     from rig.engine.journal import Journal
     from rig.engine.recorder import Recorder
+    from rig.engine.run_control import RunControl
+    from rig.engine.safe_state import SafeStates
 
 
 class Watchers:
-    """The engine's background tasks (a part of :class:`rig.engine.engine.Engine`, whose state it shares)."""
+    """The run's background tasks: they write what they see into the run's state, ask the run control
+    to pause or abort, and bring the rig to its safe state on a trip through the safe states."""
 
-    rig: RigConfig
-    run_dir: Path
-    clock: Clock
-    conn: RigConnection
-    journal: Journal
-    recorder: Recorder | None
-    conditions: interlocks.Conditions
-    unattended: bool
-    temperatures: dict[str, tuple[str, float]]
-    _tasks: list[asyncio.Task[None]]
-    _lost: dict[str, str]
-    _active_trips: set[str]
-    _abort_reason: str | None
-    _sight: interlocks.ReadingWatch
-    # and the control loop's paused, request_pause, request_resume, request_abort
+    #: clock seconds between looks at the free disk space (a statvfs call; the disk fills in hours)
+    DISK_CHECK_S = 10.0
 
-    def _start_background(self) -> None:
+    def __init__(self, state: EngineState, *, rig: RigConfig, run_dir: Path, clock: Clock, conn: RigConnection,
+                 journal: Journal, recorder: Recorder | None, control: RunControl, safe: SafeStates,
+                 unattended: bool) -> None:
+        self.state, self.rig, self.run_dir, self.clock, self.conn = state, rig, run_dir, clock, conn
+        self.journal, self.recorder, self.control, self.safe = journal, recorder, control, safe
+        self.unattended = unattended
+
+    @property
+    def conditions(self) -> interlocks.Conditions:
+        """The latest readings the interlocks judge (in the run's state)."""
+        return self.state.conditions
+
+    def start(self) -> None:
+        """Start the recorder, the readings and the interlocks (their tasks go into the run's state)."""
         if self.recorder is not None and self.conn.imu is not None:
             self.conditions.imu_expected = True
             self.conditions.last_imu_frame = self.clock.now()
-            self._tasks.append(asyncio.create_task(self._record_loop(), name="recorder"))
-        self._sight.start([name for name, *_ in self._temperature_instruments()], self.clock.now())
-        self._tasks.append(asyncio.create_task(self._readings_loop(), name="readings"))
-        self._tasks.append(asyncio.create_task(self._interlock_loop(), name="interlocks"))
+            self.state.tasks.append(asyncio.create_task(self._record_loop(), name="recorder"))
+        self.state.sight.start([name for name, *_ in self._temperature_instruments()], self.clock.now())
+        self.state.tasks.append(asyncio.create_task(self._readings_loop(), name="readings"))
+        self.state.tasks.append(asyncio.create_task(self._interlock_loop(), name="interlocks"))
 
     async def _record_loop(self) -> None:
         assert self.recorder is not None and self.conn.imu is not None
@@ -115,9 +119,9 @@ class Watchers:
         value = await self._reading(name, lambda: read(drv))
         if value is None:
             return
-        self.temperatures[name] = (role, value)
-        controllers = [v for r, v in self.temperatures.values() if r == "controller"]
-        thermometers = [v for r, v in self.temperatures.values() if r == "thermometer"]
+        self.state.temperatures[name] = (role, value)
+        controllers = [v for r, v in self.state.temperatures.values() if r == "controller"]
+        thermometers = [v for r, v in self.state.temperatures.values() if r == "thermometer"]
         if controllers:
             self.conditions.controller_c = max(controllers)
         if thermometers:
@@ -130,8 +134,8 @@ class Watchers:
 
     def temperatures_for(self, instrument: str) -> list[float]:
         """The latest readings that judge ``instrument``'s chamber: its own and every thermometer's."""
-        own = [v for n, (_, v) in self.temperatures.items() if n == instrument]
-        return own + [v for n, (r, v) in self.temperatures.items() if r == "thermometer" and n != instrument]
+        own = [v for n, (_, v) in self.state.temperatures.items() if n == instrument]
+        return own + [v for n, (r, v) in self.state.temperatures.items() if r == "thermometer" and n != instrument]
 
     async def _reading(self, name: str, read: Callable[[], Awaitable[Any]]) -> float | None:
         """One temperature reading into the journal (°C), or None with the failure handled."""
@@ -146,21 +150,18 @@ class Watchers:
         celsius = float(getattr(value, "celsius", value))
         self._mark_alive(name)
         self.journal.write("reading", instrument=name, quantity="temperature", value=celsius, unit="degC")
-        if (blind_s := self._sight.read(name, self.clock.now())) is not None:
+        if (blind_s := self.state.sight.read(name, self.clock.now())) is not None:
             self.journal.write("interlock_sighted", instrument=name, blind_s=blind_s)
         return celsius
 
     def _mark_lost(self, role: str, exc: Exception) -> None:
         # an instrument counts as lost until it answers again; the interlock clears with it
-        self._lost[role] = str(exc)
-        self.conditions.lost_instrument = next(iter(self._lost.values()))
+        self.state.lost[role] = str(exc)
+        self.conditions.lost_instrument = next(iter(self.state.lost.values()))
 
     def _mark_alive(self, role: str) -> None:
-        if self._lost.pop(role, None) is not None:
-            self.conditions.lost_instrument = next(iter(self._lost.values()), None)
-
-    #: clock seconds between looks at the free disk space (a statvfs call; the disk fills in hours)
-    DISK_CHECK_S = 10.0
+        if self.state.lost.pop(role, None) is not None:
+            self.conditions.lost_instrument = next(iter(self.state.lost.values()), None)
 
     async def _interlock_loop(self) -> None:
         next_disk_check = self.clock.now()
@@ -176,20 +177,21 @@ class Watchers:
             trips = interlocks.check(self.rig.safety, self.conditions)
             names = {t.name for t in trips}
             for trip in trips:
-                if trip.name not in self._active_trips:
-                    self._active_trips.add(trip.name)
+                if trip.name not in self.state.active_trips:
+                    self.state.active_trips.add(trip.name)
                     await self._trip(trip)
-            cleared = self._active_trips - names
+            cleared = self.state.active_trips - names
             for name in cleared:
-                self._active_trips.discard(name)
+                self.state.active_trips.discard(name)
                 self.journal.write("interlock_clear", name=name)
-            if cleared and self.paused and not self._active_trips and self.unattended and self._abort_reason is None:
-                self.request_resume()
+            held = self.control.paused and self.state.abort_reason is None
+            if cleared and held and not self.state.active_trips and self.unattended:
+                self.control.request_resume()
 
     def _note_blind(self) -> None:
         """Journal each temperature the interlocks have gone without (a link outage the driver's
         back-off bridges raises nothing, yet nothing judges the chamber meanwhile)."""
-        overdue = self._sight.overdue(self.conditions.now)
+        overdue = self.state.sight.overdue(self.conditions.now)
         if not overdue:
             return
         roles = {role for _, _, role, _ in self._temperature_instruments()}
@@ -199,18 +201,11 @@ class Watchers:
             self.journal.write("interlock_blind", instrument=name, interlocks=judging, since=since)
 
     async def _trip(self, trip: interlocks.Trip) -> None:
+        # the instruments that go safe on this interlock (the heaters on over-temperature) take the
+        # teardown's path, read back, before the run is held or ended
         self.journal.write("interlock", name=trip.name, message=trip.message, reaction=trip.reaction)
-        if trip.name == "over_temperature":
-            for kind in KINDS.values():  # every heater of the rig, not the first one found
-                if kind.on_over_temperature is None:
-                    continue
-                for name, drv in self.conn.instances(kind.name):
-                    try:
-                        await kind.on_over_temperature(drv)
-                        self.journal.write("safe_state", instrument=name, action="heater_off", reason=trip.name)
-                    except InstrumentError as exc:
-                        self.journal.write("error", message=f"heater off failed: {exc}")
+        await self.safe.bring_all(trip=trip.name)
         if trip.reaction == "abort":
-            self.request_abort(f"interlock {trip.name}: {trip.message}", by="interlock")
+            self.control.request_abort(f"interlock {trip.name}: {trip.message}", by="interlock")
         else:
-            self.request_pause(f"interlock {trip.name}: {trip.message}")
+            self.control.request_pause(f"interlock {trip.name}: {trip.message}")

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict
 
 from rig.config import InstrumentConfig, RigConfig
 from rig.kinds.ports import Action, RunContext
+from rig.kinds.settle import ReadBack
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
@@ -97,8 +98,9 @@ class SafeState:
 
     action: str  # journalled, e.g. 'heater_off'
     unknown: str  # the message when it cannot be confirmed
-    confirm: Callable[[Any, Clock], Awaitable[str | None]]  # None = confirmed, else what stands in the way
+    confirm: Callable[[Any, Clock], Awaitable[ReadBack]]  # send the safe command, then read the state back
     keep_trying: bool = False  # retried until the run closes its links when unconfirmed
+    trips: tuple[str, ...] = ()  # the interlocks that bring it to its safe state at once (not only at the end)
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,6 @@ class Kind:
     safe_state: SafeState | None = None
     # a temperature it reads all through the run: ('controller' | 'thermometer', driver -> reading)
     temperature: tuple[str, Callable[[Any], Awaitable[Any]]] | None = None
-    on_over_temperature: Callable[[Any], Awaitable[None]] | None = None  # what it does when that interlock trips
 
 
 def serial_settings(cfg: InstrumentConfig) -> SerialSettings:

@@ -2,13 +2,15 @@
 
 A command that was sent is not a heater that is off: the write can be lost with the link, and a
 controller can ignore it. Each kind's ``safe_state()`` sends its safe command and then reads the
-state back with :func:`settled`; the engine's retry of an unconfirmed safe state is
-:mod:`rig.engine.safe_state`.
+state back with :func:`settled`, and tells what it read (:class:`ReadBack`); the engine's one path to
+a safe state (teardown and interlock trips alike), which journals it, is :mod:`rig.engine.safe_state`.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
@@ -20,8 +22,28 @@ POLL_S = 0.5
 MIN_READS = 3
 
 
-async def settled(clock: Clock, read: Any) -> str | None:
-    """Poll ``read()`` (None = confirmed, else what it read) for up to :data:`SETTLE_S` clock seconds.
+@dataclass(frozen=True)
+class ReadBack:
+    """What reading a safe state back showed.
+
+    ``confirmed``: the instrument shows the safe state. ``reading``: what was read back (``stopped,
+    output 0 %``), None when nothing could be read; ``failure``: why the command or the read failed.
+    """
+
+    confirmed: bool
+    reading: str | None = None
+    failure: str | None = None
+
+    @property
+    def problem(self) -> str | None:
+        """What stands in the way of the safe state, for the operator; None when confirmed."""
+        if self.confirmed:
+            return None
+        return self.failure or f"read back {self.reading}"
+
+
+async def settled(clock: Clock, read: Callable[[], Awaitable[ReadBack]]) -> ReadBack:
+    """Poll ``read()`` until it confirms, for up to :data:`SETTLE_S` clock seconds; the last read.
 
     At least :data:`MIN_READS` reads: one round trip can outlast the window (a slow link), and the
     first read after the command may still show the state before it (the controller updates on its
@@ -30,8 +52,8 @@ async def settled(clock: Clock, read: Any) -> str | None:
     deadline = clock.now() + SETTLE_S
     reads = 0
     while True:
-        problem = await read()
+        back = await read()
         reads += 1
-        if problem is None or (clock.now() >= deadline and reads >= MIN_READS):
-            return problem
+        if back.confirmed or (clock.now() >= deadline and reads >= MIN_READS):
+            return back
         await clock.sleep(POLL_S)

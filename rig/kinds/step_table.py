@@ -23,7 +23,7 @@ from rig.kinds.base import (
     SafeState,
     serial_settings,
 )
-from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
+from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, ReadBack, settled
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
@@ -197,24 +197,25 @@ def legacy_state(before: TableState | None, action: str, args: PlannedArgs) -> T
 
 
 # ----------------------------------------------------------------------------- safe state
-async def safe_state(table: Any, clock: Clock) -> str | None:
-    """Stop the table and read it back idle; None when confirmed, else what stands in the way."""
+async def safe_state(table: Any, clock: Clock) -> ReadBack:
+    """Stop the table and read it back idle."""
     import asyncio
 
     try:
         async with asyncio.timeout(COMMAND_TIMEOUT_S):
             await table.stop()
     except Exception as exc:  # noqa: BLE001
-        return f"table stop failed: {exc}"
+        return ReadBack(False, failure=f"table stop failed: {exc}")
 
-    async def read() -> str | None:
-        return "read back busy (still moving)" if await table.is_busy() else None
+    async def read() -> ReadBack:
+        busy = await table.is_busy()
+        return ReadBack(not busy, reading="busy (still moving)" if busy else "idle")
 
     try:
         async with asyncio.timeout(SETTLE_S + MIN_READS * COMMAND_TIMEOUT_S):
             return await settled(clock, read)
     except Exception as exc:  # noqa: BLE001
-        return f"table stop sent, but its state could not be read back: {exc}"
+        return ReadBack(False, failure=f"table stop sent, but its state could not be read back: {exc}")
 
 
 # ----------------------------------------------------------------------------- wiring

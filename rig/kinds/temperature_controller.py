@@ -35,7 +35,7 @@ from rig.kinds.base import (
     serial_settings,
 )
 from rig.kinds.errors import EngineError
-from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, settled
+from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, ReadBack, settled
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
@@ -212,7 +212,7 @@ def legacy_state(before: ControllerState | None, action: str, args: PlannedArgs)
 
 
 # ----------------------------------------------------------------------------- safe state
-async def safe_state(ctl: Any, clock: Clock) -> str | None:
+async def safe_state(ctl: Any, clock: Clock) -> ReadBack:
     """Switch the heater off and read it back (run register stopped, output 0 %)."""
     import asyncio
 
@@ -220,9 +220,9 @@ async def safe_state(ctl: Any, clock: Clock) -> str | None:
         async with asyncio.timeout(COMMAND_TIMEOUT_S):
             await ctl.heater_off()
     except Exception as exc:  # noqa: BLE001 - any failure leaves the state unknown
-        return f"heater off failed: {exc}"
+        return ReadBack(False, failure=f"heater off failed: {exc}")
 
-    async def read() -> str | None:
+    async def read() -> ReadBack:
         running: bool | None = None
         is_running = getattr(ctl, "is_running", None)
         if is_running is not None:
@@ -233,20 +233,14 @@ async def safe_state(ctl: Any, clock: Clock) -> str | None:
             except Exception:  # noqa: BLE001 - a profile whose run state is write-only: the output decides
                 running = None
         output = float(await ctl.read_output())
-        if not running and abs(output) < ZERO_OUTPUT_PCT:
-            return None
         state = "running" if running else "stopped" if running is False else "run state unreadable"
-        return f"read back {state}, output {output:g} %"
+        return ReadBack(not running and abs(output) < ZERO_OUTPUT_PCT, reading=f"{state}, output {output:g} %")
 
     try:
         async with asyncio.timeout(SETTLE_S + MIN_READS * COMMAND_TIMEOUT_S):
             return await settled(clock, read)
     except Exception as exc:  # noqa: BLE001
-        return f"heater off sent, but its state could not be read back: {exc}"
-
-
-async def heater_off(ctl: Any) -> None:
-    await ctl.heater_off()
+        return ReadBack(False, failure=f"heater off sent, but its state could not be read back: {exc}")
 
 
 async def _read(ctl: Any) -> Any:
@@ -292,7 +286,7 @@ KIND = Kind(
     legacy_state=legacy_state,
     restore=restore,
     resoak_needed=resoak_needed,
-    safe_state=SafeState(action="heater_off", unknown=HEATER_UNKNOWN, confirm=safe_state, keep_trying=True),
+    safe_state=SafeState(action="heater_off", unknown=HEATER_UNKNOWN, confirm=safe_state, keep_trying=True,
+                         trips=("over_temperature",)),
     temperature=("controller", _read),
-    on_over_temperature=heater_off,
 )
