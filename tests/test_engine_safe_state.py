@@ -13,10 +13,13 @@ from rig.cli_run import EXIT, _report
 from rig.config import DEFAULT_SENSORS, DEFAULT_SIM_RIG, load_rig
 from rig.engine import safe_state, session
 from rig.engine.engine import Engine
+from rig.engine.engine_state import EngineState
 from rig.engine.instruments import RigConnection
 from rig.engine.journal import Journal, read_journal
 from rig.engine.operator import ScriptedOperator
 from rig.engine.runstore import RunIndex
+from rig.engine.safe_state import SafeStates
+from rig.kinds.base import SafeState
 from rig.kinds.temperature_controller import HEATER_UNKNOWN
 from rig.procedure.plan import Plan
 
@@ -163,3 +166,57 @@ async def test_a_read_back_slower_than_the_settle_window_still_gets_a_second_loo
     ctl = SlowLink("works")
     engine = make_engine(tmp_path, ctl, clock)
     assert await engine.run() == "completed"
+
+
+async def test_a_safe_command_that_fails_is_journalled_unconfirmed_with_its_reason(tmp_path):
+    clock, ctl = VirtualClock(start=T0), Controller("lost")
+    engine = make_engine(tmp_path, ctl, clock)
+    assert await engine.run() == "unsafe"
+    await engine.finish_retrying(0.0)
+    (heater,) = [e for e in read_journal(tmp_path) if e.event == "safe_state" and e.instrument == "temperature"]
+    assert heater.confirmed is False and heater.read_back is None
+    assert heater.problem.startswith("heater off failed: ") and "cannot connect" in heater.problem
+
+
+async def test_the_trip_and_the_teardown_keep_one_account_and_the_latest_read_back_decides(tmp_path):
+    """A trip whose heater-off does not get through leaves the heater unconfirmed (and retried); the
+    teardown's read-back that confirms it takes that back, so the run ends as its procedure did."""
+    clock, ctl = VirtualClock(start=T0), Controller("works", fail_first=1)
+    journal = Journal(tmp_path / "journal.jsonl", clock)
+    state = EngineState.begin(clock.now(), reading_interval=1.0)
+    conn = RigConnection(drivers={"temperature": ctl, "table": Table()},
+                         kinds={"temperature": "temperature_controller", "table": "step_table"})
+    safe = SafeStates(state, conn, clock, journal)
+
+    await safe.bring_all(trip="over_temperature")  # the table does not go safe on this trip
+    assert list(state.unsafe) == ["temperature"] and list(state.retries) == ["temperature"]
+    assert "NOT confirmed" in safe.summary
+
+    state.status = "aborted"
+    await safe.bring_all()  # the teardown: the retry is stopped and the heater tried afresh
+    safe.declare()
+    assert state.unsafe == {} and state.retries == {} and state.status == "aborted"
+    assert safe.summary == "safe state confirmed by read-back (temperature: heater off, table: stop)"
+    assert await safe.finish_retrying(60.0) == "aborted"
+    lines = [(e.instrument, e.reason, e.confirmed) for e in read_journal(tmp_path) if e.event == "safe_state"]
+    assert lines == [("temperature", "over_temperature", False), ("temperature", None, True), ("table", None, True)]
+
+
+async def test_a_kind_whose_safe_state_reads_nothing_back_is_not_taken_as_safe(tmp_path):
+    clock = VirtualClock(start=T0)
+    state = EngineState.begin(clock.now(), reading_interval=1.0)
+    safe = SafeStates(state, RigConnection(drivers={}, kinds={}), clock, Journal(tmp_path / "journal.jsonl", clock))
+
+    async def says_nothing(drv: object, clock: VirtualClock) -> None:
+        return None
+
+    back = await safe.bring("chamber", object(), SafeState(action="hold", unknown="chamber unknown",
+                                                             confirm=says_nothing))
+    assert not back.confirmed and "no read-back" in (back.problem or "")
+    assert "chamber" in state.unsafe
+
+
+def test_the_engine_state_starts_with_every_field_set():
+    state = EngineState.begin(T0, reading_interval=2.0, start_after=7)
+    assert (state.status, state.error, state.aborted_by, state.completed_index) == ("running", "", None, 7)
+    assert state.conditions.now == T0 and state.sight.interval == 2.0 and not state.paused
