@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict
 from rig.config import InstrumentConfig, RigConfig
 from rig.kinds.live import InstrumentPanel
 from rig.kinds.ports import Action, RunContext
+from rig.kinds.settle import ReadBack
 
 if TYPE_CHECKING:
     from drivers.clock import Clock
@@ -111,8 +112,9 @@ class SafeState:
     action: str  # journalled, e.g. 'heater_off'
     label: str  # what a person reads for it, e.g. 'heater off'
     unknown: str  # the message when it cannot be confirmed
-    confirm: Callable[[Any, Clock], Awaitable[str | None]]  # None = confirmed, else what stands in the way
+    confirm: Callable[[Any, Clock], Awaitable[ReadBack]]  # send the safe command, then read the state back
     keep_trying: bool = False  # retried until the run closes its links when unconfirmed
+    trips: tuple[str, ...] = ()  # the interlocks that bring it to its safe state at once (not only at the end)
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,6 @@ class Kind:
     # a temperature it reads all through the run: (role, driver -> reading); the role says what the
     # reading judges: 'controller' (a controller's own probe), 'thermometer' (a reference probe)
     temperature: tuple[str, Callable[[Any], Awaitable[Any]]] | None = None
-    on_over_temperature: Callable[[Any], Awaitable[None]] | None = None  # what it does when that interlock trips
     panel: type[InstrumentPanel] = InstrumentPanel  # its live state on the rig panel, and how it reads
 
 
