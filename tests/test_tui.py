@@ -81,7 +81,7 @@ async def test_invalid_parameter_shows_the_validate_message_and_disables_start(t
                  "--set", "temperature=70 degC"]) == 2
     expected = capsys.readouterr().err.splitlines()[0]
     async with app.run_test(size=(80, 24)) as pilot:
-        assert app.selected is not None and app.selected.name == "tui_check"
+        assert app.procedures.selected is not None and app.procedures.selected.name == "tui_check"
         start = app.query_one("#start", Button)
         assert not start.disabled
         field = app.query_one("#param-temperature", Input)
@@ -90,7 +90,7 @@ async def test_invalid_parameter_shows_the_validate_message_and_disables_start(t
         errors = str(app.query_one("#proc-errors", Static).render())
         assert f"{proc}:11:33: setpoint 70 degC is above the maximum chamber temperature" in expected
         assert errors.strip() == expected  # the same words, file, line and column as `rig validate`
-        assert start.disabled and app.plan is None
+        assert start.disabled and app.procedures.plan is None
         # typing goes into the field: "s" is a letter there, not Start
         field.focus()
         field.value = ""
@@ -100,7 +100,7 @@ async def test_invalid_parameter_shows_the_validate_message_and_disables_start(t
         assert field.value == "30 degC"
         await pilot.press("escape")
         assert app.focused is app.query_one("#proc-list")
-        assert not start.disabled and app.plan is not None
+        assert not start.disabled and app.procedures.plan is not None
         assert str(app.query_one("#proc-errors", Static).render()).strip() == ""
 
 
@@ -217,7 +217,7 @@ async def test_messages_left_in_the_queue_when_the_widgets_are_gone_are_dropped(
     async with app.run_test(size=(80, 24)) as pilot:
         await app.query_one("#tabs").remove()
         await pilot.pause()
-        app._run_highlighted(None)
+        app._poll_history()
         for tab in ("run", "history"):
             app._tab_activated(SimpleNamespace(pane=SimpleNamespace(id=tab),
                                                tabbed_content=SimpleNamespace(active=tab)))
@@ -276,7 +276,7 @@ async def test_tab_from_the_procedure_list_reaches_the_sensor_then_the_first_par
         assert app.focused is app.query_one("#sensor")
         await pilot.press("tab")
         field = app.focused
-        assert isinstance(field, Input) and field.id == f"param-{app.selected.params[0].name}"
+        assert isinstance(field, Input) and field.id == f"param-{app.procedures.selected.params[0].name}"
 
 
 CRASHING = """
@@ -337,7 +337,7 @@ async def test_history_resumes_an_interrupted_run(tmp_path, interrupted_run):
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.press("4")
         assert app.query_one("#runs", DataTable).row_count == 1
-        assert app._run_row is not None and app._run_row["shown"] == "interrupted"
+        assert app.history.row is not None and app.history.row["shown"] == "interrupted"
         assert not app.query_one("#resume", Button).disabled
         await pilot.press("r")
         await pilot.pause()
@@ -352,8 +352,8 @@ async def test_history_resumes_an_interrupted_run(tmp_path, interrupted_run):
         assert next(e for e in app.events if e.event == "run_end").status == "completed"
         # the outcome reaches the app after the run's last event (the engine thread closes the links
         # first): on a loaded machine that is a few frames later
-        await wait_for(pilot, lambda: app.query_one("#tabs").active == "history" and app._run_row is not None
-                       and app._run_row["shown"] == "completed", "the history tab with the completed run")
+        await wait_for(pilot, lambda: app.query_one("#tabs").active == "history" and app.history.row is not None
+                       and app.history.row["shown"] == "completed", "the history tab with the completed run")
     journal = [e.event for e in read_journal(run_dir)]
     assert "resume" in journal and journal[-1] == "run_end"
 
@@ -407,7 +407,7 @@ def test_journal_lines_in_plain_words():
 
     from rig.engine.events import make_event
     from rig.engine.session import RunOutcome
-    from rig.tui.app import describe, plain_outcome
+    from rig.tui.journal_text import describe, plain_outcome
 
     t0 = datetime(2026, 12, 15, 7, 0, 1, tzinfo=UTC).timestamp()
     trip = describe(make_event("interlock", t0, name="over_temperature", message="chamber 61.0 degC > 58 degC",
@@ -432,13 +432,13 @@ async def test_sensor_picker_shows_nc_channels_and_the_plan_follows_it(tmp_path,
                               speed=50.0))
     async with app.run_test(size=(80, 24)) as pilot:
         assert ("0025  (HJY nc)", "0025") in app.catalog.sensors()
-        fog = next(i for i, e in enumerate(app.entries) if e.name == "fog_tilt_table")
+        fog = next(i for i, e in enumerate(app.procedures.entries) if e.name == "fog_tilt_table")
         app.query_one("#proc-list", DataTable).move_cursor(row=fog)
         await pilot.pause()
-        assert app.selected.name == "fog_tilt_table" and app.plan is not None  # HJY on 0083
+        assert app.procedures.selected.name == "fog_tilt_table" and app.procedures.plan is not None  # HJY on 0083
         app.query_one("#sensor", Select).value = "0025"
         await pilot.pause()
-        assert app.plan is None and app.query_one("#start", Button).disabled
+        assert app.procedures.plan is None and app.query_one("#start", Button).disabled
         assert "HJY is 'nc'" in str(app.query_one("#proc-errors", Static).render())
         assert app.bridge.scales["HJY"] is None and app.bridge.scales["HJX"] > 0
         await pilot.press("3")

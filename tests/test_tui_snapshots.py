@@ -62,7 +62,7 @@ def test_procedures_screen(snap_compare, app):
         await _focus_list(pilot)
         pilot.app.query_one("#proc-list").move_cursor(row=_row("certificate_campaign"))
         await pilot.press("down")
-        await _until(pilot, lambda: pilot.app.selected.name == "demo" and pilot.app.query("#param-soak"))
+        await _until(pilot, lambda: pilot.app.procedures.selected.name == "demo" and pilot.app.query("#param-soak"))
         _steady(pilot.app)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=two_down)
@@ -73,9 +73,9 @@ def test_procedures_screen_with_an_invalid_value(snap_compare, app):
         await _focus_list(pilot)
         app = pilot.app
         app.query_one("#proc-list").move_cursor(row=_row("heat_soak"))
-        await _until(pilot, lambda: app.selected.name == "heat_soak" and app.query("#param-temperature"))
+        await _until(pilot, lambda: app.procedures.selected.name == "heat_soak" and app.query("#param-temperature"))
         app.query_one("#param-temperature").value = "70 degC"
-        await _until(pilot, lambda: app.plan is None and app.diagnostics)
+        await _until(pilot, lambda: app.procedures.plan is None and app.procedures.diagnostics)
         _steady(app)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=invalid)

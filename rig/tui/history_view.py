@@ -1,62 +1,18 @@
-"""What the History tab says of a past run: its status as its directory tells it, its results and its
-certificates' verdicts.
-
-The run directories are input like any other (:mod:`rig.run_input`): nothing here opens a FIFO or a
-device (one would block the app's thread for ever), and a malformed file is one line of the run's
-detail, never an exception that takes the app down.
-"""
+"""What the History tab says of a past run: its results, its certificates' verdicts, its noise
+figures, and the question asked before a certificate is issued (the files are read by
+:mod:`rig.tui.run_files_view`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict
-
 from rig.certificate.limits import Limits
-from rig.engine.run_state import run_status
 from rig.engine.runstore import IndexUnavailable
 from rig.history import History, reissue_text
 from rig.noise_text import noise_texts, run_limits
 from rig.result_text import row_payload, shown_of_row
-from rig.run_input import RunFileError, load_run_json, validated
-
-
-def shown_status(row: dict[str, Any], active_id: str | None) -> str:
-    """The run's status as its directory tells it (:func:`~rig.engine.run_state.run_status`: the
-    index still says 'running' for a run whose process died); the app's own run is running."""
-    if row["id"] == active_id:
-        return str(row["status"])
-    return run_status(Path(row["directory"]), row["status"])[0]
-
-
-class ConformityVerdict(BaseModel):
-    channel: str
-    verdict: str
-
-
-class _Verdicts(BaseModel):
-    """What the History shows of a certificate file (the rest of the model is not read)."""
-
-    model_config = ConfigDict(extra="ignore")
-
-    number: str = ""
-    conformity: list[ConformityVerdict]
-
-
-def certificate_lines(run_dir: Path) -> list[str]:
-    """Each certificate of the run directory: its number and verdicts, and its PDF; a file that
-    cannot be read is one line saying why."""
-    out = []
-    for p in sorted(run_dir.glob("certificate-*.json")):
-        try:
-            cert = validated(_Verdicts, load_run_json(run_dir, p.name, finite=False), p, what="certificate")
-        except RunFileError as exc:
-            out.append(f"  {str(exc).splitlines()[0]}")
-            continue
-        out.append(f"  certificate {cert.number}: {', '.join(f'{c.channel} {c.verdict}' for c in cert.conformity)}")
-        out.append(f"  {p.with_suffix('.pdf')}")
-    return out
+from rig.tui.run_files_view import certificate_lines
 
 
 def detail_lines(row: dict[str, Any], results: list[dict[str, Any]]) -> list[str]:
@@ -95,4 +51,4 @@ def certificate_question(index: Path, row: dict[str, Any]) -> str:
     return question
 
 
-__all__ = ["certificate_lines", "certificate_question", "detail_lines", "reissue_text", "shown_status"]
+__all__ = ["certificate_question", "detail_lines", "reissue_text"]
