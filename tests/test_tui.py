@@ -154,6 +154,11 @@ async def test_run_prompt_pause_continue_abort_reaches_safe_state(tmp_path):
         assert journal.count("safe_state") == 2 and journal[-1] == "run_end"
         # and the history lists it
         assert app.query_one("#runs", DataTable).row_count == 1
+        # the rig panel stays live after the run: the read-only watch has the instruments again
+        await wait_for(pilot, lambda: app.watch.active and app.watch.live.frames > 0 and app.watch.live.pv_c is not None,
+                       "the rig watch after the run")
+        await pilot.pause(0.3)
+        assert "live: the rig read-only, no run" in str(app.query_one("#rig-readings", Static).render())
 
 
 async def test_quit_during_a_run_asks_then_aborts_safely(tmp_path):

@@ -24,7 +24,8 @@ def app(tmp_path, monkeypatch) -> SixcalApp:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "procedures").symlink_to(REPO / "procedures")
     return SixcalApp(TuiConfig(rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS,
-                               procedures_dir=Path("procedures"), runs_dir=Path("runs"), simulated=True, speed=20))
+                               procedures_dir=Path("procedures"), runs_dir=Path("runs"), simulated=True, speed=20,
+                               watch_rig=False))  # the live panel's readings change from frame to frame
 
 
 async def _until(pilot, condition, polls: int = 400) -> None:
