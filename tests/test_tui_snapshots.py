@@ -96,3 +96,31 @@ def test_history_screen_empty(snap_compare, app):
 
 def test_help_screen(snap_compare, app):
     assert snap_compare(app, terminal_size=SIZE, run_before=_focus_list, press=["question_mark"])
+
+
+def test_procedures_form_scrolled_to_the_last_field(snap_compare, app):
+    async def to_dwell(pilot) -> None:
+        await _focus_list(pilot)
+        pilot.app.query_one("#proc-list").move_cursor(row=_row("fog_tilt_table"))
+        await _until(pilot, lambda: pilot.app.procedures.selected.name == "fog_tilt_table"
+                     and pilot.app.query("#param-dwell"))
+        pilot.app.query_one("#param-dwell").focus()
+        _steady(pilot.app)
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=to_dwell)
+
+
+def test_history_with_a_campaign_of_26_results(snap_compare, app, tmp_path):
+    from tests.test_tui_small_screen import _campaign_index
+
+    _campaign_index(tmp_path / "runs", 26)
+
+    async def history(pilot) -> None:
+        await pilot.press("4")
+        # the started column is the wall-clock time of the index row: the snapshot keeps the rest
+        table = pilot.app.query_one("#runs")
+        table.update_cell_at((0, 2), "2026-12-18T07:00:00")
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=history)

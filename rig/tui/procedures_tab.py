@@ -79,7 +79,7 @@ class ProceduresTab(Horizontal):
     def on_mount(self) -> None:
         """The list's columns."""
         table = self.query_one("#proc-list", DataTable)
-        table.add_column("procedure", width=26)
+        table.add_column("procedure", width=25)
         table.add_column("ETA", width=8)
 
     async def load(self) -> None:
@@ -94,7 +94,7 @@ class ProceduresTab(Horizontal):
         table = self.query_one("#proc-list", DataTable)
         table.clear()
         for e in self.entries:
-            table.add_row(Text(f"{e.name[:26]}\n{e.title[:26]}"), e.eta_text, key=str(e.path), height=2)
+            table.add_row(Text(f"{e.name[:25]}\n{e.title[:25]}"), e.eta_text, key=str(e.path), height=2)
 
     @on(DataTable.RowHighlighted, "#proc-list")
     async def _highlighted(self, event: DataTable.RowHighlighted) -> None:
