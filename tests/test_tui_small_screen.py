@@ -51,8 +51,9 @@ async def test_tab_reaches_every_field_of_fog_tilt_table_and_each_scrolls_into_v
             field = app.focused
             if isinstance(field, Input):
                 seen.append(field.id)
-                # inside the form's visible region, so on the screen: it can be read before it is typed into
+                # on the screen, not clipped by any container: it can be read before it is typed into
                 assert _inside(field.region, form.region), (field.id, field.region, form.region)
+                assert app.screen.get_widget_at(field.region.x, field.region.y)[0] is field, field.id
             if field is not None and field.id == "param-dwell":
                 break
         assert seen == ["param-axis", "param-positions", "param-steps", "param-dwell"]

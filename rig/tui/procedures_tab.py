@@ -25,6 +25,7 @@ class ProceduresTab(Horizontal):
     ProceduresTab { height: 1fr; }
     ProceduresTab #proc-list { width: 40; height: 1fr; }
     ProceduresTab #proc-form { width: 1fr; height: 1fr; padding: 0 1; }
+    ProceduresTab #params { height: auto; }
     ProceduresTab #proc-form Input { margin-bottom: 1; }
     ProceduresTab .param-label { width: 1fr; height: auto; color: $text-muted; }
     ProceduresTab #proc-errors { color: $error; height: auto; }
