@@ -74,7 +74,7 @@ def _campaign_index(runs: Path, results: int) -> str:
                                          payload={"channel": "HJY", "scale_factor": 201000.0 + i,
                                                   "uncertainty": {"expanded": 400.0, "k": 2}}))
     index.set_status("r1", "completed", ended=datetime.now(UTC))
-    return "result-%02d" % (results - 1)
+    return f"result-{results - 1:02d}"
 
 
 async def test_history_detail_of_a_campaign_scrolls_to_its_last_result(tmp_path):
