@@ -28,16 +28,19 @@ from rig.tui.catalog import Catalog
 from rig.tui.closing import while_shown
 from rig.tui.history_tab import HistoryTab
 from rig.tui.history_view import certificate_question, reissue_text
-from rig.tui.journal_text import plain_outcome
+from rig.tui.journal_text import describe, plain_outcome
 from rig.tui.procedures_tab import ProceduresTab
 from rig.tui.rig_tab import RigTab, summary_line
 from rig.tui.rig_watch import RigWatch
-from rig.tui.run_files_view import resumable
+from rig.tui.run_files_view import resumable, shown_status
 from rig.tui.run_tab import RunTab
 from rig.tui.screens import ABORT_QUESTION, ConfirmScreen, HelpScreen, PromptScreen
 from rig.tui.tui_config import HISTORY_POLL_S, TuiConfig
 from rig.units import format_duration
 from rig.yaml_source import DiagnosticError
+
+# what the app shows, importable from it as from the modules that make it
+__all__ = ["SixcalApp", "TuiConfig", "describe", "plain_outcome", "shown_status"]
 
 
 class SixcalApp(App[int]):
@@ -302,15 +305,15 @@ class SixcalApp(App[int]):
         if b.active:
             self._update_buttons()
 
-    def _live_source(self) -> tuple[LiveState, str]:
-        """What the panel shows: the run's readings while one is active, else the watch's."""
+    def _live_source(self) -> tuple[LiveState, tuple[str, str]]:
+        """What the panel shows: the run's readings while one is active, else the watch's; and the
+        state of an instrument that is not in them."""
         if self.bridge.active:
-            return self.bridge.live, f"live from run {self.run_id or '(starting)'}"
+            return self.bridge.live, (f"live from run {self.run_id or '(starting)'}", "not used by this run")
         if self.watch.active:
-            return self.watch.live, "live: the rig read-only, no run"
-        if not self.cfg.watch_rig:
-            return self.watch.live, "no run; the rig is not watched"
-        return self.watch.live, "no run; not connected to the rig"
+            return self.watch.live, ("live: the rig read-only, no run", "not connected")
+        reason = "not connected: the rig is not watched" if not self.cfg.watch_rig else "not connected"
+        return self.watch.live, ("no run", reason)
 
     @while_shown
     def _poll_history(self) -> None:

@@ -12,7 +12,7 @@ from rig.engine.runstore import IndexUnavailable
 from rig.history import History, reissue_text
 from rig.noise_text import noise_texts, run_limits
 from rig.result_text import row_payload, shown_of_row
-from rig.tui.run_files_view import certificate_lines
+from rig.tui.run_files_view import certificate_lines, shown_status
 
 
 def detail_lines(row: dict[str, Any], results: list[dict[str, Any]]) -> list[str]:
@@ -51,4 +51,4 @@ def certificate_question(index: Path, row: dict[str, Any]) -> str:
     return question
 
 
-__all__ = ["certificate_question", "detail_lines", "reissue_text"]
+__all__ = ["certificate_question", "detail_lines", "reissue_text", "shown_status"]

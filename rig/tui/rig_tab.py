@@ -34,13 +34,14 @@ def kind_label(kind: str) -> str:
             "thermometer": "thermometer"}.get(kind, kind)
 
 
-def reading_lines(live: LiveState, instruments: dict[str, str], source: str) -> Text:
+def reading_lines(live: LiveState, instruments: dict[str, str], source: str, absent: str) -> Text:
     """The panel's text: where the values come from, each instrument's state, then the readings.
 
-    ``instruments``: name -> kind, from the rig file; ``source``: e.g. "live from run 2026-...".
+    ``instruments``: name -> kind, from the rig file; ``source``: e.g. "live from run 2026-...";
+    ``absent``: the state of an instrument nobody connected (e.g. "not used by this run").
     """
     heater = {True: "running", False: "off", None: "-"}[live.heater_running]
-    state = [f"  {name:<12} {kind_label(kind):<11} {live.connected.get(name, 'not connected: no connection')}"
+    state = [f"  {name:<12} {kind_label(kind):<11} {live.connected.get(name, absent)}"
              for name, kind in instruments.items()] or ["  none configured"]
     return Text.assemble((source, "bold"), "\n", "\n".join([
         "instruments",
@@ -77,10 +78,11 @@ class RigTab(VerticalScroll):
                 yield Static(ch, id=f"trace-label-{ch}", classes="trace-label", markup=False)
                 yield Sparkline([], id=f"trace-{ch}")
 
-    def show(self, live: LiveState, instruments: dict[str, str], source: str,
+    def show(self, live: LiveState, instruments: dict[str, str], source: tuple[str, str],
              scales: dict[str, float | None]) -> None:
-        """Redraw what changed of ``live``."""
-        self._redraw.put("rig-readings", reading_lines(live, instruments, source))
+        """Redraw what changed of ``live`` (``source``: where it comes from, and the state of an
+        instrument it does not have)."""
+        self._redraw.put("rig-readings", reading_lines(live, instruments, *source))
         for ch in CHANNELS:
             trace = list(live.traces[ch])
             unit = "rad/s" if ch.startswith("HJ") else "m/s2"
