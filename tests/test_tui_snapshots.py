@@ -24,7 +24,8 @@ def app(tmp_path, monkeypatch) -> SixcalApp:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "procedures").symlink_to(REPO / "procedures")
     return SixcalApp(TuiConfig(rig_path=DEFAULT_SIM_RIG, sensors_path=DEFAULT_SENSORS,
-                               procedures_dir=Path("procedures"), runs_dir=Path("runs"), simulated=True, speed=20))
+                               procedures_dir=Path("procedures"), runs_dir=Path("runs"), simulated=True, speed=20,
+                               watch_rig=False))  # the live panel's readings change from frame to frame
 
 
 async def _until(pilot, condition, polls: int = 400) -> None:
@@ -62,7 +63,7 @@ def test_procedures_screen(snap_compare, app):
         await _focus_list(pilot)
         pilot.app.query_one("#proc-list").move_cursor(row=_row("certificate_campaign"))
         await pilot.press("down")
-        await _until(pilot, lambda: pilot.app.selected.name == "demo" and pilot.app.query("#param-soak"))
+        await _until(pilot, lambda: pilot.app.procedures.selected.name == "demo" and pilot.app.query("#param-soak"))
         _steady(pilot.app)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=two_down)
@@ -73,9 +74,9 @@ def test_procedures_screen_with_an_invalid_value(snap_compare, app):
         await _focus_list(pilot)
         app = pilot.app
         app.query_one("#proc-list").move_cursor(row=_row("heat_soak"))
-        await _until(pilot, lambda: app.selected.name == "heat_soak" and app.query("#param-temperature"))
+        await _until(pilot, lambda: app.procedures.selected.name == "heat_soak" and app.query("#param-temperature"))
         app.query_one("#param-temperature").value = "70 degC"
-        await _until(pilot, lambda: app.plan is None and app.diagnostics)
+        await _until(pilot, lambda: app.procedures.plan is None and app.procedures.diagnostics)
         _steady(app)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=invalid)
@@ -95,3 +96,31 @@ def test_history_screen_empty(snap_compare, app):
 
 def test_help_screen(snap_compare, app):
     assert snap_compare(app, terminal_size=SIZE, run_before=_focus_list, press=["question_mark"])
+
+
+def test_procedures_form_scrolled_to_the_last_field(snap_compare, app):
+    async def to_dwell(pilot) -> None:
+        await _focus_list(pilot)
+        pilot.app.query_one("#proc-list").move_cursor(row=_row("fog_tilt_table"))
+        await _until(pilot, lambda: pilot.app.procedures.selected.name == "fog_tilt_table"
+                     and pilot.app.query("#param-dwell"))
+        pilot.app.query_one("#param-dwell").focus()
+        _steady(pilot.app)
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=to_dwell)
+
+
+def test_history_with_a_campaign_of_26_results(snap_compare, app, tmp_path):
+    from tests.test_tui_small_screen import _campaign_index
+
+    _campaign_index(tmp_path / "runs", 26)
+
+    async def history(pilot) -> None:
+        await pilot.press("4")
+        # the started column is the wall-clock time of the index row: the snapshot keeps the rest
+        table = pilot.app.query_one("#runs")
+        table.update_cell_at((0, 2), "2026-12-18T07:00:00")
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=history)
