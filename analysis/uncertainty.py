@@ -22,7 +22,6 @@ from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel
-from scipy import stats
 
 Distribution = Literal["normal", "rectangular", "triangular", "u-shaped"]
 
@@ -213,6 +212,8 @@ def combine(
     contribs = [c.contribution for c in lines]
     uc = math.sqrt(sum(x * x for x in contribs))
     nu = welch_satterthwaite(contribs, [c.dof for c in lines])
+    from scipy import stats  # here, not at the top: every rig command imports the result formatting below
+
     k_t = float(stats.t.ppf(0.975, nu)) if nu is not None else None
     # k = 2 promises about 95 % (95.45 %, normal) only with enough effective degrees of freedom (GUM G.6.4,
     # EA-4/02 annex E): below MIN_DOF_FOR_K2 (a Type A of a handful of batches) the t-factor of that

@@ -1,8 +1,8 @@
 """Simulated rig on virtual time: wall time of a simulated day of self-noise, and of a whole campaign.
 
-Targets (on the 2-core development machine): one simulated day of self-noise recording
-(100 Hz, six channels, recorded and analysed) in under 30 s of wall time; the paper's campaign
-(about six days of rig time) in under 3 minutes.
+Targets (on the 2-core development machine): one simulated day of self-noise (100 Hz, six channels)
+within 3x the floor below; `make demo`'s campaign (`--campaign-set earth=6h`) in under 60 s; the
+paper's campaign (about six days of rig time) in under 3 minutes.
 
     .venv/bin/python bench/bench_sim.py                    # both
     .venv/bin/python bench/bench_sim.py --noise-hours 24   # the self-noise day only
@@ -10,7 +10,16 @@ Targets (on the 2-core development machine): one simulated day of self-noise rec
     .venv/bin/python bench/bench_sim.py --noise-hours 0 --campaign-set earth=6h  # what make demo runs
 
 Each run goes through `rig run --sim` in a fresh process, as a user starts it; the wall time includes
-start-up (about 2 s of imports). Simulated time is read back from the run's journal. Beside the wall
+start-up (about 2 s of imports).
+
+The floor, measured first in the same run: what the simulated day's data cost at least, drawing its
+6 x 8.64 M samples of white noise (int32 counts) and STEIM2-encoding them through ObsPy's miniSEED
+writer in 5-minute chunks (the simulated rig's `recording.chunk`) into files in a temporary folder,
+in this process. The self-noise day runs twice: recorded only (the simulated rig: the sensor model, the
+simulated IMU's wire, the driver, the recorder, the journal, the watchers), and recorded and analysed
+(`procedures/self_noise.yaml` as shipped: Allan, PSD and ORD of the six channels, in two worker
+processes whose CPU time is not counted). Their wall and CPU seconds are printed as multiples of the
+floor's wall seconds (target: at most 3). Simulated time is read back from the run's journal. Beside the wall
 time it prints the CPU seconds of the rig's process (user + system; its two analysis workers, which
 a forkserver starts, are not counted): on a machine shared with other work the wall time grows
 with the load, the process's CPU time much less.
@@ -24,7 +33,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from importlib.metadata import entry_points
 from pathlib import Path
+
+import numpy as np
 
 from rig.engine.events import RunEnd
 from rig.engine.journal import read_journal
@@ -35,6 +47,49 @@ REPO = Path(__file__).resolve().parent.parent
 def _children_cpu() -> float:
     use = resource.getrusage(resource.RUSAGE_CHILDREN)
     return use.ru_utime + use.ru_stime
+
+
+def floor(hours: float, chunk_s: float = 300.0, fs: float = 100.0) -> tuple[float, float]:
+    """(wall seconds, CPU seconds) of drawing and STEIM2-encoding six channels of ``hours`` of white noise."""
+    import io
+
+    import obspy
+
+    write = next(iter(entry_points(group="obspy.plugin.waveform.MSEED", name="writeFormat"))).load()
+    rng = np.random.default_rng(0)
+    n_chunk = int(chunk_s * fs)
+    chunks = int(round(hours * 3600.0 / chunk_s))
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    with tempfile.TemporaryDirectory() as tmp:
+        files = [open(Path(tmp) / f"XX.I0083.00.CH{i}.D", "ab", buffering=0) for i in range(6)]  # noqa: SIM115
+        try:
+            for c in range(chunks):
+                counts = np.rint(rng.standard_normal((n_chunk, 6)) * 100.0).astype(np.int32)
+                start = obspy.UTCDateTime(c * chunk_s)
+                for i, fh in enumerate(files):
+                    tr = obspy.Trace(data=np.ascontiguousarray(counts[:, i]),
+                                     header={"network": "XX", "station": "I0083", "location": "00",
+                                             "channel": f"CH{i}", "sampling_rate": fs, "starttime": start})
+                    buf = io.BytesIO()
+                    write(obspy.Stream([tr]), buf, encoding="STEIM2", reclen=512)
+                    fh.write(buf.getvalue())
+        finally:
+            for fh in files:
+                fh.close()
+    return time.perf_counter() - t0, time.process_time() - cpu0
+
+
+RECORD_ONLY = """\
+procedure: self_noise_recorded
+title: Self-noise recording, not analysed (bench/bench_sim.py)
+revision: 1
+parameters:
+  duration: {type: duration, default: 1 h, help: length of the quiet recording}
+requires: [imu]
+steps:
+  - imu.check
+  - record: {duration: "{duration}", label: "noise/ambient"}
+"""
 
 
 def run(procedure: str, sets: list[str], runs_dir: Path) -> tuple[float, float, str, float]:
@@ -67,17 +122,24 @@ def main() -> int:
     ok = True
     with tempfile.TemporaryDirectory() as tmp:
         if args.noise_hours > 0:
-            wall, sim, status, cpu = run("procedures/self_noise.yaml", [f"duration={args.noise_hours:g} h"], Path(tmp))
-            target = 30.0 * args.noise_hours / 24.0
-            print(f"self-noise {args.noise_hours:g} h simulated: {wall:.1f} s wall ({sim / wall:,.0f}x real time), "
-                  f"{cpu:.1f} s CPU in the rig's process, status {status}; target < {target:.0f} s")
-            ok &= status == "completed"
+            floor_wall, floor_cpu = floor(args.noise_hours)
+            print(f"floor (draw and STEIM2-encode 6 channels x {args.noise_hours:g} h at 100 Hz in 5 min chunks): "
+                  f"{floor_wall:.2f} s wall, {floor_cpu:.2f} s CPU")
+            recorded = Path(tmp) / "self_noise_recorded.yaml"
+            recorded.write_text(RECORD_ONLY)
+            for what, procedure in (("recorded", str(recorded)), ("recorded and analysed", "procedures/self_noise.yaml")):
+                wall, sim, status, cpu = run(procedure, [f"duration={args.noise_hours:g} h"], Path(tmp))
+                print(f"self-noise {args.noise_hours:g} h simulated, {what}: {wall:.1f} s wall "
+                      f"({sim / wall:,.0f}x real time), {cpu:.1f} s CPU in the rig's process, status {status}; "
+                      f"{wall / floor_wall:.2f}x the floor in wall time, {cpu / floor_wall:.2f}x in CPU (target <= 3)")
+                ok &= status == "completed"
         if args.campaign and (REPO / args.campaign).exists():
             sets = ["earth=59h"] if args.campaign_set is None else args.campaign_set
             wall, sim, status, cpu = run(args.campaign, sets, Path(tmp))
             print(f"campaign {args.campaign}: {sim / 86400:.2f} simulated days in {wall:.1f} s wall "
                   f"({sim / wall:,.0f}x), {cpu:.1f} s CPU in the rig's process, status {status}; "
-                  "target < 180 s for the paper's ~6 days")
+                  + ("target < 180 s for the paper's ~6 days" if args.campaign_set is None else
+                     "target < 60 s for make demo's (earth=6h)"))
             ok &= status == "completed"
         elif args.campaign:
             print(f"campaign {args.campaign}: not found, skipped")

@@ -25,9 +25,9 @@ import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import lfilter
 
 from drivers.base import CHANNELS
+from drivers.sim.noise_blocks import GaussMarkovBank, interpolate
 from drivers.sim.world import SensorTruth, World
 
 DEG = math.pi / 180.0
@@ -121,7 +121,7 @@ class NoiseParams:
 
 
 #: white normals, bias instability + random walk, temperature-readout noise, and the comb (rad/s) at
-#: the rotation-driven phase it had when drawn
+#: the rotation-driven phase it had when drawn; channel-major, (channels, samples)
 _NoiseBlock = tuple[np.ndarray, np.ndarray, "np.ndarray | None", "np.ndarray | None"]
 
 
@@ -200,10 +200,13 @@ class SensorModel:
         )
         self._temp_offsets = np.asarray(p.temperature_offsets_c, dtype=np.float64)
         self._comb_rot = np.zeros(3)  # extra cycles driven by rotation so far
-        self._comb_tab: np.ndarray | None = None
+        self._comb_tab: tuple[np.ndarray, np.ndarray] | None = None
 
         self._rng = np.random.default_rng([*_unit_seed(seed, truth.serial), 1])
-        self._gm = self._make_gm_bank()
+        gm = self._make_gm_bank()
+        self._bank = GaussMarkovBank([phi for phi, _, _ in gm], [bool(drive[0] > 0) for _, drive, _ in gm],
+                                     np.array([drive[drive > 0] for _, drive, _ in gm]),
+                                     np.array([state[drive > 0] for _, drive, state in gm]))
         self._rrw = np.zeros(6)
         self._rrw_sigma = np.concatenate(
             [
@@ -212,8 +215,13 @@ class SensorModel:
             ]
         ) / math.sqrt(self.fs)
         self._residual = np.zeros(6)  # quantisation carry, counts
+        self._dead = np.flatnonzero(~self._alive)
+        self._drifting = bool(self._drift.any())
+        self._ramps: dict[tuple[int, float], np.ndarray] = {}
+        self._steady_key: tuple[object, ...] | None = None
+        self._steady_value = np.zeros(6)
         # slow noise at the end of the last drawn block (the bank starts stationary, the walk at 0)
-        self._coarse_last = np.sum([state for _, _, state in self._gm], axis=0) if self._gm else np.zeros(6)
+        self._coarse_last = self._bank.total()
         self._buf: _NoiseBlock | None = None  # drawn noise not yet handed out starts at _pos
         self._pos = 0
         self._drawn = 0  # noise samples drawn so far
@@ -332,25 +340,19 @@ class SensorModel:
         day's generation time."""
         b, d = self.NOISE_BLOCK, self.COLOURED_DECIMATION
         m = b // d
-        white = self._rng.standard_normal((b, 6))
-        coarse = np.zeros((m, 6))
-        for phi, drive, state in self._gm:
-            live = drive > 0
-            x, _ = lfilter([1.0], [1.0, -phi], self._rng.standard_normal((m, int(live.sum()))) * drive[live],
-                           axis=0, zi=(phi * state[live])[None, :])
-            coarse[:, live] += x
-            state[live] = x[-1]  # the process value; the filter state is φ times it
+        white = self._rng.standard_normal((b, 6)).T.copy()
+        coarse = self._bank.draw(self._rng, m) if len(self._bank) else np.zeros((6, m))
         if np.any(self._rrw_sigma > 0):
-            walk = np.cumsum(self._rng.standard_normal((m, 6)) * (self._rrw_sigma * math.sqrt(d)), axis=0)
-            coarse += walk + self._rrw
-            self._rrw = self._rrw + walk[-1]
-        knots = np.vstack([self._coarse_last[None, :], coarse])  # value at the end of each coarse step
-        self._coarse_last = coarse[-1].copy()
-        frac = (np.arange(d) + 1.0) / d  # each coarse step's d samples, as broadcast (m, d, 6) views
-        colored = (knots[:-1, None, :] + np.diff(knots, axis=0)[:, None, :] * frac[None, :, None]).reshape(b, 6)
+            steps = self._rng.standard_normal((m, 6)).T * (self._rrw_sigma * math.sqrt(d))[:, None]
+            walk = np.cumsum(steps, axis=1)
+            coarse += walk
+            coarse += self._rrw[:, None]
+            self._rrw = self._rrw + walk[:, -1]
+        colored = interpolate(self._coarse_last, coarse, d)
+        self._coarse_last = coarse[:, -1].copy()
         p = self.params
-        tnoise = self._rng.normal(0.0, p.temperature_noise_c, (b, 3)) if p.temperature_noise_c > 0 else None
-        comb = self._comb_wave(self._drawn, b, self._comb_rot) if np.any(self._comb_amp > 0) else None
+        tnoise = self._rng.normal(0.0, p.temperature_noise_c, (b, 3)).T.copy() if p.temperature_noise_c > 0 else None
+        comb = self._comb_rows(self._drawn, b, self._comb_rot) if np.any(self._comb_amp > 0) else None
         self._drawn += b
         return white, colored, tnoise, comb
 
@@ -358,45 +360,67 @@ class SensorModel:
     #: (2π h / N)² / 8 of harmonic h: 3e-5 of the 12th harmonic's amplitude, 1e-11 rad/s at most
     COMB_TABLE = 8192
 
-    def _comb_table(self) -> np.ndarray:
-        """One cycle of each axis' comb, (3, COMB_TABLE + 1) with the first point repeated at the end."""
+    def _comb_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """One cycle of each axis' comb, (3, COMB_TABLE + 1) with the first point repeated at the end,
+        flattened, and the step from each point to the next."""
         if self._comb_tab is None:
             x = 2.0 * math.pi * np.arange(self.COMB_TABLE + 1, dtype=np.float64) / self.COMB_TABLE
             hx = np.outer(self._comb_h, x)  # (H, N+1)
             a_cos, a_sin = self._comb_coef.imag, self._comb_coef.real  # a_h sin ψ_h, a_h cos ψ_h per (axis, h)
-            self._comb_tab = a_sin @ np.sin(hx) + a_cos @ np.cos(hx)
+            tab = (a_sin @ np.sin(hx) + a_cos @ np.cos(hx)).ravel()
+            slope = np.zeros_like(tab)
+            slope[:-1] = tab[1:] - tab[:-1]  # the last point of an axis is never the lower end of a step
+            self._comb_tab = (tab, slope)
         return self._comb_tab
 
     def _comb_wave(self, k0: int, n: int, rot: np.ndarray) -> np.ndarray:
         """The FOG comb (rad/s, (n, 3)) of samples k0 .. k0+n at rotation-driven phase ``rot`` (cycles;
         (3,) or per sample (n, 3)): Σ_h a_h sin(h x + ψ_h), x = 2π φ, read from one tabulated cycle
         per axis (the sum itself costs 12 harmonics × 3 axes per sample; a simulated day has 8.6 M)."""
+        return self._comb_rows(k0, n, rot if rot.ndim == 1 else rot.T).T
+
+    def _comb_rows(self, k0: int, n: int, rot: np.ndarray) -> np.ndarray:
+        """:meth:`_comb_wave` channel-major: (3, n), ``rot`` (3,) or (3, n)."""
         k = k0 + np.arange(n, dtype=np.float64) + 0.5  # at each sample's midpoint
-        u = (self._comb_phase0[None, :] + np.outer(k, self._comb_freq / self.fs) + rot) % 1.0
+        u = np.outer(self._comb_freq / self.fs, k)
+        if rot.ndim == 1:
+            u += (self._comb_phase0 + rot)[:, None]
+        else:
+            u += self._comb_phase0[:, None]
+            u += rot
+        u %= 1.0
         u *= self.COMB_TABLE
         i = u.astype(np.intp)
         np.minimum(i, self.COMB_TABLE - 1, out=i)  # u rounds up to exactly N once in a while
         u -= i
-        i += (np.arange(3) * (self.COMB_TABLE + 1))[None, :]
-        tab = self._comb_table().ravel()
-        lo = tab[i]
-        return lo + (tab[i + 1] - lo) * u
+        i += (np.arange(3) * (self.COMB_TABLE + 1))[:, None]
+        tab, slope = self._comb_table()
+        wave = tab.take(i)
+        u *= slope.take(i)
+        wave += u
+        return wave
 
     def _noise(self, n: int) -> _NoiseBlock:
-        """The next ``n`` samples of world-independent noise (views into the drawn blocks)."""
-        while self._buf is None or len(self._buf[0]) - self._pos < n:
-            new = self._draw_block()
-            if self._buf is None:
-                self._buf = new
-            else:  # what is left of the old block, then the new one
-                self._buf = tuple(  # type: ignore[assignment]
-                    None if old is None else np.concatenate([old[self._pos:], fresh])
-                    for old, fresh in zip(self._buf, new, strict=True)
-                )
-            self._pos = 0
-        lo, hi = self._pos, self._pos + n
-        self._pos = hi
-        return tuple(None if a is None else a[lo:hi] for a in self._buf)  # type: ignore[return-value]
+        """The next ``n`` samples of world-independent noise (views into the drawn block, or, for a
+        request that runs past the block's end, the rest of it joined to the head of the next)."""
+        if self._buf is None:
+            self._buf, self._pos = self._draw_block(), 0
+        rest = self._buf[0].shape[1] - self._pos
+        if rest >= n:
+            lo, hi = self._pos, self._pos + n
+            self._pos = hi
+            return tuple(None if a is None else a[:, lo:hi] for a in self._buf)  # type: ignore[return-value]
+        parts: list[_NoiseBlock] = [tuple(None if a is None else a[:, self._pos:] for a in self._buf)]  # type: ignore[misc]
+        need = n - rest
+        while True:
+            self._buf, self._pos = self._draw_block(), 0
+            take = min(need, self._buf[0].shape[1])
+            parts.append(tuple(None if a is None else a[:, :take] for a in self._buf))  # type: ignore[arg-type]
+            self._pos, need = take, need - take
+            if need == 0:
+                break
+        return tuple(None if part[0] is None else np.concatenate(part, axis=1)  # type: ignore[return-value]
+                     for part in zip(*parts, strict=True))
 
     def generate(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The next ``n`` samples: counts int32 (n, 6) HJX..HNZ and temperatures float32 (n, 3)."""
@@ -407,20 +431,21 @@ class SensorModel:
         fs = self.fs
         k0 = self.samples
         t_a, t_b = self.t0 + k0 / fs, self.t0 + (k0 + n) / fs
-        white, colored, tnoise, comb = self._noise(n)
+        white, colored, tnoise, comb = self._noise(n)  # channel-major, (channels, n)
 
         # Temperature: the thermal model is slow (minutes), so two evaluations per call suffice.
         temp_a = w.sensor_c(t_a)
         temp_b = w.sensor_c(t_b)
-        temp = temp_a + (temp_b - temp_a) * ((np.arange(n) + 0.5) / n)
+        temp = temp_a + (temp_b - temp_a) * self._ramp(n, n)
+        warm = temp - p.reference_temp_c
 
         # Rotation: mean rate over each interval from the tilt at its edges; gravity as the mean of
         # its edge values; the vertical acceleration as a second difference of the height at the
         # interval midpoints, so that ΣΣ a·dt² telescopes to Δz. A table at rest (most of the time)
-        # needs none of it per sample.
-        axis = w.tilt_axis_vector()
+        # needs none of it per sample. The sum is built channel-major, (6, n).
         rotating = w.table_moving(t_a - 1.0 / fs, t_b + 1.0 / fs)
         if rotating:
+            axis = w.tilt_axis_vector()
             edges = self.sample_edges(k0, n)
             theta = w.tilt_rad(edges)
             dtheta = np.diff(theta)
@@ -435,24 +460,23 @@ class SensorModel:
             z = w.vertical_displacement_m(mids)
             if np.any(z != z[0]):
                 phys[:, 3 + w.vertical_axis_index()] += (z[2:] - 2.0 * z[1:-1] + z[:-2]) * (fs * tb) ** 2
-            phys = self._misalign(phys)
-            phys += self._bias[None, :]
+            x = np.ascontiguousarray(self._misalign(phys).T)
+            x += self._bias[:, None]
+            x += self._tempco[:, None] * warm[None, :]
         else:
             dtheta = None
-            theta0 = w.tilt_rad(np.array([t_a]))
-            steady = self._misalign(np.concatenate([w.earth_rate_sensor(), w.gravity_sensor(theta0)[0]])[None, :])[0]
-            steady = steady + self._bias
-            phys = np.broadcast_to(steady, (n, 6)).copy()
+            # the bias's temperature term first, then the steady input (the sum is the same either way round)
+            x = np.multiply.outer(self._tempco, warm)
+            x += self._steady(float(w.tilt_rad(np.array([t_a]))[0]))[:, None]
 
-        # Bias temperature coefficient, and the bias's drift since power-up.
-        phys += (temp - p.reference_temp_c)[:, None] * self._tempco
-        if self._drift.any():
-            since = t_a - self.t0 + (np.arange(n) + 0.5) / fs
-            phys += since[:, None] * self._drift[None, :]
+        # The bias's drift since power-up.
+        if self._drifting:
+            since = t_a - self.t0 + self._ramp(n, fs)
+            x += self._drift[:, None] * since[None, :]
 
         # White noise, scaled with the mean temperature of the batch; bias instability and random walk.
-        phys += white * self.white_sigma(float(temp.mean()))[None, :]
-        phys += colored
+        x += white * self.white_sigma(float(temp.mean()))[:, None]
+        x += colored
 
         # FOG ramp-peak comb: a periodic, non-sinusoidal term whose phase runs at ~0.95 Hz and also
         # advances with the input rotation; it integrates to (almost) nothing, as the paper says.
@@ -464,31 +488,58 @@ class SensorModel:
                 inc = dtheta[:, None] * axis[None, :] / p.comb_rad_per_cycle
                 rot = self._comb_rot[None, :] + np.cumsum(inc, axis=0) - 0.5 * inc
                 self._comb_rot = (self._comb_rot + inc.sum(axis=0)) % 1.0
-                phys[:, :3] += self._comb_wave(k0, n, rot)
+                x[:3] += self._comb_rows(k0, n, rot.T)
                 assert self._buf is not None and self._buf[3] is not None
-                rest = len(self._buf[3]) - self._pos
+                rest = self._buf[3].shape[1] - self._pos
                 if rest:
-                    self._buf[3][self._pos:] = self._comb_wave(k0 + n, rest, self._comb_rot)
+                    self._buf[3][:, self._pos:] = self._comb_rows(k0 + n, rest, self._comb_rot)
             else:
-                phys[:, :3] += comb
+                x[:3] += comb
 
-        sf = self._sf[None, :]
+        x *= self._sf[:, None]
         if self._sf_tempco.any():  # the scale factor itself changes with the sensor's temperature
-            sf = sf * (1.0 + (temp - p.reference_temp_c)[:, None] * self._sf_tempco[None, :])
-        counts = self._quantise(phys * sf)
-        counts[:, ~self._alive] = 0
+            x *= 1.0 + self._sf_tempco[:, None] * warm[None, :]
+        counts = self._quantise(x)
+        if self._dead.size:
+            counts[:, self._dead] = 0
 
-        temps = temp[:, None] + self._temp_offsets
+        temps = self._temp_offsets[:, None] + temp[None, :]
         if tnoise is not None:
             temps += tnoise
         self.samples += n
-        return counts, temps.astype(np.float32)
+        return counts, np.ascontiguousarray(temps.T, dtype=np.float32)
 
     def _quantise(self, exact: np.ndarray) -> np.ndarray:
-        """Round to counts, carrying the residual so cumulative sums stay within ½ count."""
-        total = np.cumsum(exact, axis=0) + self._residual[None, :]
+        """Round to counts, carrying the residual so cumulative sums stay within ½ count: ``exact`` is
+        (6, n), channel-major, and overwritten; the counts come back (n, 6)."""
+        total = np.cumsum(exact, axis=1, out=exact)
+        total += self._residual[:, None]
         q = np.rint(total)
-        counts = np.diff(q, axis=0, prepend=0.0)
-        self._residual = total[-1] - q[-1]
+        self._residual = total[:, -1] - q[:, -1]
+        counts = total  # the sums are no longer needed: the differences of q go in their place
+        counts[:, 0] = q[:, 0]
+        np.subtract(q[:, 1:], q[:, :-1], out=counts[:, 1:])
         np.clip(counts, -(2**31), 2**31 - 1, out=counts)
-        return counts.astype(np.int32)
+        return np.ascontiguousarray(counts.T, dtype=np.int32)
+
+    def _ramp(self, n: int, div: float) -> np.ndarray:
+        """(arange(n) + 0.5) / div, kept for the call sizes seen (the simulator's bursts repeat one size)."""
+        key = (n, div)
+        r = self._ramps.get(key)
+        if r is None:
+            if len(self._ramps) > 16:
+                self._ramps.clear()
+            r = self._ramps[key] = (np.arange(n) + 0.5) / div
+        return r
+
+    def _steady(self, theta0: float) -> np.ndarray:
+        """Input of a sensor at rest tilted by ``theta0`` (earth rate and gravity, misaligned, plus the
+        turn-on bias), kept while the tilt and the mount stay as they are."""
+        w = self.world
+        key = (theta0, tuple(vars(w.mount).values()), w.latitude_deg, w.heading_offset_deg, w.gravity)
+        if key != self._steady_key:
+            gravity = w.gravity_sensor(np.array([theta0]))[0]
+            steady = self._misalign(np.concatenate([w.earth_rate_sensor(), gravity])[None, :])[0]
+            self._steady_value = steady + self._bias
+            self._steady_key = key
+        return self._steady_value

@@ -180,6 +180,8 @@ class World:
         self._thermal_t = t
         self._chamber_c = self.thermal.ambient_c
         self._sensor_c = self.thermal.ambient_c
+        self._lag_key: tuple[float, float, float] | None = None
+        self._lag = (0.0, 0.0)
 
     # ---------------------------------------------------------------- table
     def table_move_to(self, z_mm: float, t: float | None = None, *, homing: bool = False) -> float:
@@ -369,27 +371,46 @@ class World:
 
     # ---------------------------------------------------------------- thermal
     def _advance_thermal(self, t: float) -> None:
+        # one step per ThermalParams.step_s, in locals: a simulated day is 86,400 steps
         p = self.thermal
         c = self.controller
-        while self._thermal_t < t:
-            dt = min(p.step_s, t - self._thermal_t)
-            pv = self._chamber_c + c.probe_offset_c
-            if c.running:
-                err = c.setpoint_c - pv
+        now, chamber, sensor = self._thermal_t, self._chamber_c, self._sensor_c
+        if now >= t:
+            return
+        step, kp, ki, ambient, rise = p.step_s, p.kp, p.ki, p.ambient_c, p.full_power_rise_k
+        running, setpoint, offset = c.running, c.setpoint_c, c.probe_offset_c
+        integral, output = c.integral, c.output_pct
+        while now < t:
+            dt = min(step, t - now)
+            if running:
+                err = setpoint - (chamber + offset)
                 # anti-windup: integrate only while the output is not saturated
-                out = p.kp * err + p.ki * c.integral
+                out = kp * err + ki * integral
                 if 0.0 < out < 100.0:
-                    c.integral += err * dt
-                c.output_pct = float(min(100.0, max(0.0, p.kp * err + p.ki * c.integral)))
+                    integral += err * dt
+                output = float(min(100.0, max(0.0, kp * err + ki * integral)))
             else:
-                c.output_pct = 0.0
-                c.integral = 0.0
-            target = p.ambient_c + p.full_power_rise_k * c.output_pct / 100.0
-            a = 1.0 - math.exp(-dt / p.chamber_tau_s)
-            self._chamber_c += (target - self._chamber_c) * a
-            b = 1.0 - math.exp(-dt / p.sensor_tau_s)
-            self._sensor_c += (self._chamber_c - self._sensor_c) * b
-            self._thermal_t += dt
+                output = 0.0
+                integral = 0.0
+            target = ambient + rise * output / 100.0
+            a, b = self._lag_factors(dt)
+            chamber += (target - chamber) * a
+            sensor += (chamber - sensor) * b
+            now += dt
+        self._thermal_t, self._chamber_c, self._sensor_c = now, chamber, sensor
+        c.integral, c.output_pct = integral, output
+
+    def _lag_factors(self, dt: float) -> tuple[float, float]:
+        """How far the chamber and the sensor close on their targets in ``dt`` seconds; the full step's
+        factors are kept (a simulated day takes 86,400 steps, each a pair of exponentials)."""
+        p = self.thermal
+        key = (dt, p.chamber_tau_s, p.sensor_tau_s)
+        if key != self._lag_key:
+            factors = (1.0 - math.exp(-dt / p.chamber_tau_s), 1.0 - math.exp(-dt / p.sensor_tau_s))
+            if dt != p.step_s:
+                return factors
+            self._lag_key, self._lag = key, factors
+        return self._lag
 
     def chamber_c(self, t: float | None = None) -> float:
         """Chamber air temperature (°C)."""

@@ -172,14 +172,14 @@ class Recorder:
         self._last_ticks = int(ticks[-1])
         candidate = self._timebase.observe(ticks, batch.host_time)
         assert candidate is not None  # n > 0
-        self._pending.append(_Pending(self._timebase, counter, ticks, np.asarray(batch.counts, dtype=np.int32),
-                                      candidate, self.stats.epochs))
+        counts = np.asarray(batch.counts, dtype=np.int32)
+        self._pending.append(_Pending(self._timebase, counter, ticks, counts, candidate, self.stats.epochs))
         self.stats.frames += n
         self.stats.last_arrival = float(batch.host_time[-1])
         # for live displays (the TUI's traces): cheap, one mean per channel per batch
-        self.stats.last_counts = [float(x) for x in np.asarray(batch.counts, dtype=np.float64).mean(axis=0)]
+        self.stats.last_counts = (counts.sum(axis=0, dtype=np.int64) / n).tolist()
         if batch.temperatures is not None and len(batch.temperatures):
-            self.stats.last_temperatures = [float(x) for x in batch.temperatures[-1]]
+            self.stats.last_temperatures = np.asarray(batch.temperatures[-1], dtype=np.float64).tolist()
 
     def latest_time(self) -> float | None:
         """Clock time of the newest frame taken in (None before the first of this epoch)."""
