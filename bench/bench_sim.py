@@ -19,7 +19,8 @@ in this process. The self-noise day runs twice: recorded only (the simulated rig
 simulated IMU's wire, the driver, the recorder, the journal, the watchers), and recorded and analysed
 (`procedures/self_noise.yaml` as shipped: Allan, PSD and ORD of the six channels, in two worker
 processes whose CPU time is not counted). Their wall and CPU seconds are printed as multiples of the
-floor's wall seconds (target: at most 3). Simulated time is read back from the run's journal. Beside the wall
+floor's wall seconds (target: at most 3), and the CPU seconds also as a multiple of the floor's CPU
+seconds, the ratio that the load of a shared machine moves least. Simulated time is read back from the run's journal. Beside the wall
 time it prints the CPU seconds of the rig's process (user + system; its two analysis workers, which
 a forkserver starts, are not counted): on a machine shared with other work the wall time grows
 with the load, the process's CPU time much less.
@@ -131,7 +132,8 @@ def main() -> int:
                 wall, sim, status, cpu = run(procedure, [f"duration={args.noise_hours:g} h"], Path(tmp))
                 print(f"self-noise {args.noise_hours:g} h simulated, {what}: {wall:.1f} s wall "
                       f"({sim / wall:,.0f}x real time), {cpu:.1f} s CPU in the rig's process, status {status}; "
-                      f"{wall / floor_wall:.2f}x the floor in wall time, {cpu / floor_wall:.2f}x in CPU (target <= 3)")
+                      f"{wall / floor_wall:.2f}x the floor in wall time, {cpu / floor_wall:.2f}x in CPU (target <= 3); "
+                      f"CPU {cpu / floor_cpu:.2f}x the floor's CPU (what a loaded machine moves least)")
                 ok &= status == "completed"
         if args.campaign and (REPO / args.campaign).exists():
             sets = ["earth=59h"] if args.campaign_set is None else args.campaign_set
