@@ -410,12 +410,13 @@ class SensorModel:
             lo, hi = self._pos, self._pos + n
             self._pos = hi
             return tuple(None if a is None else a[:, lo:hi] for a in self._buf)  # type: ignore[return-value]
-        parts: list[_NoiseBlock] = [tuple(None if a is None else a[:, self._pos:] for a in self._buf)]  # type: ignore[misc]
+        parts: list[tuple[np.ndarray | None, ...]] = [tuple(None if a is None else a[:, self._pos:]
+                                                            for a in self._buf)]
         need = n - rest
         while True:
             self._buf, self._pos = self._draw_block(), 0
             take = min(need, self._buf[0].shape[1])
-            parts.append(tuple(None if a is None else a[:, :take] for a in self._buf))  # type: ignore[arg-type]
+            parts.append(tuple(None if a is None else a[:, :take] for a in self._buf))
             self._pos, need = take, need - take
             if need == 0:
                 break

@@ -204,7 +204,7 @@ class Recorder:
 
     def tail_due(self) -> bool:
         """True when batches wait that the tail file has not got, and ``tail_s`` has passed since its last write."""
-        return (self._tail is not None and len(self._pending) > self._tailed
+        return (self._tail is not None and self.tail_s is not None and len(self._pending) > self._tailed
                 and self.clock.now() - self._last_tail >= self.tail_s)
 
     def _untailed_blocks(self, pending: list[_Pending], since: int) -> bytes:
