@@ -12,6 +12,7 @@ from rig import (
     cli_analyze_noise,
     cli_certificate,
     cli_list,
+    cli_monitor,
     cli_run,
     cli_tui,
     cli_validate,
@@ -30,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_certificate.register(sub)
     cli_list.register(sub)
     cli_tui.register(sub)
+    cli_monitor.register(sub)
 
     analyze = sub.add_parser("analyze", help="analyse miniSEED recordings or a run directory")
     analyze_sub = analyze.add_subparsers(dest="analysis", required=True, metavar="ANALYSIS")
