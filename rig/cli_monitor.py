@@ -107,25 +107,29 @@ def _run(args: argparse.Namespace, jobs: list) -> int:
     write_days(out, days)
     sums = summaries(days)
     write_summaries(out, sums)
+    reports = [] if args.no_report else _reports(out, sums, days)
     _print_table(days, sums, out, elapsed, "serial" if args.serial else (args.scheduler or "local Dask cluster"))
+    for p in reports:
+        print(f"report {p}")
     return 1 if any(d.flags for d in days) else 0
 
 
-def grouped_reasons(flags: list, channels: list[str]) -> list[str]:
-    """The flags' reasons with the channels that share one joined: "all channels: 1 gap(s), 3.00 h in all"."""
-    by_text: dict[str, list[str]] = {}
-    for f in flags:
-        by_text.setdefault(f.reason.removeprefix(f"{f.channel} "), []).append(f.channel)
-    out = []
-    for text, chans in by_text.items():
-        who = "all channels" if sorted(chans) == sorted(channels) and len(chans) > 1 else ",".join(chans)
-        out.append(f"{who} {text}")
-    return out
+def _reports(out: Path, sums: list, days: list) -> list[Path]:
+    from rig.monitor.report import render_report
+
+    paths = []
+    for s in sums:
+        mine = [d for d in days if (d.network, d.station, d.location) == (s.network, s.station, s.location)]
+        path = out / f"{s.network}.{s.station}" / f"{s.network}.{s.station}.{s.location}.report.pdf"
+        paths.append(render_report(s, mine, path))
+    return paths
 
 
 def _print_table(days: list, sums: list, out: Path, elapsed: float, where: str) -> None:
     from rich.console import Console
     from rich.table import Table
+
+    from rig.monitor.output import grouped_reasons
 
     console = Console(highlight=False)
     if not console.is_terminal:  # a log or a pipe: wide enough for a flag's reason on one line
@@ -194,6 +198,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", help="run the jobs on this Dask cluster (tcp://HOST:8786)")
     p.add_argument("--workers", type=_positive_int, help="workers of the local Dask cluster (default: the cores)")
     p.add_argument("--serial", action="store_true", help="run the jobs in this process, without Dask")
+    p.add_argument("--no-report", action="store_true", help="no PDF report per station (the JSON files only)")
     p.set_defaults(func=cmd_monitor)
 
     s = sub.add_parser("sim-deploy", help="write a simulated deployment: an SDS archive with faults, and its certificate")

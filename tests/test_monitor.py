@@ -89,7 +89,8 @@ def test_the_healthy_days_agree_with_the_certificate_within_U(serial):
 
 
 def test_a_span_of_healthy_days_exits_0(deployment, tmp_path):
-    assert main(_args(deployment, tmp_path, "--serial", "--start", "2026-03-08", "--end", "2026-03-08")) == 0
+    assert main(_args(deployment, tmp_path, "--serial", "--no-report", "--start", "2026-03-08",
+                      "--end", "2026-03-08")) == 0
     assert sorted(p.name for p in tmp_path.glob("*/*.json")) == ["XX.I0083.00.2026-03-08.json",
                                                                   "XX.I0083.00.summary.json"]
 
@@ -111,12 +112,23 @@ def test_the_json_schema_is_stable(serial):
     assert summary["flagged_days"] == DATES[1:-1]
 
 
+def test_the_report_lists_the_flagged_days_with_their_reasons_and_the_plots(serial):
+    from pypdf import PdfReader
+
+    pdf = PdfReader(next(serial[2].glob("XX.I0083/*.report.pdf")))
+    text = " ".join(p.extract_text() for p in pdf.pages)
+    assert "Days flagged 6 of 8" in text
+    assert "HJZ apparent earth rate 0.50 % above the certificate" in text
+    assert "all channels 1 gap(s), 3.00 h in all" in text
+    assert len(pdf.pages) >= 2  # the six figures follow the tables
+
+
 def test_the_dask_path_on_a_cluster_given_by_its_address_gives_the_serial_results(deployment, serial, tmp_path):
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         status = main(_args(deployment, tmp_path, "--scheduler", cluster.scheduler_address,
-                            "--start", "2026-03-02", "--end", "2026-03-03"))
+                            "--no-report", "--start", "2026-03-02", "--end", "2026-03-03"))
     assert status == 1
     got = _days(tmp_path)
     assert sorted(got) == ["2026-03-02", "2026-03-03"]
@@ -126,7 +138,7 @@ def test_the_dask_path_on_a_cluster_given_by_its_address_gives_the_serial_result
 
 @pytest.mark.parametrize("case", ["no inventory", "no certificate", "no archive", "bad date"])
 def test_input_errors_exit_2_naming_the_file(deployment, tmp_path, capsys, case):
-    args = _args(deployment, tmp_path, "--serial")
+    args = _args(deployment, tmp_path, "--serial", "--no-report")
     if case == "no inventory":
         args[3] = str(tmp_path / "missing.xml")
     elif case == "no certificate":

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rig.monitor.model import StationDay, StationSummary, Trend
+from rig.monitor.model import Flag, StationDay, StationSummary, Trend
 
 
 def day_path(out: Path, d: StationDay) -> Path:
@@ -74,3 +74,15 @@ def write_summaries(out: Path, items: Sequence[StationSummary]) -> list[Path]:
         p.write_text(s.model_dump_json(indent=2) + "\n", encoding="utf-8")
         paths.append(p)
     return paths
+
+
+def grouped_reasons(flags: Sequence[Flag], channels: Sequence[str]) -> list[str]:
+    """The flags' reasons with the channels that share one joined: "all channels: 1 gap(s), 3.00 h in all"."""
+    by_text: dict[str, list[str]] = {}
+    for f in flags:
+        by_text.setdefault(f.reason.removeprefix(f"{f.channel} "), []).append(f.channel)
+    out = []
+    for text, chans in by_text.items():
+        who = "all channels" if sorted(chans) == sorted(channels) and len(chans) > 1 else ",".join(chans)
+        out.append(f"{who} {text}")
+    return out
