@@ -38,7 +38,7 @@ from rig.certificate.model import (
     NoiseValue,
 )
 from rig.certificate.stationxml import inventory_of
-from rig.config import CHANNELS, DEFAULT_SENSORS, load_sensors
+from rig.config import CHANNELS, DEFAULT_SENSORS, REPO_ROOT, load_sensors
 from rig.engine.recorder import station_code
 from rig.sim_rig import DEFAULT_SENSOR, truth_of
 
@@ -150,7 +150,7 @@ def certificate_of(dep: Deployment) -> Certificate:
         dates=Dates(calibration_start=start, calibration_end=start, issued=dep.start.date().isoformat()),
         procedures=[], references=[],
         environment=Environment(source="none", n_readings=0, mean=None, minimum=None, maximum=None),
-        results=results, noise=NoiseSection(values=values), limits_file=str(limits),
+        results=results, noise=NoiseSection(values=values), limits_file=str(limits.relative_to(REPO_ROOT)),
         limits_sha256=sha256_file(limits), decision_rule="as the limits file states", conformity=[], previous=[],
         traceability="simulated", uncertainty_statement="k = 2", statements=["A simulated unit's certificate."],
         software={}, data_files=[], beyond=beyond, channel_metadata=meta)

@@ -106,7 +106,9 @@ def load_references(inventory: Path, certificate: Path | None = None) -> list[St
                     self_noise_psd=_white_psd(noise[cha.code], gyro) if cha.code in noise else None,
                     bias=b, u_bias=ub, nominal=sf.nominal if sf else None, tolerance=sf.tolerance if sf else None,
                     noise_max_psd=_white_psd(nmax, gyro) if nmax is not None else None)
-                loc = cha.location_code
+            if not chans:
+                continue
+            loc = sta.channels[0].location_code
             out.append(StationReference(network=net.code, station=sta.code, location=loc,
                                         latitude_deg=sta.latitude, elevation_m=sta.elevation,
                                         certificate=cert.number, inventory=str(inventory), channels=chans))
