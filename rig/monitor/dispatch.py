@@ -35,7 +35,7 @@ def run_dask(jobs: Sequence[StationDayJob], *, scheduler: str | None = None, wor
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=processes,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
         client = Client(cluster)
     else:
         client = Client(scheduler, timeout="10s")
