@@ -1,7 +1,7 @@
 """``rig monitor``'s station-day jobs: station-days per second serially, on 1 and on 2 Dask workers, and
 the time one station-year takes; and how many healthy days raise a flag (false alarms).
 
-    .venv/bin/python bench/bench_monitor.py                      # a 30-day deployment at 10 Hz, faults on
+    .venv/bin/python bench/bench_monitor.py                      # a 10-day deployment at 10 Hz, faults on
     .venv/bin/python bench/bench_monitor.py --days 90 --healthy  # 90 healthy days: the false alarms
     .venv/bin/python bench/bench_monitor.py --deployment DIR     # an existing `rig sim-deploy DIR`
 
@@ -34,7 +34,7 @@ def _jobs(dep: Path) -> list[StationDayJob]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--days", type=int, default=30)
+    ap.add_argument("--days", type=int, default=10)
     ap.add_argument("--sample-rate", type=float, default=10.0)
     ap.add_argument("--healthy", action="store_true", help="no injected faults")
     ap.add_argument("--deployment", type=Path, help="an existing simulated deployment")

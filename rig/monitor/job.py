@@ -12,12 +12,13 @@ from datetime import UTC, date, datetime, timedelta
 from pathlib import Path
 
 import numpy as np
-from obspy import Stream, UTCDateTime, read, read_inventory
+from obspy import Inventory, Stream, UTCDateTime, read, read_inventory
 from pydantic import BaseModel
 
 from analysis.calibration_earth import EARTH_RATE
 from analysis.mseed_records import scan_file
 from analysis.station_day import (
+    Hourly,
     Span,
     coverage,
     dc_and_rms,
@@ -100,7 +101,7 @@ def _is_vertical(r: ChannelReference) -> bool:
 
 
 def _channel_day(job: StationDayJob, ch: str, r: ChannelReference, st: Stream, day_start: float,
-                 hours: dict, vertical_acc: str | None, inventory: object, path: Path) -> ChannelDay:
+                 hours: dict[str, Hourly], vertical_acc: str | None, inventory: Inventory, path: Path) -> ChannelDay:
     lim = job.limits
     s = r.sensitivity
     spans = [Span(start=tr.stats.starttime.timestamp, npts=tr.stats.npts, sampling_rate=tr.stats.sampling_rate)
@@ -112,7 +113,7 @@ def _channel_day(job: StationDayJob, ch: str, r: ChannelReference, st: Stream, d
     psd = None
     if len(st):
         seed_id = f"{job.reference.network}.{job.reference.station}.{job.reference.location}.{ch}"
-        psd = psd_percentiles(st, ppsd_arguments(inventory, seed_id), lim.psd_band, window_s=lim.psd_window)  # type: ignore[arg-type]
+        psd = psd_percentiles(st, ppsd_arguments(inventory, seed_id), lim.psd_band, window_s=lim.psd_window)
     self_db = 10.0 * math.log10(r.self_noise_psd) if r.self_noise_psd else None
     excess = psd.p50_db - self_db if psd is not None and self_db is not None else None
     reference = None
@@ -123,9 +124,9 @@ def _channel_day(job: StationDayJob, ch: str, r: ChannelReference, st: Stream, d
                       psd=psd, self_noise_db=self_db, psd_excess_db=excess, reference=reference)
 
 
-def _earth_reference(job: StationDayJob, r: ChannelReference, h: object, by: object) -> Reference | None:
+def _earth_reference(job: StationDayJob, r: ChannelReference, h: Hourly, by: Hourly | None) -> Reference | None:
     """The vertical gyro's quiet mean against S·Ω·sin φ, the vertical accelerometer's against S·g."""
-    quiet = quiet_mean(h, job.limits.quiet_hours, by)  # type: ignore[arg-type]
+    quiet = quiet_mean(h, job.limits.quiet_hours, by)
     if quiet is None:
         return None
     up = 1.0 if (r.dip or 0.0) < 0 else -1.0  # SEED dip -90: the axis points up
