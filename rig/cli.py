@@ -13,6 +13,7 @@ from rig import (
     cli_certificate,
     cli_db,
     cli_list,
+    cli_monitor,
     cli_run,
     cli_tui,
     cli_validate,
@@ -32,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_db.register(sub)
     cli_list.register(sub)
     cli_tui.register(sub)
+    cli_monitor.register(sub)
 
     analyze = sub.add_parser("analyze", help="analyse miniSEED recordings or a run directory")
     analyze_sub = analyze.add_subparsers(dest="analysis", required=True, metavar="ANALYSIS")
