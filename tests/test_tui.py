@@ -157,8 +157,8 @@ async def test_run_prompt_pause_continue_abort_reaches_safe_state(tmp_path):
         # and the history lists it
         assert app.query_one("#runs", DataTable).row_count == 1
         # the rig panel stays live after the run: the read-only watch has the instruments again
-        await wait_for(pilot, lambda: app.watch.active and app.watch.live.frames > 0
-                       and app.watch.live.instruments["temperature"].values.get("pv_c") is not None,
+        await wait_for(pilot, lambda: app.rig_watch.active and app.rig_watch.live.frames > 0
+                       and app.rig_watch.live.instruments["temperature"].values.get("pv_c") is not None,
                        "the rig watch after the run")
         await pilot.pause(0.3)
         assert "live: the rig read-only, no run" in str(app.query_one("#rig-readings", Static).render())

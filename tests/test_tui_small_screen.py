@@ -135,9 +135,9 @@ async def test_the_rig_tab_is_live_without_a_run(tmp_path):
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("3")
         def value(name: str, key: str) -> float | None:
-            return app.watch.live.instruments[name].values.get(key)
+            return app.rig_watch.live.instruments[name].values.get(key)
 
-        await wait_for(pilot, lambda: app.watch.live.frames > 0 and value("temperature", "pv_c") is not None
+        await wait_for(pilot, lambda: app.rig_watch.live.frames > 0 and value("temperature", "pv_c") is not None
                        and value("table", "position_um") is not None, "readings of the simulated rig")
         await wait_for(pilot, lambda: "HNZ +9." in str(app.query_one("#trace-label-HNZ", Static).render()),
                        "the vertical accelerometer's trace")
@@ -147,7 +147,7 @@ async def test_the_rig_tab_is_live_without_a_run(tmp_path):
         assert "not connected" not in shown.split("step table    ")[0].replace("multimeter   thermometer "
                                                                                    "connecting...", "")
         assert 14.0 < value("temperature", "pv_c") < 17.0  # the chamber at the site's ambient, 15 degC
-    assert not app.watch.active  # closed with the app
+    assert not app.rig_watch.active  # closed with the app
 
 
 async def test_a_real_rig_that_cannot_be_reached_says_why_per_instrument(tmp_path):
@@ -158,7 +158,7 @@ async def test_a_real_rig_that_cannot_be_reached_says_why_per_instrument(tmp_pat
                               runs_dir=tmp_path / "runs", simulated=False, speed=None))
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("3")
-        await wait_for(pilot, lambda: all(s.startswith("not connected: ") for s in app.watch.live.connected.values()),
+        await wait_for(pilot, lambda: all(s.startswith("not connected: ") for s in app.rig_watch.live.connected.values()),
                        "every instrument's reason")
         await pilot.pause(0.5)
         shown = str(app.query_one("#rig-readings", Static).render())

@@ -408,7 +408,7 @@ EVENT_TYPES: tuple[type[JournalEvent], ...] = (
 EVENTS: dict[str, type[JournalEvent]] = {t.model_fields["event"].default: t for t in EVENT_TYPES}
 
 #: the union of the list, for schemas (``TypeAdapter(Event)``), discriminated by the event name
-Event = Annotated[Union[EVENT_TYPES], Field(discriminator="event")]  # noqa: UP007 - built from the list
+Event = Annotated[Union[EVENT_TYPES], Field(discriminator="event")]  # type: ignore[valid-type]  # noqa: UP007 - a union built from the list at run time
 
 
 def utc_text(ts: float) -> str:

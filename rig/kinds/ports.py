@@ -27,31 +27,50 @@ class Journal(Protocol):
 class RecorderStats(Protocol):
     """What the recorder has counted so far."""
 
-    frames: int
+    @property
+    def frames(self) -> int: ...
 
 
 class Recorder(Protocol):
     """The IMU recorder of the run, as an executor checks on it."""
 
-    stats: RecorderStats
+    @property
+    def stats(self) -> RecorderStats: ...
 
 
 class Action(Protocol):
-    """One action of the plan, as its executor reads it."""
+    """One action of the plan, as its executor reads it (read-only: an executor changes no plan)."""
 
-    instrument: str | None
-    duration: float  # expected, clock seconds
-    source: str  # file:line:column of the step in its procedure file
-    args: BaseModel  # the planned arguments (the kind's own model for its actions)
+    @property
+    def instrument(self) -> str | None: ...
+
+    @property
+    def duration(self) -> float:
+        """Expected, clock seconds."""
+
+    @property
+    def source(self) -> str:
+        """``file:line:column`` of the step in its procedure file."""
+
+    @property
+    def args(self) -> BaseModel:
+        """The planned arguments (the kind's own model for its actions)."""
 
 
 class RunContext(Protocol):
-    """What an executor may use of the engine."""
+    """What an executor may use of the engine (read-only attributes: it replaces none of them)."""
 
-    rig: RigConfig
-    clock: Clock
-    journal: Journal
-    recorder: Recorder | None
+    @property
+    def rig(self) -> RigConfig: ...
+
+    @property
+    def clock(self) -> Clock: ...
+
+    @property
+    def journal(self) -> Journal: ...
+
+    @property
+    def recorder(self) -> Recorder | None: ...
 
     async def call(self, instrument: str, method: str, *args: Any) -> Any:
         """Call a driver method, journalled."""

@@ -98,7 +98,7 @@ class SixcalApp(App[int]):
         self.quitting = False
         self.bridge = RunBridge(post=self._post, on_event=self._on_event, on_outcome=self._on_outcome,
                                 show_prompt=self._show_prompt, on_started=self._on_started, instruments=panels(rig))
-        self.watch = RigWatch(config.rig_path, config.sensors_path, lambda: self.procedures.sensor,
+        self.rig_watch = RigWatch(config.rig_path, config.sensors_path, lambda: self.procedures.sensor,
                               lambda: self.bridge.scales, seed=config.seed)
         self.end_reason = ""
 
@@ -125,14 +125,14 @@ class SixcalApp(App[int]):
         await self.procedures.load()
         self.procedures.focus_list()
         if self.cfg.watch_rig:
-            self.watch.start()
+            self.rig_watch.start()
         self.refresh_live()
         self.set_interval(0.25, self.refresh_live)
         self.set_interval(HISTORY_POLL_S, self._poll_history)
 
     def on_unmount(self) -> None:
         """Close the read-only connection."""
-        self.watch.stop()
+        self.rig_watch.stop()
 
     # ------------------------------------------------------------------ procedures
     @on(ProceduresTab.PlanChanged)
@@ -144,8 +144,8 @@ class SixcalApp(App[int]):
         if not self.bridge.active:  # the traces' units, 'nc' channels and simulated unit follow the chosen unit
             self.bridge.scales = self._scales()
             if self.cfg.watch_rig and self.cfg.simulated:
-                self.watch.stop()
-                self.watch.start()
+                self.rig_watch.stop()
+                self.rig_watch.start()
 
     def _scales(self) -> dict[str, float | None]:
         inv, sensor = self.catalog.inventory, self.procedures.sensor
@@ -189,7 +189,7 @@ class SixcalApp(App[int]):
 
     def _begin(self, plan: Plan) -> None:
         # the run needs the instruments to itself: the read-only watch lets go of them first
-        if not self.watch.stop():
+        if not self.rig_watch.stop():
             self.notify("the rig watch did not let go of the instruments in time", severity="warning")
         self.run_plan, self.events, self.end_reason = plan, [], ""
         self.bridge.scales = self._scales()
@@ -253,7 +253,7 @@ class SixcalApp(App[int]):
         self.history.reload(select=self.run_id)
         if not self.quitting:
             if self.cfg.watch_rig:  # the rig is free again: back to watching it
-                self.watch.start()
+                self.rig_watch.start()
             self.notify(self.status_text, severity="information" if outcome and outcome.status == "completed"
                         else "error", timeout=10)
 
@@ -312,10 +312,10 @@ class SixcalApp(App[int]):
         state of an instrument that is not in them."""
         if self.bridge.active:
             return self.bridge.live, (f"live from run {self.run_id or '(starting)'}", "not used by this run")
-        if self.watch.active:
-            return self.watch.live, ("live: the rig read-only, no run", "not connected")
+        if self.rig_watch.active:
+            return self.rig_watch.live, ("live: the rig read-only, no run", "not connected")
         reason = "not connected: the rig is not watched" if not self.cfg.watch_rig else "not connected"
-        return self.watch.live, ("no run", reason)
+        return self.rig_watch.live, ("no run", reason)
 
     @while_shown
     def _poll_history(self) -> None:

@@ -182,7 +182,7 @@ class RunBridge:
         self._post(self._on_event, ev)
 
     def _take_reading(self, ev: Reading) -> None:
-        panel = self.live.instruments.get(ev.instrument)
+        panel = self.live.instruments.get(ev.instrument or "")
         if panel is not None and ev.value is not None:
             panel.on_reading(ev.quantity, float(ev.value))
 

@@ -128,6 +128,7 @@ class RigWatch:
         sim = None
         if rig.simulated:
             inventory = load_sensors(self.sensors_path)
+            assert SERVICES.simulators is not None  # the session layer's services bring the simulated rig
             sim = SERVICES.simulators(rig, clock, inventory=inventory, sensor=inventory.get(self._sensor() or ""),
                                       seed=self.seed, constants_seed=None)
             await sim.start()

@@ -54,7 +54,8 @@ class RunsView:
     def runs(self) -> list[dict[str, Any]]:
         """Every run of the index, newest first."""
         self.problem = None
-        return list(reversed(self._read(lambda idx: idx.runs(), [])))
+        none: list[dict[str, Any]] = []
+        return list(reversed(self._read(lambda idx: idx.runs(), none)))
 
     def run(self, run_id: str) -> dict[str, Any] | None:
         """One run's row."""

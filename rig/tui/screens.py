@@ -7,6 +7,7 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, Static
+from textual.widgets.button import ButtonVariant
 
 KEYS = [
     ("1 / 2 / 3 / 4", "Procedures / Run / Rig / History tab"),
@@ -53,7 +54,7 @@ class PromptScreen(ModalScreen[str]):
             yield Static(self.message, id="prompt-message", markup=False)
             with Horizontal():
                 for i, choice in enumerate(self.choices):
-                    variant = "error" if choice == "abort" else ("primary" if i == 0 else "default")
+                    variant: ButtonVariant = "error" if choice == "abort" else ("primary" if i == 0 else "default")
                     yield Button(choice, id=f"choice-{i}", variant=variant)
 
     def _safe_button(self) -> Button:
