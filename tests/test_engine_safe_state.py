@@ -19,7 +19,7 @@ from rig.engine.journal import Journal, read_journal
 from rig.engine.operator import ScriptedOperator
 from rig.engine.runstore import RunIndex
 from rig.engine.safe_state import SafeStates
-from rig.kinds.base import SafeState
+from rig.kinds.base import SafeStateSpec
 from rig.kinds.temperature_controller import HEATER_UNKNOWN
 from rig.procedure.plan import Plan
 
@@ -210,7 +210,7 @@ async def test_a_kind_whose_safe_state_reads_nothing_back_is_not_taken_as_safe(t
     async def says_nothing(drv: object, clock: VirtualClock) -> None:
         return None
 
-    back = await safe.bring("chamber", object(), SafeState(action="hold", label="chamber held", unknown="chamber unknown",
+    back = await safe.bring("chamber", object(), SafeStateSpec(action="hold", label="chamber held", unknown="chamber unknown",
                                                              confirm=says_nothing))
     assert not back.confirmed and "no read-back" in (back.problem or "")
     assert "chamber" in state.unsafe

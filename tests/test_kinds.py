@@ -35,7 +35,7 @@ from rig.kinds.base import (
     PlannedArgs,
     PlanStep,
     RunContext,
-    SafeState,
+    SafeStateSpec,
 )
 from rig.kinds.registry import KINDS, registered
 from rig.kinds.settle import ReadBack
@@ -116,7 +116,7 @@ CHAMBER = Kind(
     actions={"ramp": ActionDef(Ramp, PlannedRamp, plan_ramp, run_ramp, summary="ramp the chamber")},
     initial_state=lambda rig, cfg: ChamberState(temperature=rig.site.ambient),
     state_model=ChamberState,
-    safe_state=SafeState(action="hold_ambient", label="chamber at ambient", unknown="chamber state unknown",
+    safe_state=SafeStateSpec(action="hold_ambient", label="chamber at ambient", unknown="chamber state unknown",
                          confirm=chamber_safe),
 )
 FAKE_CHAMBER = Driver(name="fake_chamber", kind="climate_chamber", config=ChamberConfig,

@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # the journal (and its events) only when a run writes
     from rig.engine.engine_state import EngineState
     from rig.engine.instruments import RigConnection
     from rig.engine.journal import Journal
-    from rig.kinds.base import SafeState
+    from rig.kinds.base import SafeStateSpec
 
 RETRY_PAUSES_S = (1.0, 2.0, 5.0, 10.0, 30.0)  # clock seconds between heater-off retries, then every 30 s
 UNSAFE_GRACE_S = 60.0  # clock seconds of retries a run gives an unconfirmed heater before closing its links
@@ -38,7 +38,7 @@ class SafeStates:
 
     async def bring_all(self, *, trip: str | None = None) -> None:
         """Every instrument whose kind has a safe state, in the registry's order (heaters first); for an
-        interlock ``trip``, only those of the kinds that go safe on it (``SafeState.trips``)."""
+        interlock ``trip``, only those of the kinds that go safe on it (``SafeStateSpec.trips``)."""
         for kind in KINDS.values():
             safe = kind.safe_state
             if safe is None or (trip is not None and trip not in safe.trips):
@@ -47,7 +47,7 @@ class SafeStates:
             for name, drv in instances:
                 await self.bring(name, drv, safe, several=len(instances) > 1, trip=trip)
 
-    async def bring(self, name: str, drv: Any, safe: SafeState, *, several: bool = False,
+    async def bring(self, name: str, drv: Any, safe: SafeStateSpec, *, several: bool = False,
                     trip: str | None = None) -> ReadBack:
         """Instrument ``name`` to its safe state, read back and journalled; what it read.
 
@@ -67,7 +67,7 @@ class SafeStates:
                                                            name=f"interlock-{name}-{safe.action}")
         return back
 
-    def _record(self, name: str, safe: SafeState, back: ReadBack, extra: dict[str, Any]) -> None:
+    def _record(self, name: str, safe: SafeStateSpec, back: ReadBack, extra: dict[str, Any]) -> None:
         # the journal line first: a heater that is off must be on record even if the accounting fails
         fields: dict[str, Any] = {"instrument": name, "action": safe.action, "confirmed": back.confirmed, **extra}
         if back.reading is not None:
@@ -82,7 +82,7 @@ class SafeStates:
             self.state.confirmed.pop(name, None)
             self.journal.write("error", message=f"{safe.unknown}: {back.problem}")
 
-    async def _keep_trying(self, name: str, drv: Any, safe: SafeState) -> None:
+    async def _keep_trying(self, name: str, drv: Any, safe: SafeStateSpec) -> None:
         """Retry an unconfirmed safe state until it is confirmed (or this task is cancelled)."""
         attempt = 0
         while True:
@@ -144,7 +144,7 @@ class SafeStates:
         return text
 
 
-async def _read_back(safe: SafeState, drv: Any, clock: Clock) -> ReadBack:
+async def _read_back(safe: SafeStateSpec, drv: Any, clock: Clock) -> ReadBack:
     """The kind's safe command and read-back; an exception it lets through is a read-back that failed."""
     try:
         back = await safe.confirm(drv, clock)

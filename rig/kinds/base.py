@@ -106,7 +106,7 @@ class ActionDef:
 
 
 @dataclass(frozen=True)
-class SafeState:
+class SafeStateSpec:
     """How a kind is brought to its safe state and what the journal calls it."""
 
     action: str  # journalled, e.g. 'heater_off'
@@ -155,7 +155,7 @@ class Kind:
     restore: Callable[[RunContext, str, Any], Awaitable[None]] | None = None  # back to a state, on resume
     # on resume, whether a soak must be done again: None, or (temperatures read, setpoint) when off its band
     resoak_needed: Callable[[RunContext, str, Any, Any], Awaitable[tuple[list[float], float] | None]] | None = None
-    safe_state: SafeState | None = None
+    safe_state: SafeStateSpec | None = None
     # a temperature it reads all through the run: (role, driver -> reading); the role says what the
     # reading judges: 'controller' (a controller's own probe), 'thermometer' (a reference probe)
     temperature: tuple[str, Callable[[Any], Awaitable[Any]]] | None = None
@@ -181,5 +181,5 @@ def fmt_s(seconds: float) -> str:
 
 
 __all__ = ["Action", "ActionArgs", "ActionDef", "Driver", "Executor", "InstrumentPanel", "InstrumentState", "Kind",
-           "NoArgs", "NoPlannedArgs", "PlanStep", "Planned", "PlannedArgs", "Planner", "RunContext", "SafeState",
+           "NoArgs", "NoPlannedArgs", "PlanStep", "Planned", "PlannedArgs", "Planner", "RunContext", "SafeStateSpec",
            "SimOptions", "fmt_s", "serial_settings"]

@@ -18,7 +18,7 @@ from rig.kinds.base import (
     PlannedArgs,
     PlanStep,
     RunContext,
-    SafeState,
+    SafeStateSpec,
 )
 from rig.kinds.live import InstrumentPanel
 from rig.kinds.settle import COMMAND_TIMEOUT_S, MIN_READS, SETTLE_S, ReadBack, settled
@@ -253,6 +253,6 @@ KIND = Kind(
     state_model=TableState,
     legacy_state=legacy_state,
     restore=restore,
-    safe_state=SafeState(action="stop", label="table stopped", unknown=TABLE_UNKNOWN, confirm=safe_state),
+    safe_state=SafeStateSpec(action="stop", label="table stopped", unknown=TABLE_UNKNOWN, confirm=safe_state),
     panel=TablePanel,
 )

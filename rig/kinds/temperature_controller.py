@@ -27,7 +27,7 @@ from rig.kinds.base import (
     PlannedArgs,
     PlanStep,
     RunContext,
-    SafeState,
+    SafeStateSpec,
     fmt_s,
 )
 from rig.kinds.errors import EngineError
@@ -282,7 +282,7 @@ KIND = Kind(
     legacy_state=legacy_state,
     restore=restore,
     resoak_needed=resoak_needed,
-    safe_state=SafeState(action="heater_off", label="heater off", unknown=HEATER_UNKNOWN, confirm=safe_state,
+    safe_state=SafeStateSpec(action="heater_off", label="heater off", unknown=HEATER_UNKNOWN, confirm=safe_state,
                          keep_trying=True, trips=("over_temperature",)),
     temperature=("controller", _read),
     panel=ControllerPanel,
