@@ -18,36 +18,33 @@ time-base fit (:func:`rig.engine.timebase.timing_quality`) and, when the fit is 
 from __future__ import annotations
 
 import asyncio
-import errno
-import io
 import logging
 import os
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
-from importlib.metadata import entry_points
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-import obspy
 
 from drivers.base import CHANNELS, FrameBatch
 from drivers.clock import Clock, ManualClock
 from drivers.frame_accounting import CounterTracker
 from drivers.virtual_time import offload
 from rig.engine.sample_tail import TAIL_NAME, TailContents, TailFile, TailState, batch_block, state_block
+from rig.engine.sds_records import (
+    CLOCK_FLAGS_BYTE,
+    CLOCK_LOCKED,
+    RECORD_LENGTH,
+    sds_path,
+    steim2_records,
+    write_fully,
+)
 from rig.engine.storage import Storage, StorageFailure, describe
 from rig.engine.timebase import LOCKED_RESIDUAL_S, TimeBase, TimeBaseState, Unwrapper, timing_quality
 from rig.names import check_name
 
 log = logging.getLogger(__name__)
 
-RECORD_LENGTH = 512
-#: ObsPy's miniSEED writer, looked up once as ObsPy's plugin entry point: ``Trace.write`` looks it up
-#: through the package metadata on every call, which was most of what a chunk cost in ObsPy
-_WRITE_MSEED = next(iter(entry_points(group="obspy.plugin.waveform.MSEED", name="writeFormat"))).load()
-CLOCK_FLAGS_BYTE = 37  # I/O and clock flags in the fixed header (SEED 2.4, field 12)
-CLOCK_LOCKED = 0x20  # its bit 5
 
 class _Pending(NamedTuple):
     """A batch taken and not yet written, with the time base of its IMU epoch."""
@@ -74,24 +71,6 @@ class RecorderStats:
     last_arrival: float | None = None
     last_temperatures: list[float] = field(default_factory=list)
     last_counts: list[float] = field(default_factory=list)  # mean counts of the newest batch, per channel
-
-
-def sds_path(root: Path, net: str, sta: str, loc: str, cha: str, t: float) -> Path:
-    """The SDS file for a channel and the day of ``t``: YEAR/NET/STA/CHAN.D/NET.STA.LOC.CHAN.D.YEAR.DOY."""
-    d = datetime.fromtimestamp(t, tz=UTC)
-    doy = d.timetuple().tm_yday
-    return root / f"{d.year}" / net / sta / f"{cha}.D" / f"{net}.{sta}.{loc}.{cha}.D.{d.year}.{doy:03d}"
-
-
-def _write_fully(fh: io.RawIOBase, data: bytes) -> None:
-    """Write all of ``data`` to an unbuffered file: a short write is continued, so a disk that fills
-    shows as the error the next write gets (no space, file too large), not as a short count."""
-    view = memoryview(data)
-    while view:
-        n = fh.write(view)
-        if not n:
-            raise OSError(errno.EIO, "the file system accepted no bytes")
-        view = view[n:]
 
 
 def station_code(serial: str) -> str:
@@ -358,34 +337,16 @@ class Recorder:
             self._append_together(t, data[:n_today], residual)
             t, data = t + n_today / self.sample_rate, data[n_today:]
 
-    def _encode(self, cha: str, t0: float, samples: np.ndarray, quality: int,
-                locked: bool) -> tuple[list[bytes], np.ndarray]:
-        """One channel's samples as STEIM2 records in memory, with timing quality and clock flag, and the
-        number of samples in each record."""
-        tr = obspy.Trace(
-            data=np.ascontiguousarray(samples, dtype=np.int32),
-            header={
-                "network": self.network, "station": self.station, "location": self.location,
-                "channel": cha, "sampling_rate": self.sample_rate, "starttime": obspy.UTCDateTime(t0),
-                "mseed": {"blkt1001": {"timing_quality": quality}},  # ObsPy writes blockette 1001 from this
-            },
-        )
-        buf = io.BytesIO()
-        _WRITE_MSEED(obspy.Stream([tr]), buf, encoding="STEIM2", reclen=RECORD_LENGTH)
-        recs = np.frombuffer(buf.getvalue(), dtype=np.uint8).reshape(-1, RECORD_LENGTH).copy()
-        if locked:  # ObsPy's writer has no clock flags: set the fixed-header bit in each record
-            recs[:, CLOCK_FLAGS_BYTE] |= CLOCK_LOCKED
-        # our own records: big-endian, fixed length; samples per record at bytes 30-31 (SEED field 7)
-        npts = recs[:, 30].astype(np.int64) * 256 + recs[:, 31]
-        return [r.tobytes() for r in recs], npts
-
     def _append_together(self, t0: float, block: np.ndarray, residual: float) -> None:
         """Append one day's block of all channels so that a kill leaves them ending within one record."""
         quality, locked = timing_quality(residual), residual <= LOCKED_RESIDUAL_S
         order: list[tuple[float, int, int]] = []  # (end of the record's data, channel, record)
         records: list[list[bytes]] = []
         for i, cha in enumerate(CHANNELS):
-            recs, npts = self._encode(cha, t0, block[:, i], quality, locked)
+            header: dict[str, str | float] = {"network": self.network, "station": self.station,
+                                              "location": self.location, "channel": cha,
+                                              "sampling_rate": self.sample_rate}
+            recs, npts = steim2_records(header, t0, block[:, i], quality, locked)
             ends = t0 + np.cumsum(npts) / self.sample_rate
             order += [(float(e), i, k) for k, e in enumerate(ends)]
             records.append(recs)
@@ -404,7 +365,7 @@ class Recorder:
             # unbuffered: each record reaches the OS in this order, whatever the process dies of
             for _, i, k in order:
                 path = paths[i]
-                _write_fully(files[i], records[i][k])
+                write_fully(files[i], records[i][k])
             if self.fsync:
                 for fh in files:
                     path = Path(fh.name)
@@ -479,3 +440,7 @@ class Recorder:
         """Write every pending batch, here and now (no event loop); returns the samples written."""
         taken, self._pending = self._pending, []
         return self._write_pending(taken)
+
+
+# the archive's layout, importable from here as before
+__all__ = ["CLOCK_FLAGS_BYTE", "CLOCK_LOCKED", "RECORD_LENGTH", "Recorder", "RecorderStats", "sds_path", "station_code"]
