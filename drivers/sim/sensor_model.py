@@ -22,103 +22,14 @@ from __future__ import annotations
 
 import math
 import zlib
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from drivers.base import CHANNELS
+from drivers.sim.comb import COMB_TABLE, comb_rows, comb_table
 from drivers.sim.noise_blocks import GaussMarkovBank, interpolate
+from drivers.sim.noise_params import DEG, GM_SIGMA_PER_B, UG, NoiseParams
 from drivers.sim.world import SensorTruth, World
-
-DEG = math.pi / 180.0
-UG = 9.80665e-6  # one micro-g, m/s²
-#: Allan plateau of a bank of Gauss-Markov processes (equal σ, correlation times a decade apart)
-#: is ≈ 0.74 σ; with σ_min = 0.664·B (IEEE 952) the per-process σ for bias instability B is:
-_GM_SIGMA_PER_B = 0.664 / 0.74
-
-
-@dataclass
-class NoiseParams:
-    """Noise and artefact levels; defaults follow the paper's IMU50 (sections 3.1-3.3).
-
-    FOG white noise: ARW 0.002 deg/√h (σ per sample = N·√fs). Two numbers of the paper bound it
-    independently: the earth-rotation scale factor of 0083 scatters by 0.15 % between 60 s sections
-    (Table 3: 311 of 201,460), i.e. N ≤ 0.0015·√60·Ω·sin φ ≈ 6e-7 rad/√s; and the tilt-table scatter
-    of 0.17 % (Table 2: 342 of 201,082) with flats of a few seconds needs the same. 0.01 deg/√h would
-    make both five times larger. Accelerometer white noise as a one-sided amplitude spectral density
-    (µg/√Hz; σ per sample = A·√(fs/2)); 5 µg/√Hz leaves the paper's step-table scatter of ~4 %
-    (Table 4, a manual table) to the steps themselves.
-    Temperature coefficients are fractions per kelvin of the white noise relative to
-    ``reference_temp_c``: FOG +0.25 %/K, MEMS −0.3 %/K (section 3.3's slopes over its amplitudes).
-    The FOG bias is kept small (navigation grade; the earth-rate calibration of Table 3 only works
-    if it is well below the 14 counts of earth rate), but at 0.1 deg/h (about 1 % of the vertical
-    earth rate) it visibly biases a one-orientation earth-rate result; the MEMS bias is a few hundred
-    counts. Misalignment (non-orthogonality of the sensing axes, cross-axis sensitivity) is drawn per
-    unit: each sensing axis i leans towards axis j by m_ij (σ 0.5 mrad for the FOG triad, 1.5 mrad for
-    the MEMS triad, sizes of a factory-assembled triad without compensation).
-    """
-
-    fog_arw_deg_sqrt_h: float = 0.002
-    fog_bias_deg_h: float = 0.1  # σ of each unit's constant (turn-on) bias per axis without data-sheet limits
-    fog_bias_instability_deg_h: float = 0.002  # white noise stays dominant to ~1e4 s (section 3.2.1)
-    # small enough that the Allan deviation keeps its τ^-1/2 to ~1e4 s (section 3.2.1; 0.004 bent it at 700 s)
-    fog_rrw_deg_h_sqrt_h: float = 0.0005
-    fog_bias_tempco_deg_h_per_k: float = 0.001
-    fog_noise_tempco_per_k: float = 0.0025
-    comb_freq_hz: float = 0.95
-    comb_amplitude_rad_s: float = 2e-6  # fundamental (×0.5..2 per axis); harmonic h: / h**1.5
-    comb_harmonics: int = 12
-    comb_rad_per_cycle: float = 5e-5  # extra ramp cycles driven by input rotation
-    accel_noise_ug_sqrt_hz: float = 5.0
-    accel_bias_ug: float = 80.0  # σ of each unit's constant bias per axis (~300 counts)
-    accel_bias_instability_ug: float = 0.5  # flat only past ~100 s (Figure 6)
-    #: slow MEMS noise (Gauss-Markov, correlation times ACCEL_LF_TIMES): Table 5's 60 s sections of
-    #: gravity scatter by 17 counts of the scale factor, 41 µg of acceleration, where white noise of
-    #: 5 µg/√Hz alone gives 0.5 µg; kept below 1e-3 Hz so the step table's 1 s movements do not see it
-    accel_low_frequency_ug: float = 35.0
-    accel_rrw_ug_sqrt_s: float = 0.002  # acceleration random walk
-    accel_bias_tempco_ug_per_k: float = 5.0
-    accel_noise_tempco_per_k: float = -0.003
-    reference_temp_c: float = 15.0
-    #: board and block temperatures relative to the sensor body (°C): FOG, accelerometer, board
-    temperature_offsets_c: tuple[float, float, float] = (0.4, 0.2, 1.5)
-    temperature_noise_c: float = 0.005
-    #: per-channel multiplier on the white noise (a unit's noisier channel, see ``SensorTruth.noise_scale``)
-    channel_noise_scale: dict[str, float] = field(default_factory=dict)
-    gyro_misalignment_rad: float = 5e-4  # σ of each off-diagonal m_ij of the FOG triad
-    accel_misalignment_rad: float = 1.5e-3  # σ of each off-diagonal m_ij of the MEMS triad
-
-    @classmethod
-    def quiet(cls) -> NoiseParams:
-        """No noise, no bias, no artefacts: the exact signal, quantised (for scale-factor tests)."""
-        return cls(
-            fog_arw_deg_sqrt_h=0.0,
-            fog_bias_deg_h=0.0,
-            fog_bias_instability_deg_h=0.0,
-            fog_rrw_deg_h_sqrt_h=0.0,
-            fog_bias_tempco_deg_h_per_k=0.0,
-            comb_amplitude_rad_s=0.0,
-            accel_noise_ug_sqrt_hz=0.0,
-            accel_bias_ug=0.0,
-            accel_bias_instability_ug=0.0,
-            accel_low_frequency_ug=0.0,
-            accel_rrw_ug_sqrt_s=0.0,
-            accel_bias_tempco_ug_per_k=0.0,
-            temperature_noise_c=0.0,
-            gyro_misalignment_rad=0.0,
-            accel_misalignment_rad=0.0,
-        )
-
-    @property
-    def fog_arw_rad_sqrt_s(self) -> float:
-        """N in rad/√s (deg/√h ÷ 60 = deg/√s)."""
-        return self.fog_arw_deg_sqrt_h / 60.0 * DEG
-
-    @property
-    def accel_asd_m_s2(self) -> float:
-        """One-sided white-noise ASD in m/s²/√Hz."""
-        return self.accel_noise_ug_sqrt_hz * UG
-
 
 #: white normals, bias instability + random walk, temperature-readout noise, and the comb (rad/s) at
 #: the rotation-driven phase it had when drawn; channel-major, (channels, samples)
@@ -251,8 +162,8 @@ class SensorModel:
     def _make_gm_bank(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
         """(φ, per-channel drive σ, state) per Gauss-Markov process; states start stationary."""
         p = self.params
-        fog_q = p.fog_bias_instability_deg_h * DEG / 3600.0 * _GM_SIGMA_PER_B
-        acc_q = p.accel_bias_instability_ug * UG * _GM_SIGMA_PER_B
+        fog_q = p.fog_bias_instability_deg_h * DEG / 3600.0 * GM_SIGMA_PER_B
+        acc_q = p.accel_bias_instability_ug * UG * GM_SIGMA_PER_B
         # the slow MEMS processes share its σ equally, so their sum has the stated σ
         lf_q = p.accel_low_frequency_ug * UG / math.sqrt(len(self.ACCEL_LF_TIMES))
         bank: list[tuple[float, np.ndarray, np.ndarray]] = []
@@ -356,21 +267,13 @@ class SensorModel:
         self._drawn += b
         return white, colored, tnoise, comb
 
-    #: points per cycle of the comb's tabulated waveform; linear interpolation between them is off by
-    #: (2π h / N)² / 8 of harmonic h: 3e-5 of the 12th harmonic's amplitude, 1e-11 rad/s at most
-    COMB_TABLE = 8192
+    #: points per cycle of the comb's tabulated waveform (:data:`drivers.sim.comb.COMB_TABLE`)
+    COMB_TABLE = COMB_TABLE
 
     def _comb_table(self) -> tuple[np.ndarray, np.ndarray]:
-        """One cycle of each axis' comb, (3, COMB_TABLE + 1) with the first point repeated at the end,
-        flattened, and the step from each point to the next."""
+        """One cycle of each axis' comb and its steps (:func:`drivers.sim.comb.comb_table`), made once."""
         if self._comb_tab is None:
-            x = 2.0 * math.pi * np.arange(self.COMB_TABLE + 1, dtype=np.float64) / self.COMB_TABLE
-            hx = np.outer(self._comb_h, x)  # (H, N+1)
-            a_cos, a_sin = self._comb_coef.imag, self._comb_coef.real  # a_h sin ψ_h, a_h cos ψ_h per (axis, h)
-            tab = (a_sin @ np.sin(hx) + a_cos @ np.cos(hx)).ravel()
-            slope = np.zeros_like(tab)
-            slope[:-1] = tab[1:] - tab[:-1]  # the last point of an axis is never the lower end of a step
-            self._comb_tab = (tab, slope)
+            self._comb_tab = comb_table(self._comb_h, self._comb_coef, self.COMB_TABLE)
         return self._comb_tab
 
     def _comb_wave(self, k0: int, n: int, rot: np.ndarray) -> np.ndarray:
@@ -381,24 +284,8 @@ class SensorModel:
 
     def _comb_rows(self, k0: int, n: int, rot: np.ndarray) -> np.ndarray:
         """:meth:`_comb_wave` channel-major: (3, n), ``rot`` (3,) or (3, n)."""
-        k = k0 + np.arange(n, dtype=np.float64) + 0.5  # at each sample's midpoint
-        u = np.outer(self._comb_freq / self.fs, k)
-        if rot.ndim == 1:
-            u += (self._comb_phase0 + rot)[:, None]
-        else:
-            u += self._comb_phase0[:, None]
-            u += rot
-        u %= 1.0
-        u *= self.COMB_TABLE
-        i = u.astype(np.intp)
-        np.minimum(i, self.COMB_TABLE - 1, out=i)  # u rounds up to exactly N once in a while
-        u -= i
-        i += (np.arange(3) * (self.COMB_TABLE + 1))[:, None]
         tab, slope = self._comb_table()
-        wave = tab.take(i)
-        u *= slope.take(i)
-        wave += u
-        return wave
+        return comb_rows(tab, slope, self._comb_freq / self.fs, self._comb_phase0, k0, n, rot, self.COMB_TABLE)
 
     def _noise(self, n: int) -> _NoiseBlock:
         """The next ``n`` samples of world-independent noise (views into the drawn block, or, for a
@@ -544,3 +431,6 @@ class SensorModel:
             self._steady_value = steady + self._bias
             self._steady_key = key
         return self._steady_value
+
+
+__all__ = ["DEG", "UG", "NoiseParams", "SensorModel"]

@@ -13,15 +13,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
 from drivers.clock import Clock
 from drivers.sim.imperfections import RigImperfections
+from drivers.sim.mount import Mount, Setup, placed, rolled
 
 EARTH_RATE = 7.292115e-5  # rad/s
-Setup = Literal["tilt_lever", "tilt_direct", "vertical", "pier"]
 
 
 @dataclass
@@ -47,32 +46,6 @@ class SensorTruth:
     #: accelerometer_bias_drift (m/s² per s), gyro_misalignment, accelerometer_misalignment (rad),
     #: gyro_tempco, accelerometer_tempco (1/K)
     limits: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass
-class Mount:
-    """How the sensor sits on the rig right now.
-
-    ``setup``: ``tilt_lever`` (bridge on the rolling lever, θ = arcsin(a·z/L)), ``tilt_direct`` (bridge
-    on the table, a = 1), ``vertical`` (sensor on the table: it moves up and down, no tilt), ``pier``
-    (level on the pier at ``heading_deg``: the table does not move it).
-    ``axis``: the sensor axis the tilt acts about (``X``, ``Y``, ``Z``); ``sign``: position 1 (+1) or
-    position 2 (-1, turned by 180°). ``misalignment_rad`` leaks a little of the tilt into the next axis.
-    ``roll_deg``: the sensor turned about its own X axis before it is set down (90: on its side, Y up),
-    for multi-position earth-rate recordings; 0 (level) for every table set-up. ``pitch_deg``: then
-    turned about its (rolled) Y axis (-90: X up, 90: X down).
-    """
-
-    setup: Setup = "tilt_lever"
-    axis: Literal["X", "Y", "Z"] = "Y"
-    sign: int = 1
-    misalignment_rad: float = 2e-3
-    heading_deg: float = 30.0
-    roll_deg: float = 0.0
-    pitch_deg: float = 0.0
-    level_x_rad: float = 0.0  # how far this placement is off level: a small turn about X, then Y
-    level_y_rad: float = 0.0
-    yaw_rad: float = 0.0  # how far this placement is turned from the heading it states (about the vertical)
 
 
 @dataclass
@@ -324,31 +297,12 @@ class World:
         return self._placed(self._rolled(level[None, :]))[0]
 
     def _rolled(self, v: np.ndarray) -> np.ndarray:
-        """Vectors (n, 3) of the level frame expressed in the frame of the sensor rolled about X, then
-        pitched about its rolled Y."""
-        out = v
-        if self.mount.roll_deg != 0.0:
-            r = math.radians(self.mount.roll_deg)
-            c, s = math.cos(r), math.sin(r)
-            out = v.copy()
-            out[:, 1] = c * v[:, 1] + s * v[:, 2]
-            out[:, 2] = -s * v[:, 1] + c * v[:, 2]
-        if self.mount.pitch_deg != 0.0:
-            p = math.radians(self.mount.pitch_deg)
-            c, s = math.cos(p), math.sin(p)
-            rolled = out
-            out = rolled.copy()
-            out[:, 0] = c * rolled[:, 0] - s * rolled[:, 2]
-            out[:, 2] = s * rolled[:, 0] + c * rolled[:, 2]
-        return out
+        """:func:`drivers.sim.mount.rolled` by the current mount."""
+        return rolled(self.mount, v)
 
     def _placed(self, v: np.ndarray) -> np.ndarray:
-        """Vectors (n, 3) in the frame of a sensor placed off level by the mount's small tilts about X
-        and Y (v − δ × v, first order: a few mrad at most)."""
-        dx, dy = self.mount.level_x_rad, self.mount.level_y_rad
-        if dx == 0.0 and dy == 0.0:
-            return v
-        return v - np.cross(np.array([dx, dy, 0.0])[None, :], v)
+        """:func:`drivers.sim.mount.placed` by the current mount."""
+        return placed(self.mount, v)
 
     def gravity_sensor(self, tilt: np.ndarray) -> np.ndarray:
         """Specific force of gravity (m/s², shape (n, 3)) on a sensor tilted by ``tilt`` rad about the tilt axis.
@@ -462,3 +416,6 @@ class FaultPlan:
         object.__setattr__(self, name, value)
         for callback in self.__dict__.get("_watchers", ()):
             callback()
+
+
+__all__ = ["EARTH_RATE", "ControllerState", "FaultPlan", "Mount", "SensorTruth", "Setup", "ThermalParams", "World"]
