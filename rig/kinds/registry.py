@@ -124,7 +124,7 @@ def safe_state_label(action: str) -> str:
 
 
 class _Vocabulary:
-    """What rig files are validated against (rig/config.py): the kinds registered here and their drivers."""
+    """What rig files are validated against (rig/config_instruments.py): the kinds registered here and their drivers."""
 
     def kind_names(self) -> list[str]:
         return list(KINDS)
