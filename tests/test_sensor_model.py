@@ -222,3 +222,25 @@ def test_standing_on_its_side_the_step_and_gravity_go_to_hnx():
     displacement = np.cumsum(np.cumsum(dyn) / FS) / FS
     assert displacement[-1] == pytest.approx(sf * 1e-3, rel=1e-4)
     assert np.abs(counts[:, 5]).max() < 1e3  # HNZ lies horizontal: no g, no step
+
+
+def test_the_gauss_markov_scan_is_the_recursion_for_fast_and_slow_processes_together():
+    """One bank with a process that forgets in a few steps and one that remembers for thousands, drawn
+    in one long call (a deployment's hour at 5 Hz): the scan gives the recursion x[k] = φ x[k-1] + e[k]
+    to rounding, and nothing overflows (a piece as long as the slow process allows overflows φ^-k of
+    the fast one)."""
+    from drivers.sim.noise_blocks import GaussMarkovBank
+
+    phi = [0.135, 0.9999]
+    bank = GaussMarkovBank(phi, [True, False], np.ones((2, 3)), np.zeros((2, 3)))
+    m = 20_000
+    got = bank.draw(np.random.default_rng(3), m)
+    e = np.random.default_rng(3).standard_normal((2, m, 3))
+    want = np.zeros((2, m, 3))
+    x = np.zeros((2, 3))
+    for k in range(m):
+        x = np.array(phi)[:, None] * x + e[:, k]
+        want[:, k] = x
+    assert np.isfinite(got).all()
+    np.testing.assert_allclose(got[:3], want[0].T, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(got[3:], want[1].T, rtol=1e-9, atol=1e-7)

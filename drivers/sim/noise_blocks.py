@@ -45,7 +45,9 @@ class GaussMarkovBank:
         p = len(self.phi)
         e = np.empty((p, 3, m))
         np.multiply(rng.standard_normal((p, m, 3)).transpose(0, 2, 1), self.drive[:, :, None], out=e)
-        step = max(1, int(_SCAN_EXPONENT / max(float(-np.log(self.phi).max()), 1e-300)))
+        # the fastest-decaying process (the smallest φ) bounds the piece: its φ^-k grows quickest
+        fastest = float(-np.log(np.maximum(self.phi.min(), np.finfo(np.float64).tiny)))
+        step = max(1, int(_SCAN_EXPONENT / max(fastest, 1e-300)))
         for lo in range(0, m, step):
             hi = min(m, lo + step)
             up, down = self._scan_powers(hi - lo)
@@ -64,7 +66,9 @@ class GaussMarkovBank:
         """(φ^j, φ^-j) for j = 0 .. k-1, (P, k), kept per k."""
         got = self._powers.get(k)
         if got is None:
-            j = np.log(self.phi)[:, None] * np.arange(k, dtype=np.float64)[None, :]
+            # a process far shorter than a step has φ = 0 (e^-dt/τ underflows): ln 0 · 0 would be NaN
+            ln_phi = np.log(np.maximum(self.phi, np.finfo(np.float64).tiny))
+            j = ln_phi[:, None] * np.arange(k, dtype=np.float64)[None, :]
             got = self._powers[k] = (np.exp(j), np.exp(-j))
         return got
 
