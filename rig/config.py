@@ -65,7 +65,7 @@ from rig.config_types import (
     Temperature,
     TemperatureDifference,
 )
-from rig.limits import Limits
+from rig.limits import InputLimits
 from rig.paths import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT
 from rig.store_url import check_store_url
 from rig.yaml_source import Diagnostic, DiagnosticError, Mark, SourceDoc, load_yaml, validate_model
@@ -74,7 +74,7 @@ from rig.yaml_source import Diagnostic, DiagnosticError, Mark, SourceDoc, load_y
 DEFAULT_TIME_BASE_PPM = 20.0
 
 
-class Recording(Strict):
+class RecordingConfig(Strict):
     """How runs are recorded."""
 
     network: str = Field("XX", max_length=2)
@@ -100,10 +100,10 @@ class RigConfig(Strict):
     instruments: dict[str, AnyInstrumentConfig]
     references: dict[str, ReferenceEquipment] = {}
     safety: Safety = Safety()
-    recording: Recording = Recording()
+    recording: RecordingConfig = RecordingConfig()
     # folders (relative to the rig file) an 'include' may reach besides the procedure's own tree
     include_path: list[str] = []
-    limits: Limits = Limits()
+    limits: InputLimits = InputLimits()
     # the laboratory's shared store (postgresql://...; rig.store_url): None, the laboratory file's or
     # runs/index.sqlite
     history: str | None = None
@@ -177,7 +177,7 @@ __all__ = [
     "InstrumentConfig",
     "InstrumentKinds",
     "Interlock",
-    "Recording",
+    "RecordingConfig",
     "ReferenceEquipment",
     "RigConfig",
     "Safety",

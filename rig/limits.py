@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 YAML_DEPTH_CEILING = 200
 
 
-class Limits(BaseModel):
+class InputLimits(BaseModel):
     """Every bound on reading a procedure (and the rig, sensor and batch files), with its reason."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -41,6 +41,6 @@ class Limits(BaseModel):
     max_text_length: int = Field(10_000, ge=1, description="length of a filled-in '{...}' string")
 
 
-DEFAULT_LIMITS = Limits()
+DEFAULT_LIMITS = InputLimits()
 
-__all__ = ["DEFAULT_LIMITS", "YAML_DEPTH_CEILING", "Limits"]
+__all__ = ["DEFAULT_LIMITS", "YAML_DEPTH_CEILING", "InputLimits"]

@@ -30,7 +30,7 @@ from typing import Any, TypeVar
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from rig.diagnostics import Diagnostic, DiagnosticError, Mark
-from rig.limits import DEFAULT_LIMITS, Limits
+from rig.limits import DEFAULT_LIMITS, InputLimits
 from rig.text_file import byte_mark, not_regular, read_bounded
 from rig.yaml_source import load_yaml_data
 
@@ -44,7 +44,7 @@ MAX_META_BYTES = 1 << 20
 MAX_JOURNAL_LINE = 1 << 20
 #: a run's own procedure.yaml is the whole unrolled plan, far bigger than a procedure file may be
 #: (a lab may raise max_plan_steps); Sixcal writes it from JSON data, so it never has an alias
-RUN_PLAN_LIMITS = Limits(max_file_bytes=1 << 30, max_yaml_nodes=50_000_000, max_yaml_aliases=0)
+RUN_PLAN_LIMITS = InputLimits(max_file_bytes=1 << 30, max_yaml_nodes=50_000_000, max_yaml_aliases=0)
 
 
 class RunFileError(DiagnosticError, ValueError):
@@ -95,7 +95,7 @@ def load_run_json(run_dir: Path, rel: str | Path, *, limit: int = MAX_JSON_BYTES
     return parse_json(data, str(run_dir / rel), finite=finite)
 
 
-def load_run_yaml(run_dir: Path, rel: str, *, limits: Limits = DEFAULT_LIMITS) -> Any:
+def load_run_yaml(run_dir: Path, rel: str, *, limits: InputLimits = DEFAULT_LIMITS) -> Any:
     """A run's YAML file as plain data, read within ``limits`` (the procedure files' by default)."""
     path = inside(run_dir, rel)
     return load_yaml_data(path, limits=limits)

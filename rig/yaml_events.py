@@ -19,7 +19,7 @@ from ruamel.yaml.events import (
 from ruamel.yaml.parser import Parser, RoundTripParser
 
 from rig.diagnostics import Diagnostic, DiagnosticError, Mark
-from rig.limits import Limits
+from rig.limits import InputLimits
 
 _CORE_TAGS = {f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null", "map", "seq")}
 
@@ -37,7 +37,7 @@ class EventCheck:
     before the composer recurses into a child, so depth is bounded before it can overflow the stack.
     """
 
-    def __init__(self, name: str, limits: Limits) -> None:
+    def __init__(self, name: str, limits: InputLimits) -> None:
         self.name, self.limits = name, limits
         self.depth = self.aliases = 0
 

@@ -16,7 +16,7 @@ from ruamel.yaml.comments import CommentedMap, CommentedSeq, TaggedScalar
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
 from rig.diagnostics import Diagnostic, DiagnosticError, Mark
-from rig.limits import DEFAULT_LIMITS, Limits
+from rig.limits import DEFAULT_LIMITS, InputLimits
 from rig.text_file import read_text
 from rig.yaml_events import EventCheck, checked_yaml, failing_scalar
 
@@ -130,7 +130,7 @@ def _tagged(node: TaggedScalar, here: Mark) -> Any:
     return text
 
 
-def load_yaml(path: str | Path, *, display: str | None = None, limits: Limits = DEFAULT_LIMITS) -> SourceDoc:
+def load_yaml(path: str | Path, *, display: str | None = None, limits: InputLimits = DEFAULT_LIMITS) -> SourceDoc:
     """Parse ``path`` within ``limits``; any problem becomes a DiagnosticError at the place it is found."""
     path = Path(path)
     name = display or str(path)
@@ -146,11 +146,11 @@ def load_yaml(path: str | Path, *, display: str | None = None, limits: Limits = 
 #: documents parsed in this process, by name, limits and text: a short campaign asks 52 times for 12
 #: documents (the sensor inventory, ~60 ms with ruamel, and the rig file over and over): 0.2 s of
 #: parsing instead of ~0.9 s
-_parsed: dict[tuple[str, Limits, str], SourceDoc] = {}
+_parsed: dict[tuple[str, InputLimits, str], SourceDoc] = {}
 _PARSED_MAX = 64
 
 
-def load_yaml_data(path: str | Path, *, display: str | None = None, limits: Limits = DEFAULT_LIMITS) -> Any:
+def load_yaml_data(path: str | Path, *, display: str | None = None, limits: InputLimits = DEFAULT_LIMITS) -> Any:
     """The plain data of ``path`` within ``limits``, without source positions (the fast loader).
 
     For files read whole that are rarely wrong, such as a run's own ``procedure.yaml``: on a
@@ -160,7 +160,7 @@ def load_yaml_data(path: str | Path, *, display: str | None = None, limits: Limi
     return _load_checked(read_text(Path(path), name, limits.max_file_bytes), name, limits, "safe")
 
 
-def _parse(text: str, name: str, limits: Limits) -> SourceDoc:
+def _parse(text: str, name: str, limits: InputLimits) -> SourceDoc:
     node = _load_checked(text, name, limits, "rt")
     doc = SourceDoc(path=Path(name), data=None)
     doc.value_marks[()] = Mark(name, 1, 1)
@@ -168,7 +168,7 @@ def _parse(text: str, name: str, limits: Limits) -> SourceDoc:
     return doc
 
 
-def _load_checked(text: str, name: str, limits: Limits, typ: str) -> Any:
+def _load_checked(text: str, name: str, limits: InputLimits, typ: str) -> Any:
     """``text`` loaded by a ``typ`` loader that checks every event against ``limits``; any problem a
     DiagnosticError at its place."""
     yaml = checked_yaml(EventCheck(name, limits), typ=typ)

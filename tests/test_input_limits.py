@@ -10,7 +10,7 @@ import pytest
 
 from rig.cli import main
 from rig.config import load_rig
-from rig.limits import DEFAULT_LIMITS, YAML_DEPTH_CEILING, Limits
+from rig.limits import DEFAULT_LIMITS, YAML_DEPTH_CEILING, InputLimits
 from rig.procedure import load_plan
 from rig.yaml_source import DiagnosticError, load_yaml
 
@@ -184,5 +184,5 @@ def test_tight_limits_reach_the_loader(tmp_path):
     p.write_text("procedure: p\nsteps: [[[1]]]\n", encoding="utf-8")
     # the top mapping is level 1, the three lists levels 2 to 4
     with pytest.raises(DiagnosticError, match="nested more than 3 levels deep"):
-        load_yaml(p, limits=Limits(max_yaml_depth=3))
-    assert load_yaml(p, limits=Limits(max_yaml_depth=4)).data["steps"] == [[[1]]]
+        load_yaml(p, limits=InputLimits(max_yaml_depth=3))
+    assert load_yaml(p, limits=InputLimits(max_yaml_depth=4)).data["steps"] == [[[1]]]

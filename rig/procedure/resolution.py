@@ -12,7 +12,7 @@ from pydantic import BaseModel, ValidationError
 
 from rig.config import RigConfig, SensorSpec
 from rig.kinds.base import InstrumentState
-from rig.limits import Limits
+from rig.limits import InputLimits
 from rig.procedure.plan import Action
 from rig.yaml_source import Diagnostic, Loc, Mark, SourceDoc, pydantic_diagnostics
 
@@ -46,7 +46,7 @@ class Resolution:
     visited: int = 0
 
     @property
-    def limits(self) -> Limits:
+    def limits(self) -> InputLimits:
         return self.rig.limits
 
     def error(self, mark: Mark, message: str) -> None:
