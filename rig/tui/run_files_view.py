@@ -1,5 +1,6 @@
-"""Everything the TUI reads of the runs directory: the run index, a run's status as its directory
-tells it, its certificates, and what resuming it needs.
+"""Everything the TUI reads of the runs directory: the run index, and through the run directory's
+owner (:class:`~rig.run_dir.RunDir`) a run's status as its directory tells it, its certificates, and
+what resuming it needs.
 
 The run directories are input like any other (:mod:`rig.run_input`): nothing here opens a FIFO or a
 device (one would block the app's thread for ever), and a malformed file is one line of the run's
@@ -14,10 +15,9 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
-from rig.config import load_rig
-from rig.engine.run_state import run_status
 from rig.engine.runstore import IndexUnavailable, RunIndex
 from rig.procedure import Plan
+from rig.run_dir import RunDir
 from rig.run_files import check_resumable
 from rig.run_input import RunFileError, load_run_json, validated
 
@@ -84,13 +84,14 @@ def shown_status(row: dict[str, Any], active_id: str | None) -> str:
     index still says 'running' for a run whose process died); the app's own run is running."""
     if row["id"] == active_id:
         return str(row["status"])
-    return run_status(Path(row["directory"]), row["status"])[0]
+    return RunDir(row["directory"]).status(row["status"])[0]
 
 
 def resumable(run_dir: Path) -> tuple[Plan, bool]:
     """The plan of an interrupted run and whether its rig is simulated (raises DiagnosticError,
     OSError or ValueError saying what stops it)."""
-    return check_resumable(run_dir).plan, load_rig(run_dir / "rig.yaml").simulated
+    files = check_resumable(run_dir)
+    return files.plan, files.run.rig().simulated
 
 
 class ConformityVerdict(BaseModel):
@@ -111,7 +112,7 @@ def certificate_lines(run_dir: Path) -> list[str]:
     """Each certificate of the run directory: its number and verdicts, and its PDF; a file that
     cannot be read is one line saying why."""
     out = []
-    for p in sorted(run_dir.glob("certificate-*.json")):
+    for p in RunDir(run_dir).certificate_files():
         try:
             cert = validated(_Verdicts, load_run_json(run_dir, p.name, finite=False), p, what="certificate")
         except RunFileError as exc:
