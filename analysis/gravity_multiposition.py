@@ -34,7 +34,7 @@ from analysis.orientations import Orientation, in_sensor_frame
 from analysis.uncertainty import UncertaintyBudget, UncertaintyComponent, combine, component
 
 ACCELS = ("HNX", "HNY", "HNZ")
-ACCEL_UNIT = "counts/(m/s**2)"
+ACCEL_UNIT = "counts/(m/s²)"
 #: a face excites an axis when gravity along it is at least this share of g
 _EXCITED = 0.05
 
@@ -166,7 +166,7 @@ def gravity_multiposition(
         tols = (g_u, lev_u, drift_u, g_tol, level_tol_deg, bias_drift_tol)
         sf_budget = _budget(f"scale factor {a} (gravity, multi-position, {BEYOND})", d0[0], ACCEL_UNIT,
                             {k: v[0] for k, v in sens.items()}, dof, tols)
-        b_budget = _budget(f"bias {a} (gravity, multi-position, {BEYOND})", d0[1], "m/s**2",
+        b_budget = _budget(f"bias {a} (gravity, multi-position, {BEYOND})", d0[1], "m/s²",
                            {k: v[1] for k, v in sens.items()}, dof, tols)
         others = [ACCELS[j] for j in excited if j != i]
         mis_u = {o: 2.0 * math.sqrt(sum((v[2 + n] * uu) ** 2 for v, uu in
@@ -195,7 +195,7 @@ def _budget(name: str, value: float, unit: str, sens: dict[str, float], dof: int
     comps: list[UncertaintyComponent] = [
         component("face means (Type A, weighted fit)", value, unit, float(sens["fit"]), "normal", 1.0,
                   divisor=1.0, dof=float(dof), type="A", note="each face's batch-means Type A through the fit"),
-        component("local gravity g", 0.0, "m/s**2", g_u, "normal", float(sens["g"]), divisor=1.0,
+        component("local gravity g", 0.0, "m/s²", g_u, "normal", float(sens["g"]), divisor=1.0,
                   note=f"±{g_t:g} m/s² (site gravity), common to all faces"),
         component("levelling of each face", 0.0, "rad", lev_u, "normal", float(sens["lev"]), divisor=1.0,
                   note=f"±{lev_t:g}° about X and Y, independent per face"),

@@ -137,3 +137,11 @@ def test_the_run_summary_shows_each_accelerometer_of_the_faces(six_faces):
     for ch, a in res.items():
         text = f"{ch} {value_text(a['scale_factor'], a['uncertainty']['expanded'])}"
         assert any("gravity-multiposition-mp" in ln and text in ln for ln in lines), (text, lines)
+
+
+def test_its_unit_is_written_as_every_other_accelerometer_result_writes_it():
+    """The certificate's results table prints the unit as the result gives it: one spelling for all."""
+    from analysis.calibration_step import SF_UNIT
+    from analysis.gravity_multiposition import ACCEL_UNIT
+
+    assert ACCEL_UNIT == SF_UNIT == "counts/(m/s²)"
