@@ -68,7 +68,11 @@ from rig.config_types import (
 from rig.limits import InputLimits
 from rig.paths import DEFAULT_RIG, DEFAULT_SENSORS, DEFAULT_SIM_RIG, REPO_ROOT
 from rig.store_url import check_store_url
-from rig.yaml_source import Diagnostic, DiagnosticError, Mark, SourceDoc, load_yaml, validate_model
+from rig.yaml_source import (
+    Mark,
+    SourceDoc,
+    load_model,
+)
 
 #: time-base tolerance when the rig file's ``references.time_base`` states none (a 20 ppm crystal)
 DEFAULT_TIME_BASE_PPM = 20.0
@@ -144,10 +148,7 @@ class RigConfig(Strict):
 
 def load_rig_doc(path: str | Path) -> tuple[RigConfig, SourceDoc]:
     """Load and validate a rig file, keeping its source marks."""
-    doc = load_yaml(path)
-    if not isinstance(doc.data, dict):
-        raise DiagnosticError([Diagnostic(Mark(doc.name, 1, 1), "a rig file must be a mapping")])
-    return validate_model(RigConfig, doc), doc
+    return load_model(path, RigConfig, "a rig file")
 
 
 def load_rig(path: str | Path = DEFAULT_RIG) -> RigConfig:

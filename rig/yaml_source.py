@@ -225,7 +225,16 @@ def validate_model(model: type[M], doc: SourceDoc, data: Any = None, base: Loc =
         raise DiagnosticError(pydantic_diagnostics(doc, exc, base)) from exc
 
 
+def load_model(path: str | Path, model: type[M], what: str) -> tuple[M, SourceDoc]:
+    """A YAML file that must be one mapping, validated as ``model`` (``what``: "a rig file", ...); every
+    error carries file:line:column. The document is returned too, for its marks."""
+    doc = load_yaml(path)
+    if not isinstance(doc.data, dict):
+        raise DiagnosticError([Diagnostic(Mark(doc.name, 1, 1), f"{what} must be a mapping")])
+    return validate_model(model, doc), doc
+
+
 __all__ = [
-    "Diagnostic", "DiagnosticError", "Loc", "Mark", "SourceDoc", "load_yaml", "load_yaml_data",
+    "Diagnostic", "DiagnosticError", "Loc", "Mark", "SourceDoc", "load_model", "load_yaml", "load_yaml_data",
     "pydantic_diagnostics", "validate_model",
 ]

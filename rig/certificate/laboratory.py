@@ -25,9 +25,6 @@ class LabFile(BaseModel):
 
 def load_lab(path: Path = DEFAULT_LAB) -> LabFile:
     """The laboratory file, read as the limits file is (errors carry file:line:column)."""
-    from rig.yaml_source import Diagnostic, DiagnosticError, Mark, load_yaml, validate_model
+    from rig.yaml_source import load_model
 
-    doc = load_yaml(path)
-    if not isinstance(doc.data, dict):
-        raise DiagnosticError([Diagnostic(Mark(doc.name, 1, 1), "a laboratory file must be a mapping")])
-    return validate_model(LabFile, doc)
+    return load_model(path, LabFile, "a laboratory file")[0]

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator
 
 from rig.config import CHANNELS, REPO_ROOT
-from rig.yaml_source import Diagnostic, DiagnosticError, Mark, load_yaml, validate_model
+from rig.yaml_source import load_model
 
 LIMITS_DIR = REPO_ROOT / "config" / "limits"
 
@@ -81,10 +81,7 @@ def default_limits_path(model: str) -> Path:
 
 def load_limits(path: str | Path) -> Limits:
     """Load and validate a limits file; errors carry file:line:column."""
-    doc = load_yaml(path)
-    if not isinstance(doc.data, dict):
-        raise DiagnosticError([Diagnostic(Mark(doc.name, 1, 1), "a limits file must be a mapping")])
-    return validate_model(Limits, doc)
+    return load_model(path, Limits, "a limits file")[0]
 
 
 def verdict(value: float, lower: float | None, upper: float | None, w: float) -> Literal["pass", "marginal", "fail"]:

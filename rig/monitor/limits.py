@@ -10,7 +10,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 from rig.certificate.limits import Fraction
 from rig.config import REPO_ROOT
 from rig.units import parse_quantity
-from rig.yaml_source import Diagnostic, DiagnosticError, Mark, load_yaml, validate_model
+from rig.yaml_source import load_model
 
 MONITOR_LIMITS_DIR = REPO_ROOT / "config" / "monitor"
 DEG_H = 3.141592653589793 / 180.0 / 3600.0  # rad/s per deg/h
@@ -44,7 +44,4 @@ def default_monitor_limits_path(model: str) -> Path:
 
 def load_monitor_limits(path: str | Path) -> MonitorLimits:
     """Load and validate a monitor limits file; errors carry file:line:column."""
-    doc = load_yaml(path)
-    if not isinstance(doc.data, dict):
-        raise DiagnosticError([Diagnostic(Mark(doc.name, 1, 1), "a monitor limits file must be a mapping")])
-    return validate_model(MonitorLimits, doc)
+    return load_model(path, MonitorLimits, "a monitor limits file")[0]
